@@ -1,0 +1,3 @@
+from tooluse.cli import main
+
+main()
