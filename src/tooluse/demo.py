@@ -1,0 +1,420 @@
+"""Demonstration: what the robot records during one kinesthetic demonstration.
+
+A :class:`Demonstration` holds, on one time base (seconds from the start of the
+recording), for each arm (``left``, ``right``): the end-effector pose in Baxter's
+``base`` frame, the measured gripper opening (0 closed .. 1 open), the commanded
+gripper opening, and the arm's activation S_i (the cuff-button toggle); and the pose of
+the action point P (per sample; a static pose is broadcast). It is validated at
+construction, so everything downstream can trust it.
+
+Files: Parquet is the native format (one row per sample, metadata as JSON in the
+file's key-value metadata under ``tooluse``); CSV with the same column names is read
+for hand-made data. See ``docs/formats.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tooluse._atomic import atomic_path
+from tooluse._schema import ARMS, TOOLS, check_arm, check_schema, other_arm
+from tooluse.errors import DemonstrationError, FileFormatError
+from tooluse.frames import QUATERNION_NORM_TOLERANCE, FloatArray, Pose
+
+DEMO_SCHEMA_VERSION = 1
+#: Positions beyond this (m) from the robot base are taken for millimetres.
+MAX_PLAUSIBLE_POSITION = 10.0
+_POSE_COLS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+
+
+def _finite(field_name: str, arr: NDArray[Any]) -> None:
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise DemonstrationError(
+            f"{field_name} is {arr[tuple(bad)]!r} at sample {int(bad[0])}; "
+            "drop or interpolate that sample before building the Demonstration"
+        )
+
+
+def _array(field_name: str, values: ArrayLike, n: int, width: int | None) -> FloatArray:
+    arr = np.asarray(values, dtype=np.float64)
+    want = (n,) if width is None else (n, width)
+    if width is not None and arr.shape == (width,):
+        arr = np.broadcast_to(arr, want).copy()
+    if arr.shape != want:
+        raise DemonstrationError(
+            f"{field_name} must have shape {want} to match {n} timestamps, got {arr.shape}"
+        )
+    _finite(field_name, arr)
+    return arr
+
+
+def _positions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
+    p = _array(field_name, values, n, 3)
+    far = np.abs(p) > MAX_PLAUSIBLE_POSITION
+    if np.any(far):
+        i, j = (int(k) for k in np.argwhere(far)[0])
+        raise DemonstrationError(
+            f"{field_name} is {p[i, j]:.6g} at sample {i}: more than "
+            f"{MAX_PLAUSIBLE_POSITION:g} m from the robot, which looks like millimetres; "
+            "convert positions to metres"
+        )
+    return p
+
+
+def _quaternions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
+    q = _array(field_name, values, n, 4)
+    norms = np.linalg.norm(q, axis=1)
+    bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise DemonstrationError(
+            f"{field_name} at sample {i} has norm {norms[i]:.6g}, not a unit quaternion; "
+            "pass unit quaternions in [x, y, z, w] order"
+        )
+    return q / norms[:, None]
+
+
+@dataclass(frozen=True)
+class ArmRecording:
+    """One arm's recorded signals, all sampled on the demonstration's time base."""
+
+    positions: FloatArray  #: (N, 3) end-effector position in the base frame, m
+    quaternions: FloatArray  #: (N, 4) end-effector orientation, xyzw
+    gripper: FloatArray  #: (N,) measured opening, 0 closed .. 1 open
+    gripper_command: FloatArray  #: (N,) commanded opening, 0 closed .. 1 open
+    activation: NDArray[np.bool_]  #: (N,) S_i: True while this arm is being recorded
+
+    @property
+    def poses(self) -> tuple[FloatArray, FloatArray]:
+        return self.positions, self.quaternions
+
+    def pose(self, index: int) -> Pose:
+        return Pose(self.positions[index], self.quaternions[index])
+
+    def _checked(self, arm: str, n: int) -> ArmRecording:
+        gripper = _array(f"{arm}.gripper", self.gripper, n, None)
+        command = _array(f"{arm}.gripper_command", self.gripper_command, n, None)
+        for name, g in ((f"{arm}.gripper", gripper), (f"{arm}.gripper_command", command)):
+            out = (g < -1e-6) | (g > 1.0 + 1e-6)
+            if np.any(out):
+                i = int(np.argmax(out))
+                hint = " (Baxter reports 0..100: divide by 100)" if g.max() > 1.5 else ""
+                raise DemonstrationError(
+                    f"{name} is {g[i]:.6g} at sample {i}; gripper openings run from "
+                    f"0 (closed) to 1 (open){hint}"
+                )
+        act = np.asarray(self.activation)
+        if act.shape != (n,):
+            raise DemonstrationError(
+                f"{arm}.activation must have shape ({n},) to match the timestamps, got {act.shape}"
+            )
+        if act.dtype != np.bool_:
+            act_f = np.asarray(act, dtype=np.float64)
+            _finite(f"{arm}.activation", act_f)
+            act = act_f > 0.5
+        return ArmRecording(
+            positions=_positions(f"{arm}.positions", self.positions, n),
+            quaternions=_quaternions(f"{arm}.quaternions", self.quaternions, n),
+            gripper=np.clip(gripper, 0.0, 1.0),
+            gripper_command=np.clip(command, 0.0, 1.0),
+            activation=act.astype(bool),
+        )
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """One dual-arm kinesthetic demonstration of a tool use (validated at construction).
+
+    ``action_point_positions``/``action_point_quaternions`` may be given as one pose
+    ``(3,)``/``(4,)`` for a static action point; they are stored per sample.
+    """
+
+    times: FloatArray
+    arms: Mapping[str, ArmRecording]
+    action_point_positions: FloatArray
+    action_point_quaternions: FloatArray
+    tool: str
+    tool_arm: str
+    source: str = ""
+    joint_names: tuple[str, ...] = ()
+    joint_positions: FloatArray | None = None  #: (N, J) when the recording has joint states
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=np.float64)
+        if times.ndim != 1:
+            raise DemonstrationError(f"times must be one-dimensional (N,), got shape {times.shape}")
+        n = len(times)
+        if n < 2:
+            raise DemonstrationError(f"a demonstration needs at least 2 samples, got {n}")
+        _finite("times", times)
+        steps = np.diff(times)
+        if np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0)) + 1
+            what = "duplicates" if steps[i - 1] == 0 else "goes back from"
+            raise DemonstrationError(
+                f"times {what} the previous timestamp at sample {i} ({times[i]!r} after "
+                f"{times[i - 1]!r}); sort the samples and drop duplicates"
+            )
+        if self.tool not in TOOLS:
+            raise DemonstrationError(f"tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        try:
+            check_arm("tool_arm", self.tool_arm)
+        except Exception as exc:
+            raise DemonstrationError(str(exc)) from exc
+        missing = [a for a in ARMS if a not in self.arms]
+        if missing:
+            raise DemonstrationError(
+                f"arms is missing {missing}; a demonstration records both arms {list(ARMS)}"
+            )
+        arms = {a: self.arms[a]._checked(a, n) for a in ARMS}
+        if self.action_point_positions is None or self.action_point_quaternions is None:
+            raise DemonstrationError(
+                "the action point is missing; pass action_point_positions and "
+                "action_point_quaternions (one static pose or one per sample)"
+            )
+        ap_p = _positions("action_point_positions", self.action_point_positions, n)
+        ap_q = _quaternions("action_point_quaternions", self.action_point_quaternions, n)
+        if not any(r.activation.any() for r in arms.values()):
+            raise DemonstrationError(
+                "no arm is ever activated (S1 and S2 are off throughout); toggle the cuff "
+                "button around each motion, or check which button maps to activation"
+            )
+        joints = None
+        if self.joint_positions is not None:
+            joints = np.asarray(self.joint_positions, dtype=np.float64)
+            if joints.shape != (n, len(self.joint_names)):
+                raise DemonstrationError(
+                    f"joint_positions must have shape ({n}, {len(self.joint_names)}) for "
+                    f"joint_names {list(self.joint_names)}, got {joints.shape}"
+                )
+            _finite("joint_positions", joints)
+        for arr in (times, ap_p, ap_q):
+            arr.setflags(write=False)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "arms", arms)
+        object.__setattr__(self, "action_point_positions", ap_p)
+        object.__setattr__(self, "action_point_quaternions", ap_q)
+        object.__setattr__(self, "joint_positions", joints)
+        object.__setattr__(self, "joint_names", tuple(self.joint_names))
+        object.__setattr__(self, "metadata", dict(self.metadata))
+
+    # ------------------------------------------------------------------ views
+    @property
+    def n_samples(self) -> int:
+        return len(self.times)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def button_arm(self) -> str:
+        """The arm that operates the tool (the one not holding it)."""
+        return other_arm(self.tool_arm)
+
+    def action_point(self, index: int | None = None) -> Pose:
+        """P at sample ``index``; by default the median over the recording (robust to jitter)."""
+        if index is not None:
+            return Pose(self.action_point_positions[index], self.action_point_quaternions[index])
+        pos = np.median(self.action_point_positions, axis=0)
+        from scipy.spatial.transform import Rotation
+
+        quat = Rotation.from_quat(self.action_point_quaternions.copy()).mean().as_quat()
+        return Pose(pos, quat)
+
+    def with_metadata(self, **items: Any) -> Demonstration:
+        return replace(self, metadata={**self.metadata, **items})
+
+    # ------------------------------------------------------------------ columns
+    def to_columns(self) -> dict[str, NDArray[Any]]:
+        """One flat column per signal (the Parquet/CSV layout)."""
+        cols: dict[str, NDArray[Any]] = {"time": self.times}
+        for arm in ARMS:
+            rec = self.arms[arm]
+            pose = np.hstack([rec.positions, rec.quaternions])
+            for k, name in enumerate(_POSE_COLS):
+                cols[f"{arm}_{name}"] = pose[:, k]
+            cols[f"{arm}_gripper"] = rec.gripper
+            cols[f"{arm}_gripper_command"] = rec.gripper_command
+            cols[f"{arm}_active"] = rec.activation
+        ap = np.hstack([self.action_point_positions, self.action_point_quaternions])
+        for k, name in enumerate(_POSE_COLS):
+            cols[f"action_{name}"] = ap[:, k]
+        if self.joint_positions is not None:
+            for k, name in enumerate(self.joint_names):
+                cols[f"joint_{name}"] = self.joint_positions[:, k]
+        return cols
+
+    def _header(self) -> dict[str, Any]:
+        return {
+            "kind": "demonstration",
+            "schema_version": DEMO_SCHEMA_VERSION,
+            "tool": self.tool,
+            "tool_arm": self.tool_arm,
+            "source": self.source,
+            "units": {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"},
+            "metadata": dict(self.metadata),
+        }
+
+    @classmethod
+    def from_columns(
+        cls,
+        cols: Mapping[str, ArrayLike],
+        *,
+        tool: str,
+        tool_arm: str,
+        source: str = "",
+        metadata: Mapping[str, Any] | None = None,
+        action_point: Pose | None = None,
+    ) -> Demonstration:
+        """Build from flat columns; ``action_point`` stands in for missing ``action_*`` columns."""
+        def col(name: str) -> NDArray[Any]:
+            if name not in cols:
+                raise FileFormatError(
+                    f"column {name!r} is missing (found {sorted(cols)}); see docs/formats.md "
+                    "for the column names"
+                )
+            return np.asarray(cols[name])
+
+        times = col("time").astype(np.float64)
+        arms = {}
+        for arm in ARMS:
+            pose = np.stack([col(f"{arm}_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
+            gripper = col(f"{arm}_gripper").astype(np.float64)
+            command = (
+                np.asarray(cols[f"{arm}_gripper_command"], dtype=np.float64)
+                if f"{arm}_gripper_command" in cols
+                else gripper.copy()
+            )
+            active = col(f"{arm}_active")
+            if active.dtype != np.bool_:
+                active = active.astype(np.float64) > 0.5
+            arms[arm] = ArmRecording(pose[:, :3], pose[:, 3:], gripper, command, active)
+        if "action_x" in cols:
+            ap = np.stack([col(f"action_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
+            ap_p, ap_q = ap[:, :3], ap[:, 3:]
+        elif action_point is not None:
+            ap_p, ap_q = action_point.position, action_point.quaternion
+        else:
+            raise DemonstrationError(
+                "the action point is missing: the file has no action_x..action_qw columns; "
+                "add them or pass action_point=Pose(...)"
+            )
+        joint_names = tuple(c[len("joint_"):] for c in cols if c.startswith("joint_"))
+        joints = (
+            np.stack([np.asarray(cols[f"joint_{j}"], dtype=np.float64) for j in joint_names], 1)
+            if joint_names
+            else None
+        )
+        return cls(
+            times=times,
+            arms=arms,
+            action_point_positions=ap_p,
+            action_point_quaternions=ap_q,
+            tool=tool,
+            tool_arm=tool_arm,
+            source=source,
+            joint_names=joint_names,
+            joint_positions=joints,
+            metadata=dict(metadata or {}),
+        )
+
+    # ------------------------------------------------------------------ files
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        """Write the demonstration to ``path`` (atomically) and return the path."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(self.to_columns())
+        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
+        return Path(path)
+
+    @classmethod
+    def from_parquet(cls, path: str | os.PathLike[str]) -> Demonstration:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"demonstration file {str(p)!r} does not exist")
+        try:
+            table = pq.read_table(p)
+        except (pa.ArrowException, OSError) as exc:
+            raise FileFormatError(
+                f"{str(p)!r} is not a readable Parquet file ({exc}); is it truncated?"
+            ) from exc
+        raw = (table.schema.metadata or {}).get(b"tooluse")
+        if raw is None:
+            raise FileFormatError(
+                f"{str(p)!r} has no tooluse metadata; it was not written by tooluse "
+                "(hand-made data: use Demonstration.from_csv)"
+            )
+        header = json.loads(raw)
+        check_schema("demonstration", header, DEMO_SCHEMA_VERSION, repr(str(p)))
+        cols = {name: table.column(name).to_numpy() for name in table.column_names}
+        return cls.from_columns(
+            cols,
+            tool=header["tool"],
+            tool_arm=header["tool_arm"],
+            source=header.get("source", ""),
+            metadata=header.get("metadata", {}),
+        )
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: str | os.PathLike[str],
+        *,
+        tool: str,
+        tool_arm: str,
+        action_point: Pose | None = None,
+    ) -> Demonstration:
+        """Read hand-made data: a header row with the Parquet column names, one row a sample."""
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"CSV file {str(p)!r} does not exist")
+        try:
+            data = np.genfromtxt(p, delimiter=",", names=True, dtype=np.float64, ndmin=1)
+        except ValueError as exc:
+            raise FileFormatError(f"{str(p)!r} is not a numeric CSV with a header: {exc}") from exc
+        if data.dtype.names is None:
+            raise FileFormatError(f"{str(p)!r} has no header row naming the columns")
+        cols = {name: np.atleast_1d(data[name]) for name in data.dtype.names}  # type: ignore[call-overload]
+        return cls.from_columns(
+            cols, tool=tool, tool_arm=tool_arm, source=f"csv:{p.name}", action_point=action_point
+        )
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        cols = self.to_columns()
+        names = list(cols)
+        body = np.column_stack([np.asarray(cols[k], dtype=np.float64) for k in names])
+        with atomic_path(path) as tmp:
+            np.savetxt(tmp, body, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+        return Path(path)
+
+
+def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demonstration:
+    """Load a ``.parquet`` (native) or ``.csv`` (needs ``tool=`` and ``tool_arm=``) file."""
+    if str(path).lower().endswith(".csv"):
+        return Demonstration.from_csv(path, **csv_options)
+    return Demonstration.from_parquet(path)
+
+
+__all__ = [
+    "DEMO_SCHEMA_VERSION",
+    "ArmRecording",
+    "Demonstration",
+    "load_demonstration",
+]

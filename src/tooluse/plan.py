@@ -1,0 +1,244 @@
+"""Plan: what is executed, arm by arm, in order.
+
+A :class:`Plan` is what a learned model (or the Sequential-MPs baseline) produces for
+one action point P'. Both arms are given on one common time base (s from the start of
+the plan): end-effector pose, linear and angular velocity, and the commanded gripper
+opening (0 closed .. 1 open). The arm that is not moving holds its pose. ``steps`` is
+the schedule: which arm does what, when, in the learned temporal order.
+
+A step with ``interpolation == "joint"`` asks the executor to move in joint space
+between IK solutions of the step's first and last poses (the joint-space baseline);
+``"cartesian"`` steps are tracked pose by pose.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse._atomic import atomic_path
+from tooluse._schema import ARMS, TOOLS, check_arm, check_schema
+from tooluse.errors import FileFormatError, ValidationError
+from tooluse.frames import FloatArray, Pose, check_quaternions, check_shape
+
+PLAN_SCHEMA_VERSION = 1
+StepKind = Literal["motion", "hold"]
+Interpolation = Literal["cartesian", "joint"]
+_COLS = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz", "gripper")
+
+
+@dataclass(frozen=True)
+class PlanStep:
+    """One entry of the schedule: ``arm`` does ``label`` from ``t_start`` to ``t_end``."""
+
+    arm: str
+    kind: StepKind
+    label: str  #: e.g. "mp0", "mp1.before", "mp1.during", "mp1.after"
+    t_start: float
+    t_end: float
+    gripper_command: float  #: commanded opening at the end of the step
+    interpolation: Interpolation = "cartesian"
+    frame: str = "action"  #: where the step's goal was expressed: "action" or "base"
+    segment_index: int = -1  #: index of the learned segment this step replays
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "arm": self.arm,
+            "kind": self.kind,
+            "label": self.label,
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+            "gripper_command": self.gripper_command,
+            "interpolation": self.interpolation,
+            "frame": self.frame,
+            "segment_index": self.segment_index,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> PlanStep:
+        return cls(**dict(data))
+
+
+@dataclass(frozen=True)
+class ArmPlan:
+    """One arm's targets on the plan's time base."""
+
+    positions: FloatArray  #: (M, 3) m, base frame
+    quaternions: FloatArray  #: (M, 4) xyzw
+    linear_velocities: FloatArray  #: (M, 3) m/s
+    angular_velocities: FloatArray  #: (M, 3) rad/s, base frame
+    gripper_command: FloatArray  #: (M,) commanded opening 0..1
+
+    def pose(self, index: int) -> Pose:
+        return Pose(self.positions[index], self.quaternions[index])
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Dual-arm targets for one action point, on one time base."""
+
+    times: FloatArray
+    arms: Mapping[str, ArmPlan]
+    steps: tuple[PlanStep, ...]
+    action_point: Pose
+    tool: str
+    tool_arm: str
+    method: str = "dmp"  #: "dmp", "sequential-cartesian" or "sequential-joint"
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        times = check_shape("Plan.times", self.times, (None,))
+        m = len(times)
+        if m < 1 or np.any(np.diff(times) <= 0):
+            raise ValidationError("Plan.times must be non-empty and strictly increasing")
+        if self.tool not in TOOLS:
+            raise ValidationError(f"Plan.tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        check_arm("Plan.tool_arm", self.tool_arm)
+        arms: dict[str, ArmPlan] = {}
+        for arm in ARMS:
+            if arm not in self.arms:
+                raise ValidationError(f"Plan.arms is missing {arm!r}; a plan gives both arms")
+            a = self.arms[arm]
+            arms[arm] = ArmPlan(
+                positions=check_shape(f"Plan.{arm}.positions", a.positions, (m, 3)),
+                quaternions=check_quaternions(
+                    f"Plan.{arm}.quaternions",
+                    check_shape(f"Plan.{arm}.quaternions", a.quaternions, (m, 4)),
+                ),
+                linear_velocities=check_shape(
+                    f"Plan.{arm}.linear_velocities", a.linear_velocities, (m, 3)
+                ),
+                angular_velocities=check_shape(
+                    f"Plan.{arm}.angular_velocities", a.angular_velocities, (m, 3)
+                ),
+                gripper_command=np.clip(
+                    check_shape(f"Plan.{arm}.gripper_command", a.gripper_command, (m,)), 0, 1
+                ),
+            )
+        for step in self.steps:
+            check_arm("PlanStep.arm", step.arm)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "arms", arms)
+        object.__setattr__(self, "steps", tuple(self.steps))
+        object.__setattr__(self, "metadata", dict(self.metadata))
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def button_arm(self) -> str:
+        return ARMS[1] if self.tool_arm == ARMS[0] else ARMS[0]
+
+    def active_arm(self, t: float) -> str | None:
+        """The arm scheduled to act at time ``t`` (None between steps)."""
+        for step in self.steps:
+            if step.t_start <= t < step.t_end:
+                return step.arm
+        return None
+
+    def sample(
+        self, arm: str, t: float | NDArray[np.float64]
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Position, quaternion and gripper command of ``arm`` at time(s) ``t``.
+
+        Positions and gripper are interpolated linearly, orientations by slerp; times
+        outside the plan hold the first or last target.
+        """
+        a = self.arms[check_arm("arm", arm)]
+        tt = np.clip(np.asarray(t, dtype=np.float64), self.times[0], self.times[-1])
+        pos = np.stack([np.interp(tt, self.times, a.positions[:, k]) for k in range(3)], axis=-1)
+        grip = np.interp(tt, self.times, a.gripper_command)
+        if len(self.times) == 1:
+            quat = np.broadcast_to(a.quaternions[0], (*np.shape(tt), 4)).copy()
+        else:
+            quat = Slerp(self.times, Rotation.from_quat(a.quaternions.copy()))(tt).as_quat()
+        return pos, quat, grip
+
+    # ------------------------------------------------------------------ files
+    def _header(self) -> dict[str, Any]:
+        return {
+            "kind": "plan",
+            "schema_version": PLAN_SCHEMA_VERSION,
+            "tool": self.tool,
+            "tool_arm": self.tool_arm,
+            "method": self.method,
+            "action_point": self.action_point.to_dict(),
+            "steps": [s.to_dict() for s in self.steps],
+            "metadata": dict(self.metadata),
+        }
+
+    def to_columns(self) -> dict[str, FloatArray]:
+        cols: dict[str, FloatArray] = {"time": self.times}
+        for arm in ARMS:
+            a = self.arms[arm]
+            block = np.column_stack(
+                [a.positions, a.quaternions, a.linear_velocities, a.angular_velocities,
+                 a.gripper_command]
+            )
+            for k, name in enumerate(_COLS):
+                cols[f"{arm}_{name}"] = block[:, k]
+        return cols
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(self.to_columns())
+        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
+        return Path(path)
+
+    @classmethod
+    def from_parquet(cls, path: str | os.PathLike[str]) -> Plan:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"plan file {str(p)!r} does not exist")
+        try:
+            table = pq.read_table(p)
+        except (pa.ArrowException, OSError) as exc:
+            raise FileFormatError(f"{str(p)!r} is not a readable Parquet file ({exc})") from exc
+        raw = (table.schema.metadata or {}).get(b"tooluse")
+        if raw is None:
+            raise FileFormatError(f"{str(p)!r} has no tooluse metadata; it is not a tooluse plan")
+        header = json.loads(raw)
+        check_schema("plan", header, PLAN_SCHEMA_VERSION, repr(str(p)))
+        try:
+            times = table.column("time").to_numpy()
+            arms = {}
+            for arm in ARMS:
+                c = {k: table.column(f"{arm}_{k}").to_numpy() for k in _COLS}
+                arms[arm] = ArmPlan(
+                    positions=np.column_stack([c["x"], c["y"], c["z"]]),
+                    quaternions=np.column_stack([c["qx"], c["qy"], c["qz"], c["qw"]]),
+                    linear_velocities=np.column_stack([c["vx"], c["vy"], c["vz"]]),
+                    angular_velocities=np.column_stack([c["wx"], c["wy"], c["wz"]]),
+                    gripper_command=c["gripper"],
+                )
+        except KeyError as exc:
+            raise FileFormatError(f"{str(p)!r} lacks plan column {exc}") from exc
+        return cls(
+            times=times,
+            arms=arms,
+            steps=tuple(PlanStep.from_dict(s) for s in header["steps"]),
+            action_point=Pose.from_dict(header["action_point"]),
+            tool=header["tool"],
+            tool_arm=header["tool_arm"],
+            method=header.get("method", "dmp"),
+            metadata=header.get("metadata", {}),
+        )
+
+
+__all__ = ["PLAN_SCHEMA_VERSION", "ArmPlan", "Plan", "PlanStep"]
