@@ -1,0 +1,212 @@
+"""Functional numeric core of the DMP engine (no classes with state, only arrays in, arrays out).
+
+The transformation system of Pastor et al. (2009), in seconds (``xd = dx/dt``)::
+
+    tau^2 xdd = K (g(t) - x) - D tau (xd - gd) - K (g - x0) s + K f(s)
+
+is, for a known phase ``s(t)``, a *linear* second-order system driven by one input::
+
+    tau^2 xdd = K (u - x) - D tau xd,
+    u(t) = g(t) + (D tau / K) gd - (g - x0) s + f(s),      g(t) = g + gd (t - T)
+
+so every dimension is the same scalar filter applied to its own ``u``. We discretise it
+exactly for a fixed step ``h``: the state ``z = (x, xd)`` obeys
+``z[k+1] = Phi z[k] + G0 u[k] + G1 u[k+1]`` when ``u`` is linear between samples
+(first-order hold), which is exact for the goal terms and second-order accurate for the
+forcing. For a whole rollout the same recursion is run as a second-order IIR filter
+(:func:`scipy.signal.lfilter`), which is what makes a batch rollout cost microseconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+from scipy.signal import lfilter
+
+from tooluse.errors import ValidationError
+
+FloatArray = NDArray[np.float64]
+
+#: Minimum number of samples in a demonstration.
+MIN_SAMPLES = 5
+
+
+@dataclass(frozen=True)
+class Discretisation:
+    """Exact first-order-hold discretisation of the critically damped (x, xd) system.
+
+    ``phi`` (2, 2), ``g0`` and ``g1`` (2,): ``z[k+1] = phi @ z[k] + g0 u[k] + g1 u[k+1]``.
+    ``den``: IIR denominator ``[1, -trace, det]``; ``num_pos`` / ``num_vel``: numerators
+    ``(b0, b1, b2)`` of the position and velocity outputs.
+    """
+
+    phi: FloatArray
+    g0: FloatArray
+    g1: FloatArray
+    den: FloatArray
+    num_pos: FloatArray
+    num_vel: FloatArray
+
+
+@lru_cache(maxsize=256)
+def discretise(K: float, D: float, tau: float, h: float) -> Discretisation:
+    """Exact FOH discretisation: stiffness ``K``, damping ``D``, time scale ``tau``, step ``h``."""
+    a = np.array([[0.0, 1.0], [-K / tau**2, -D / tau]])
+    b = np.array([0.0, K / tau**2])
+    aug = np.zeros((4, 4))
+    aug[:2, :2] = a
+    aug[:2, 2] = b
+    aug[2, 3] = 1.0
+    e = expm(aug * h)
+    phi = e[:2, :2].copy()
+    gamma_a = e[:2, 2].copy()  # response to a held input
+    gamma_b = e[:2, 3].copy()  # response to a unit input slope
+    g1 = gamma_b / h
+    g0 = gamma_a - g1
+    trace = float(phi[0, 0] + phi[1, 1])
+    det = float(phi[0, 0] * phi[1, 1] - phi[0, 1] * phi[1, 0])
+    den = np.array([1.0, -trace, det])
+    shifted = phi - trace * np.eye(2)
+    nums = []
+    for row in (0, 1):
+        c = np.eye(2)[row]
+        nums.append(np.array([c @ g1, c @ g0 + c @ shifted @ g1, c @ shifted @ g0]))
+    for arr in (phi, g0, g1, den, *nums):
+        arr.setflags(write=False)
+    return Discretisation(phi, g0, g1, den, nums[0], nums[1])
+
+
+def simulate(
+    disc: Discretisation, u: FloatArray, x0: FloatArray, xd0: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Positions and velocities ``(N, D)`` of the discretised system driven by ``u`` ``(N, D)``.
+
+    Equals ``N - 1`` applications of ``z <- phi z + g0 u[k] + g1 u[k+1]`` from ``(x0, xd0)``,
+    run as one IIR filter over all columns: the first two outputs seed the recursion.
+    """
+    n, dims = u.shape
+    if n == 1:
+        return np.array(x0, dtype=np.float64).reshape(1, dims), np.array(
+            xd0, dtype=np.float64
+        ).reshape(1, dims)
+    trace = -disc.den[1]
+    r = np.empty((n, 2 * dims))
+    # first sample is the initial state, second from one explicit step
+    x1 = disc.phi[0, 0] * x0 + disc.phi[0, 1] * xd0 + disc.g0[0] * u[0] + disc.g1[0] * u[1]
+    v1 = disc.phi[1, 0] * x0 + disc.phi[1, 1] * xd0 + disc.g0[1] * u[0] + disc.g1[1] * u[1]
+    r[0, :dims] = x0
+    r[0, dims:] = xd0
+    r[1, :dims] = x1 - trace * x0
+    r[1, dims:] = v1 - trace * xd0
+    if n > 2:
+        bp, bv = disc.num_pos, disc.num_vel
+        r[2:, :dims] = bp[0] * u[2:] + bp[1] * u[1:-1] + bp[2] * u[:-2]
+        r[2:, dims:] = bv[0] * u[2:] + bv[1] * u[1:-1] + bv[2] * u[:-2]
+    y = lfilter([1.0], disc.den, r, axis=0)
+    return y[:, :dims], y[:, dims:]
+
+
+def step_state(
+    disc: Discretisation, x: FloatArray, xd: FloatArray, u0: FloatArray, u1: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """One exact step of the (x, xd) system with the input going linearly from u0 to u1."""
+    p = disc.phi
+    x_new = p[0, 0] * x + p[0, 1] * xd + disc.g0[0] * u0 + disc.g1[0] * u1
+    v_new = p[1, 0] * x + p[1, 1] * xd + disc.g0[1] * u0 + disc.g1[1] * u1
+    return x_new, v_new
+
+
+def acceleration(
+    K: float, D: float, tau: float, u: FloatArray, x: FloatArray, xd: FloatArray
+) -> FloatArray:
+    """``xdd`` from the transformation system (exact at the samples)."""
+    return (K * (u - x) - D * tau * xd) / tau**2
+
+
+def phase(t: FloatArray | float, tau: float, alpha: float) -> FloatArray:
+    """Canonical system ``tau ds/dt = -alpha s`` with ``s(0) = 1``."""
+    return np.asarray(np.exp(-alpha * np.asarray(t, dtype=np.float64) / tau))
+
+
+def hermite(grid_t: FloatArray, x: FloatArray, xd: FloatArray, query_t: FloatArray) -> FloatArray:
+    """Cubic Hermite interpolation of samples ``x``/``xd`` on a uniform ``grid_t`` at ``query_t``.
+
+    Works on any trailing shape (columns of a linear operator included).
+    """
+    h = float(grid_t[1] - grid_t[0])
+    idx = np.clip(((query_t - grid_t[0]) / h).astype(np.int64), 0, len(grid_t) - 2)
+    tt = (query_t - grid_t[idx]) / h
+    shape = (-1,) + (1,) * (x.ndim - 1)
+    tt = tt.reshape(shape)
+    h00 = 2 * tt**3 - 3 * tt**2 + 1
+    h10 = tt**3 - 2 * tt**2 + tt
+    h01 = -2 * tt**3 + 3 * tt**2
+    h11 = tt**3 - tt**2
+    return np.asarray(h00 * x[idx] + h10 * h * xd[idx] + h01 * x[idx + 1] + h11 * h * xd[idx + 1])
+
+
+def check_times(times: object, name: str = "times") -> FloatArray:
+    """Validate demo timestamps: 1-D, finite, at least MIN_SAMPLES, strictly increasing."""
+    t = np.asarray(times, dtype=np.float64)
+    if t.ndim != 1:
+        raise ValidationError(
+            f"{name} must have shape (N,) (seconds), got shape {t.shape}; "
+            "pass one timestamp per sample"
+        )
+    if t.shape[0] < MIN_SAMPLES:
+        raise ValidationError(
+            f"{name} has {t.shape[0]} samples; a DMP needs at least {MIN_SAMPLES}: "
+            "record a longer demonstration or at a higher rate"
+        )
+    if not np.all(np.isfinite(t)):
+        i = int(np.argwhere(~np.isfinite(t))[0, 0])
+        raise ValidationError(
+            f"{name} has a non-finite value {t[i]!r} at index {i}; "
+            "remove or interpolate the missing samples"
+        )
+    dt = np.diff(t)
+    if np.any(dt <= 0.0):
+        i = int(np.argwhere(dt <= 0.0)[0, 0])
+        kind = "duplicate" if dt[i] == 0.0 else "unsorted"
+        raise ValidationError(
+            f"{name} must be strictly increasing, but has {kind} timestamps at index {i}..{i + 1} "
+            f"({t[i]!r} then {t[i + 1]!r}); sort the samples and drop duplicates first"
+        )
+    return t
+
+
+def check_positive(name: str, value: object) -> float:
+    """A finite, strictly positive float."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        raise ValidationError(f"{name} must be a positive number, got {value!r}") from exc
+    if not np.isfinite(v) or v <= 0.0:
+        raise ValidationError(f"{name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+def endpoint_velocity(t: FloatArray, x: FloatArray, at_end: bool) -> FloatArray:
+    """Velocity at the first or last sample from a local quadratic least-squares fit.
+
+    Uses the ``max(5, N // 20)`` samples nearest the end, which averages out sensor noise
+    that a two-point difference would amplify by ``1/dt``.
+    """
+    n = len(t)
+    m = min(n, max(MIN_SAMPLES, n // 20))
+    sl = slice(n - m, n) if at_end else slice(0, m)
+    tt = t[sl] - (t[-1] if at_end else t[0])
+    scale = max(float(np.max(np.abs(tt))), 1e-12)
+    a = np.stack([np.ones(m), tt / scale, (tt / scale) ** 2], axis=1)
+    coef, *_ = np.linalg.lstsq(a, x[sl], rcond=None)
+    return np.asarray(coef[1] / scale)
+
+
+def rollout_grid(duration: float, dt: float) -> FloatArray:
+    """Uniform times from 0 to exactly ``duration`` with a step no larger than ``dt``."""
+    n = max(1, int(np.ceil(duration / dt - 1e-9)))
+    return np.linspace(0.0, duration, n + 1)

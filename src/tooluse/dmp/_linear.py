@@ -1,0 +1,263 @@
+"""The D-dimensional linear DMP shared by the position DMP and (in a log chart) the orientation DMP.
+
+Functions only; :class:`LinearParams` and :class:`LinearModel` are plain frozen records.
+See ``_core`` for the equations and their exact discretisation, ``docs/dmp.md`` for the
+choices (fit against positions, basis over phase time, defaults of ``K`` and ``alpha``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from tooluse.dmp import basis as _basis
+from tooluse.dmp._core import (
+    FloatArray,
+    acceleration,
+    discretise,
+    endpoint_velocity,
+    hermite,
+    phase,
+    rollout_grid,
+    simulate,
+    step_state,
+)
+from tooluse.errors import ValidationError
+
+#: Singular values below ``RCOND * largest`` are dropped in the fit. The widened Fourier
+#: basis is numerically redundant; this keeps the weights O(1e3) (so ``step`` and
+#: ``rollout`` agree to ~1e-13) at no measurable cost in accuracy.
+RCOND = 1e-9
+
+
+@dataclass(frozen=True)
+class LinearParams:
+    """Hyperparameters (not learned)."""
+
+    n_basis: int
+    basis: _basis.BasisKind
+    K: float
+    D: float
+    alpha: float
+    alpha_goal: float
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """What a fit learns: weights ``(n_basis, D)`` and the demo's boundary conditions."""
+
+    weights: FloatArray
+    start: FloatArray
+    goal: FloatArray
+    start_velocity: FloatArray
+    goal_velocity: FloatArray
+    duration: float
+    dt: float
+
+
+@dataclass(frozen=True)
+class LinearState:
+    """State of an online rollout (see ``start_state`` / ``step``)."""
+
+    t: float
+    x: FloatArray
+    xd: FloatArray
+    xdd: FloatArray
+    goal: FloatArray  # filtered goal
+    goal_target: FloatArray
+    start: FloatArray
+    goal_velocity: FloatArray
+    duration: float
+    u: FloatArray  # transformation-system input at time t
+
+
+def _moving_goal(
+    p: LinearParams, t: FloatArray | float, goal: FloatArray, gd: FloatArray, tau: float
+) -> FloatArray:
+    """``g(t) + (D tau / K) gd`` with ``g(t) = goal + gd (t - tau)`` (broadcast over t)."""
+    t_arr = np.asarray(t, dtype=np.float64)
+    return np.asarray(goal + np.multiply.outer(t_arr - tau + p.D * tau / p.K, gd))
+
+
+def _input(
+    p: LinearParams,
+    t: FloatArray,
+    s: FloatArray,
+    forcing: FloatArray,
+    start: FloatArray,
+    goal: FloatArray,
+    gd: FloatArray,
+    tau: float,
+) -> FloatArray:
+    """``u(t)`` for the whole grid, ``(N, D)``; ``forcing`` is ``s * B @ W``."""
+    return _moving_goal(p, t, goal, gd, tau) - np.multiply.outer(s, goal - start) + forcing
+
+
+@lru_cache(maxsize=32)
+def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
+    """Positions per unit weight ``M`` ``(n, n_basis)`` on a uniform n-sample grid and its pinv.
+
+    The operator does not depend on the duration (time enters only as ``t / tau``), so it
+    is cached per grid size: a refit of a same-length demo is two matrix products.
+    """
+    grid = np.linspace(0.0, 1.0, n)
+    disc = discretise(p.K, p.D, 1.0, 1.0 / (n - 1))
+    cols = phase(grid, 1.0, p.alpha)[:, None] * _basis.grid_matrix(p.basis, p.n_basis, n)
+    zero = np.zeros(p.n_basis)
+    m, _ = simulate(disc, cols, zero, zero)
+    pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
+    m.setflags(write=False)
+    pinv.setflags(write=False)
+    return m, pinv
+
+
+def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
+    """Least-squares weights that make the *rollout positions* match the demo ``x`` ``(N, D)``.
+
+    ``t`` must be validated (strictly increasing, >= 5 samples). The rollout is linear in
+    the weights, so matching positions (not twice-differentiated accelerations) is one
+    linear least-squares problem, and it stays exact on noisy demos.
+    """
+    n = len(t)
+    t = t - t[0]
+    tau = float(t[-1])
+    start = x[0].copy()
+    goal = x[-1].copy()
+    xd0 = endpoint_velocity(t, x, at_end=False)
+    gd = endpoint_velocity(t, x, at_end=True)
+    grid = np.linspace(0.0, tau, n)
+    h = tau / (n - 1)
+    disc = discretise(p.K, p.D, tau, h)
+    s = phase(grid, tau, p.alpha)
+    u_fixed = _input(p, grid, s, np.zeros_like(x), start, goal, gd, tau)
+    x_fixed, xd_fixed = simulate(disc, u_fixed, start, xd0)
+    uniform = bool(np.max(np.abs(t - grid)) <= 1e-9 * tau)
+    if uniform:
+        _, pinv = _fit_operator(p, n)
+        weights = pinv @ (x - x_fixed)
+    else:
+        cols = s[:, None] * _basis.grid_matrix(p.basis, p.n_basis, n)
+        zero = np.zeros(p.n_basis)
+        m, md = simulate(disc, cols, zero, zero)
+        m_q = hermite(grid, m, md, t)
+        x_fixed_q = hermite(grid, x_fixed, xd_fixed, t)
+        weights = np.linalg.pinv(m_q, rcond=RCOND) @ (x - x_fixed_q)
+    return LinearModel(
+        weights=np.ascontiguousarray(weights),
+        start=start,
+        goal=goal,
+        start_velocity=xd0,
+        goal_velocity=gd,
+        duration=tau,
+        dt=tau / (n - 1),
+    )
+
+
+def rollout(
+    p: LinearParams,
+    m: LinearModel,
+    start: FloatArray,
+    goal: FloatArray,
+    duration: float,
+    dt: float,
+    start_velocity: FloatArray,
+    goal_velocity: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Times ``(N,)`` and positions, velocities, accelerations ``(N, D)`` of a batch rollout."""
+    grid = rollout_grid(duration, dt)
+    n = len(grid)
+    tau = duration
+    s = phase(grid, tau, p.alpha)
+    forcing = s[:, None] * (_basis.grid_matrix(p.basis, p.n_basis, n) @ m.weights)
+    u = _input(p, grid, s, forcing, start, goal, goal_velocity, tau)
+    if n == 1:
+        x, xd = start[None, :].copy(), start_velocity[None, :].copy()
+    else:
+        disc = discretise(p.K, p.D, tau, float(grid[1] - grid[0]))
+        x, xd = simulate(disc, u, start, start_velocity)
+    xdd = acceleration(p.K, p.D, tau, u, x, xd)
+    return grid, x, xd, xdd
+
+
+def _input_at(
+    p: LinearParams,
+    weights: FloatArray,
+    t: float,
+    start: FloatArray,
+    goal: FloatArray,
+    gd: FloatArray,
+    tau: float,
+) -> FloatArray:
+    s = math.exp(-p.alpha * t / tau)
+    b = _basis.evaluate_one(p.basis, p.n_basis, t / tau)
+    return np.asarray(
+        goal + (t - tau + p.D * tau / p.K) * gd - s * (goal - start) + s * (b @ weights)
+    )
+
+
+def start_state(
+    p: LinearParams,
+    m: LinearModel,
+    start: FloatArray,
+    goal: FloatArray,
+    duration: float,
+    start_velocity: FloatArray,
+    goal_velocity: FloatArray,
+) -> LinearState:
+    u = _input_at(p, m.weights, 0.0, start, goal, goal_velocity, duration)
+    xdd = acceleration(p.K, p.D, duration, u, start, start_velocity)
+    goal_copy = goal.copy()
+    return LinearState(
+        t=0.0,
+        x=start.copy(),
+        xd=start_velocity.copy(),
+        xdd=xdd,
+        goal=goal_copy,
+        goal_target=goal_copy,
+        start=start.copy(),
+        goal_velocity=goal_velocity.copy(),
+        duration=duration,
+        u=u,
+    )
+
+
+def step(
+    p: LinearParams,
+    weights: FloatArray,
+    state: LinearState,
+    dt: float,
+    goal_target: FloatArray | None = None,
+) -> LinearState:
+    """Advance ``state`` by ``dt`` seconds (exactly as the batch rollout does).
+
+    A new ``goal_target`` is approached by the filtered goal
+    ``tau dg/dt = alpha_goal (goal_target - g)`` (solved exactly over the step), so the
+    input ``u``, hence the acceleration, stays continuous when the goal jumps.
+    """
+    if not dt > 0.0 or not math.isfinite(dt):
+        raise ValidationError(f"dt must be a finite number > 0 (seconds), got {dt!r}")
+    tau = state.duration
+    target = state.goal_target if goal_target is None else goal_target
+    if goal_target is None and state.goal is state.goal_target:
+        goal = state.goal
+    else:
+        decay = math.exp(-p.alpha_goal * dt / tau)
+        goal = target + (state.goal - target) * decay
+    t1 = state.t + dt
+    u1 = _input_at(p, weights, t1, state.start, goal, state.goal_velocity, tau)
+    disc = discretise(p.K, p.D, tau, dt)
+    x1, xd1 = step_state(disc, state.x, state.xd, state.u, u1)
+    xdd1 = acceleration(p.K, p.D, tau, u1, x1, xd1)
+    return replace(
+        state,
+        t=t1,
+        x=x1,
+        xd=xd1,
+        xdd=xdd1,
+        goal=goal if not np.array_equal(goal, target) else target,
+        goal_target=target,
+        u=u1,
+    )

@@ -1,0 +1,386 @@
+"""Orientation DMP on unit quaternions (xyzw), handled as rotations through log/exp.
+
+The orientation is mapped to the rotation vector from it to a *reference* rotation
+``R_ref`` (the goal when the rollout starts)::
+
+    e(t) = Log(R_ref R(t)^T),          R(t) = Exp(-e(t)) R_ref
+
+and the linear DMP of :mod:`tooluse.dmp.position` runs on ``e`` in R^3 with goal
+``e = 0``. This is the logarithmic-map formulation of Koutras & Doulgeri (2020), which
+corrects Ude et al. (2014): the quaternion stays unit by construction (it is an ``Exp``),
+the system is linear in ``e`` so the same exact discretisation applies, and an online
+goal change is a change of the goal in ``e``. Angular velocities are spatial (world
+frame): ``omega = -J_r(e) de/dt`` with ``J_r`` the right Jacobian of SO(3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.spatial.transform import Rotation
+
+from tooluse.dmp import _linear, _params
+from tooluse.dmp._core import FloatArray, check_positive, check_times
+from tooluse.errors import FileFormatError, ValidationError
+from tooluse.frames import check_quaternions, check_shape, make_quaternions_continuous
+
+#: A demo whose orientation gets closer than this (rad) to pi away from its final
+#: orientation is rejected: the log chart at the goal is singular there.
+MAX_ANGLE_FROM_GOAL = math.pi - 1e-3
+
+
+# -- SO(3) helpers --------------------------------------------------------------------
+def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``a = (1-cos)/t^2``, ``b = (t-sin)/t^3`` and ``a'/t``, ``b'/t`` (series for small t)."""
+    t2 = theta * theta
+    small = theta < 1e-3
+    ts = np.where(small, 1.0, theta)
+    t2s = ts * ts
+    a = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / t2s)
+    b = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / (t2s * ts))
+    da = np.where(
+        small,
+        -1.0 / 12.0 + t2 / 180.0,
+        (ts * np.sin(ts) - 2.0 * (1.0 - np.cos(ts))) / (t2s * t2s),
+    )
+    db = np.where(
+        small,
+        -1.0 / 60.0 + t2 / 1260.0,
+        ((1.0 - np.cos(ts)) * ts - 3.0 * (ts - np.sin(ts))) / (t2s * t2s * ts),
+    )
+    return a, b, da, db
+
+
+def right_jacobian_apply(e: FloatArray, v: FloatArray) -> FloatArray:
+    """``J_r(e) v`` for batches ``(N, 3)``: ``Exp(e + d) = Exp(e) Exp(J_r(e) d)`` to first order."""
+    theta = np.linalg.norm(e, axis=-1)
+    a, b, _, _ = _coefficients(theta)
+    exv = np.cross(e, v)
+    return np.asarray(v - a[..., None] * exv + b[..., None] * np.cross(e, exv))
+
+
+def right_jacobian(e: FloatArray) -> FloatArray:
+    """``J_r(e)`` as a ``(3, 3)`` matrix for one rotation vector."""
+    return right_jacobian_apply(np.broadcast_to(e, (3, 3)), np.eye(3)).T
+
+
+def angular_kinematics(
+    e: FloatArray, ed: FloatArray, edd: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Spatial angular velocity and acceleration of ``R = Exp(-e) R_ref`` (batched)."""
+    theta = np.linalg.norm(e, axis=-1)
+    a, b, da, db = _coefficients(theta)
+    exd = np.cross(e, ed)
+    omega = -(ed - a[..., None] * exd + b[..., None] * np.cross(e, exd))
+    j_edd = right_jacobian_apply(e, edd)
+    edot = np.einsum("...i,...i->...", e, ed)[..., None]
+    dj_ed = -da[..., None] * edot * exd + db[..., None] * edot * np.cross(e, exd)
+    dj_ed = dj_ed + b[..., None] * np.cross(ed, exd)
+    return np.asarray(omega), np.asarray(-(j_edd + dj_ed))
+
+
+def _qmul(q: FloatArray, r: FloatArray) -> FloatArray:
+    """Hamilton product of xyzw quaternions (broadcast)."""
+    x1, y1, z1, w1 = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    x2, y2, z2, w2 = r[..., 0], r[..., 1], r[..., 2], r[..., 3]
+    return np.stack(
+        [
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ],
+        axis=-1,
+    )
+
+
+def quat_exp(rotvec: FloatArray) -> FloatArray:
+    """Unit quaternion (xyzw) of rotation vectors ``(..., 3)``."""
+    theta = np.linalg.norm(rotvec, axis=-1)
+    half = 0.5 * theta
+    small = theta < 1e-6
+    k = np.where(small, 0.5 - theta * theta / 48.0, np.sin(half) / np.where(small, 1.0, theta))
+    q = np.concatenate([rotvec * k[..., None], np.cos(half)[..., None]], axis=-1)
+    return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
+
+
+def quat_log(q: FloatArray) -> FloatArray:
+    """Rotation vector ``(..., 3)`` of unit quaternions (xyzw), angle in [0, pi]."""
+    q = np.where(q[..., 3:4] < 0.0, -q, q)
+    v = q[..., :3]
+    s = np.linalg.norm(v, axis=-1)
+    theta = 2.0 * np.arctan2(s, q[..., 3])
+    small = s < 1e-12
+    k = np.where(
+        small, 2.0 / np.where(q[..., 3] == 0.0, 1.0, q[..., 3]), theta / np.where(small, 1.0, s)
+    )
+    return np.asarray(v * k[..., None])
+
+
+def quat_conj(q: FloatArray) -> FloatArray:
+    return np.asarray(q * np.array([-1.0, -1.0, -1.0, 1.0]))
+
+
+def chart(reference: FloatArray, q: FloatArray) -> FloatArray:
+    """``e = Log(R_ref R^T)`` for quaternions ``q`` ``(..., 4)``."""
+    return quat_log(_qmul(reference, quat_conj(q)))
+
+
+def unchart(reference: FloatArray, e: FloatArray) -> FloatArray:
+    """``R = Exp(-e) R_ref`` as quaternions (inverse of :func:`chart`)."""
+    return np.asarray(_qmul(quat_exp(-e), reference))
+
+
+# -- public types -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class OrientationTrajectory:
+    """A sampled orientation rollout: quaternions xyzw ``(N, 4)``, spatial rates ``(N, 3)``."""
+
+    times: FloatArray
+    quaternions: FloatArray
+    angular_velocities: FloatArray
+    angular_accelerations: FloatArray
+    #: the rotation vectors ``e`` the DMP ran on, and their rates (for diagnostics)
+    log_errors: FloatArray
+
+
+@dataclass(frozen=True)
+class OrientationState:
+    """State of an online orientation rollout; advance it with :meth:`OrientationDMP.step`."""
+
+    core: _linear.LinearState
+    reference: FloatArray  # R_ref as xyzw
+    sign: float  # +1 or -1: keeps the output in the caller's hemisphere
+
+    @property
+    def t(self) -> float:
+        return self.core.t
+
+    @property
+    def quaternion(self) -> FloatArray:
+        return unchart(self.reference, self.core.x) * self.sign
+
+    @property
+    def angular_velocity(self) -> FloatArray:
+        return angular_kinematics(self.core.x, self.core.xd, self.core.xdd)[0]
+
+    @property
+    def angular_acceleration(self) -> FloatArray:
+        return angular_kinematics(self.core.x, self.core.xd, self.core.xdd)[1]
+
+    @property
+    def goal(self) -> FloatArray:
+        """The filtered goal orientation (xyzw) the system is currently pulled to."""
+        return unchart(self.reference, self.core.goal)
+
+
+def check_unit_quaternions(name: str, quaternions: ArrayLike, n: int | None = None) -> FloatArray:
+    q = check_shape(name, quaternions, (n, 4))
+    return check_quaternions(name, q)
+
+
+def _one_quaternion(name: str, q: ArrayLike) -> FloatArray:
+    return check_quaternions(name, check_shape(name, q, (4,)))
+
+
+class OrientationDMP:
+    """Discrete DMP for orientations given as unit quaternions in xyzw order.
+
+    Same hyperparameters as :class:`~tooluse.dmp.PositionDMP`. Learned attributes:
+    ``start_`` and ``goal_`` (xyzw), ``duration_``, ``dt_``, ``weights_`` ``(n_basis, 3)``.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = _params.DEFAULT_N_BASIS,
+        basis: str = "fourier",
+        K: float = _params.DEFAULT_K,
+        D: float | None = None,
+        alpha: float = _params.DEFAULT_ALPHA,
+        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
+    ) -> None:
+        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
+        self._m: _linear.LinearModel | None = None
+        self._start: FloatArray | None = None
+        self._goal: FloatArray | None = None
+
+    @property
+    def model_(self) -> _linear.LinearModel:
+        if self._m is None:
+            raise _params.not_fitted(type(self).__name__)
+        return self._m
+
+    @property
+    def weights_(self) -> FloatArray:
+        return self.model_.weights
+
+    @property
+    def start_(self) -> FloatArray:
+        self.model_  # noqa: B018 - raises if unfitted
+        assert self._start is not None
+        return self._start
+
+    @property
+    def goal_(self) -> FloatArray:
+        self.model_  # noqa: B018
+        assert self._goal is not None
+        return self._goal
+
+    @property
+    def duration_(self) -> float:
+        return self.model_.duration
+
+    @property
+    def dt_(self) -> float:
+        return self.model_.dt
+
+    def fit(self, times: ArrayLike, quaternions_xyzw: ArrayLike) -> Self:
+        """Learn from ``times`` ``(N,)`` s and unit quaternions ``(N, 4)`` xyzw.
+
+        Sign flips (``q`` and ``-q`` are one rotation) are removed before learning.
+        """
+        t = check_times(times)
+        q = make_quaternions_continuous(
+            check_unit_quaternions("quaternions", quaternions_xyzw, len(t))
+        )
+        e = chart(q[-1], q)
+        angles = np.linalg.norm(e, axis=1)
+        worst = int(np.argmax(angles))
+        if angles[worst] > MAX_ANGLE_FROM_GOAL:
+            raise ValidationError(
+                f"quaternions: the demo is {np.degrees(angles[worst]):.2f} deg away from its final "
+                f"orientation at index {worst}; the orientation DMP needs every sample less than "
+                "180 deg from the goal: split the demonstration into shorter segments"
+            )
+        e[-1] = 0.0
+        self._m = _linear.fit(self._p, t, e)
+        self._start = q[0].copy()
+        self._goal = q[-1].copy()
+        return self
+
+    def _resolve(
+        self,
+        start: ArrayLike | None,
+        goal: ArrayLike | None,
+        duration: float | None,
+        start_angular_velocity: ArrayLike | None,
+        goal_angular_velocity: ArrayLike | None,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, float, FloatArray, FloatArray]:
+        m = self.model_
+        q0 = self.start_ if start is None else _one_quaternion("start", start)
+        qg = self.goal_ if goal is None else _one_quaternion("goal", goal)
+        e0 = m.start if start is None and goal is None else chart(qg, q0)
+        tau = m.duration if duration is None else check_positive("duration", duration)
+        scale = m.duration / tau
+        if start_angular_velocity is None:
+            v0 = m.start_velocity * scale
+        else:
+            w0 = _params.vector("start_angular_velocity", start_angular_velocity, 3)
+            v0 = -np.asarray(np.linalg.solve(right_jacobian(e0), w0), dtype=np.float64)
+        if goal_angular_velocity is None:
+            vg = m.goal_velocity * scale
+        else:
+            vg = -_params.vector("goal_angular_velocity", goal_angular_velocity, 3)
+        return q0, qg, e0, tau, v0, vg
+
+    def rollout(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        *,
+        start_angular_velocity: ArrayLike | None = None,
+        goal_angular_velocity: ArrayLike | None = None,
+    ) -> OrientationTrajectory:
+        """Roll out from quaternion ``start`` to ``goal`` (xyzw); see ``PositionDMP.rollout``."""
+        q0, qg, e0, tau, v0, vg = self._resolve(
+            start, goal, duration, start_angular_velocity, goal_angular_velocity
+        )
+        h = self.model_.dt if dt is None else check_positive("dt", dt)
+        t, e, ed, edd = _linear.rollout(self._p, self.model_, e0, np.zeros(3), tau, h, v0, vg)
+        q = make_quaternions_continuous(unchart(qg, e))
+        if float(q[0] @ q0) < 0.0:
+            q = -q
+        omega, omega_dot = angular_kinematics(e, ed, edd)
+        return OrientationTrajectory(t, q, omega, omega_dot, e)
+
+    def start_state(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        duration: float | None = None,
+        *,
+        start_angular_velocity: ArrayLike | None = None,
+        goal_angular_velocity: ArrayLike | None = None,
+    ) -> OrientationState:
+        """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
+        q0, qg, e0, tau, v0, vg = self._resolve(
+            start, goal, duration, start_angular_velocity, goal_angular_velocity
+        )
+        core = _linear.start_state(self._p, self.model_, e0, np.zeros(3), tau, v0, vg)
+        sign = 1.0 if float(unchart(qg, e0) @ q0) >= 0.0 else -1.0
+        return OrientationState(core, qg, sign)
+
+    def step(
+        self, state: OrientationState, dt: float, goal: ArrayLike | None = None
+    ) -> OrientationState:
+        """Advance by ``dt`` s; ``goal`` (xyzw) switches the goal online (filtered in the chart)."""
+        target = None
+        if goal is not None:
+            target = chart(state.reference, _one_quaternion("goal", goal))
+        core = _linear.step(self._p, self.model_.weights, state.core, dt, target)
+        return OrientationState(core, state.reference, state.sign)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict with ``schema_version`` (no pickle)."""
+        learned = None
+        if self._m is not None:
+            assert self._start is not None and self._goal is not None
+            learned = _params.model_to_dict(self._m)
+            learned["start_quaternion_xyzw"] = self._start.tolist()
+            learned["goal_quaternion_xyzw"] = self._goal.tolist()
+        return {
+            "schema_version": _params.SCHEMA_VERSION,
+            "type": type(self).__name__,
+            "params": _params.params_to_dict(self._p),
+            "learned": learned,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        d = _params.check_header(data, cls.__name__)
+        obj = cls.__new__(cls)
+        obj._p = _params.params_from_dict(d)
+        learned = d.get("learned")
+        obj._m = obj._start = obj._goal = None
+        if learned is not None:
+            obj._m = _params.model_from_dict(learned, obj._p.n_basis)
+            try:
+                obj._start = _one_quaternion(
+                    "start_quaternion_xyzw", learned["start_quaternion_xyzw"]
+                )
+                obj._goal = _one_quaternion("goal_quaternion_xyzw", learned["goal_quaternion_xyzw"])
+            except KeyError as exc:
+                raise FileFormatError(
+                    f"an OrientationDMP's 'learned' entry lacks {exc}; re-save the model"
+                ) from exc
+        return obj
+
+    def __repr__(self) -> str:
+        p = self._p
+        state = "unfitted" if self._m is None else "fitted"
+        return (
+            f"{type(self).__name__}(n_basis={p.n_basis}, basis={p.basis!r}, K={p.K:g}, "
+            f"D={p.D:g}, alpha={p.alpha:g}, alpha_goal={p.alpha_goal:g}; {state})"
+        )
+
+
+# Rotation is imported for users who want scipy objects from trajectories.
+def as_rotations(quaternions: FloatArray) -> Rotation:
+    """scipy rotations of ``(N, 4)`` xyzw quaternions (copied: scipy needs writable input)."""
+    return Rotation.from_quat(np.array(quaternions, dtype=np.float64, copy=True))

@@ -1,0 +1,263 @@
+"""Position DMP in any number of dimensions (Pastor et al. 2009 transformation system)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tooluse.dmp import _linear, _params
+from tooluse.dmp._core import FloatArray, check_positive, check_times, rollout_grid
+from tooluse.errors import ValidationError
+from tooluse.frames import check_shape
+
+
+@dataclass(frozen=True)
+class PositionTrajectory:
+    """A sampled rollout: ``times`` ``(N,)`` and ``(N, D)`` kinematics (SI units)."""
+
+    times: FloatArray
+    positions: FloatArray
+    velocities: FloatArray
+    accelerations: FloatArray
+
+    @property
+    def dt(self) -> float:
+        """The step actually used (``duration / n_steps``, never above the requested dt)."""
+        return float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class PositionState:
+    """State of an online rollout; advance it with :meth:`PositionDMP.step`."""
+
+    core: _linear.LinearState
+
+    @property
+    def t(self) -> float:
+        return self.core.t
+
+    @property
+    def position(self) -> FloatArray:
+        return self.core.x
+
+    @property
+    def velocity(self) -> FloatArray:
+        return self.core.xd
+
+    @property
+    def acceleration(self) -> FloatArray:
+        return self.core.xdd
+
+    @property
+    def goal(self) -> FloatArray:
+        """The filtered goal the system is currently pulled to."""
+        return self.core.goal
+
+
+def check_positions(name: str, positions: ArrayLike, n: int) -> FloatArray:
+    arr = np.asarray(positions, dtype=np.float64)
+    if arr.ndim == 1:
+        raise ValidationError(
+            f"{name} must have shape (N, D), got {arr.shape}; for one dimension pass "
+            "positions.reshape(-1, 1)"
+        )
+    x = check_shape(name, arr, (n, None))
+    if x.shape[1] < 1:
+        raise ValidationError(f"{name} must have at least one dimension, got shape {x.shape}")
+    return x
+
+
+class PositionDMP:
+    """Discrete DMP for ``D``-dimensional positions.
+
+    ``tau dv/dt = K(g - x) - D v - K(g - x0) s + K f(s)``, ``tau dx/dt = v``,
+    ``tau ds/dt = -alpha s``, ``f(s) = sum_i w_i phi_i(s) s``; ``tau`` is the duration.
+    Learned attributes (after :meth:`fit`): ``start_``, ``goal_``, ``duration_``, ``dt_``,
+    ``weights_`` ``(n_basis, D)``, ``start_velocity_``, ``goal_velocity_``.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = _params.DEFAULT_N_BASIS,
+        basis: str = "fourier",
+        K: float = _params.DEFAULT_K,
+        D: float | None = None,
+        alpha: float = _params.DEFAULT_ALPHA,
+        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
+    ) -> None:
+        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
+        self._m: _linear.LinearModel | None = None
+
+    # -- hyperparameters ---------------------------------------------------------------
+    @property
+    def n_basis(self) -> int:
+        return self._p.n_basis
+
+    @property
+    def basis(self) -> str:
+        return self._p.basis
+
+    @property
+    def K(self) -> float:
+        return self._p.K
+
+    @property
+    def D(self) -> float:
+        return self._p.D
+
+    @property
+    def alpha(self) -> float:
+        return self._p.alpha
+
+    @property
+    def alpha_goal(self) -> float:
+        return self._p.alpha_goal
+
+    # -- learned attributes ----------------------------------------------------------
+    @property
+    def model_(self) -> _linear.LinearModel:
+        if self._m is None:
+            raise _params.not_fitted(type(self).__name__)
+        return self._m
+
+    @property
+    def weights_(self) -> FloatArray:
+        return self.model_.weights
+
+    @property
+    def start_(self) -> FloatArray:
+        return self.model_.start
+
+    @property
+    def goal_(self) -> FloatArray:
+        return self.model_.goal
+
+    @property
+    def start_velocity_(self) -> FloatArray:
+        return self.model_.start_velocity
+
+    @property
+    def goal_velocity_(self) -> FloatArray:
+        return self.model_.goal_velocity
+
+    @property
+    def duration_(self) -> float:
+        return self.model_.duration
+
+    @property
+    def dt_(self) -> float:
+        return self.model_.dt
+
+    @property
+    def n_dims_(self) -> int:
+        return int(self.model_.start.shape[0])
+
+    # -- learning ----------------------------------------------------------------------
+    def fit(self, times: ArrayLike, positions: ArrayLike) -> Self:
+        """Learn from one demonstration: ``times`` ``(N,)`` s, ``positions`` ``(N, D)``."""
+        t = check_times(times)
+        x = check_positions("positions", positions, len(t))
+        self._m = _linear.fit(self._p, t, x)
+        return self
+
+    # -- generalisation ----------------------------------------------------------------
+    def _resolve(
+        self,
+        start: ArrayLike | None,
+        goal: ArrayLike | None,
+        duration: float | None,
+        start_velocity: ArrayLike | None,
+        goal_velocity: ArrayLike | None,
+    ) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray]:
+        m = self.model_
+        dims = self.n_dims_
+        x0 = m.start if start is None else _params.vector("start", start, dims)
+        g = m.goal if goal is None else _params.vector("goal", goal, dims)
+        tau = m.duration if duration is None else check_positive("duration", duration)
+        scale = m.duration / tau  # keeps the demonstrated path under temporal scaling
+        v0 = (
+            m.start_velocity * scale
+            if start_velocity is None
+            else _params.vector("start_velocity", start_velocity, dims)
+        )
+        vg = (
+            m.goal_velocity * scale
+            if goal_velocity is None
+            else _params.vector("goal_velocity", goal_velocity, dims)
+        )
+        return x0, g, tau, v0, vg
+
+    def rollout(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        *,
+        start_velocity: ArrayLike | None = None,
+        goal_velocity: ArrayLike | None = None,
+    ) -> PositionTrajectory:
+        """Roll out from ``start`` to ``goal`` over ``duration`` s, sampled every ``dt`` s.
+
+        Defaults are the demo's. The samples run from 0 to exactly ``duration``; the step is
+        ``duration / ceil(duration / dt)`` (see :attr:`PositionTrajectory.dt`). Velocities
+        default to the demonstrated ones, scaled by ``duration_ / duration``.
+        """
+        x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
+        h = self.model_.dt if dt is None else check_positive("dt", dt)
+        t, x, xd, xdd = _linear.rollout(self._p, self.model_, x0, g, tau, h, v0, vg)
+        return PositionTrajectory(t, x, xd, xdd)
+
+    def start_state(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        duration: float | None = None,
+        *,
+        start_velocity: ArrayLike | None = None,
+        goal_velocity: ArrayLike | None = None,
+    ) -> PositionState:
+        """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
+        x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
+        return PositionState(_linear.start_state(self._p, self.model_, x0, g, tau, v0, vg))
+
+    def step(self, state: PositionState, dt: float, goal: ArrayLike | None = None) -> PositionState:
+        """Advance ``state`` by ``dt`` seconds; ``goal`` switches the goal online (filtered)."""
+        target = None if goal is None else _params.vector("goal", goal, len(state.core.x))
+        return PositionState(_linear.step(self._p, self.model_.weights, state.core, dt, target))
+
+    def times_for(self, duration: float | None = None, dt: float | None = None) -> FloatArray:
+        """The sample times :meth:`rollout` would use."""
+        tau = self.model_.duration if duration is None else check_positive("duration", duration)
+        h = self.model_.dt if dt is None else check_positive("dt", dt)
+        return rollout_grid(tau, h)
+
+    # -- persistence ---------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict with ``schema_version`` (no pickle)."""
+        return {
+            "schema_version": _params.SCHEMA_VERSION,
+            "type": type(self).__name__,
+            "params": _params.params_to_dict(self._p),
+            "learned": None if self._m is None else _params.model_to_dict(self._m),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        d = _params.check_header(data, cls.__name__)
+        obj = cls.__new__(cls)
+        obj._p = _params.params_from_dict(d)
+        learned = d.get("learned")
+        obj._m = None if learned is None else _params.model_from_dict(learned, obj._p.n_basis)
+        return obj
+
+    def __repr__(self) -> str:
+        p = self._p
+        state = "unfitted" if self._m is None else f"fitted D={self.n_dims_}"
+        return (
+            f"{type(self).__name__}(n_basis={p.n_basis}, basis={p.basis!r}, K={p.K:g}, "
+            f"D={p.D:g}, alpha={p.alpha:g}, alpha_goal={p.alpha_goal:g}; {state})"
+        )
