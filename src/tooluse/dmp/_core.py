@@ -110,16 +110,6 @@ def simulate(
     return y[:, :dims], y[:, dims:]
 
 
-def step_state(
-    disc: Discretisation, x: FloatArray, xd: FloatArray, u0: FloatArray, u1: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """One exact step of the (x, xd) system with the input going linearly from u0 to u1."""
-    p = disc.phi
-    x_new = p[0, 0] * x + p[0, 1] * xd + disc.g0[0] * u0 + disc.g1[0] * u1
-    v_new = p[1, 0] * x + p[1, 1] * xd + disc.g0[1] * u0 + disc.g1[1] * u1
-    return x_new, v_new
-
-
 def acceleration(
     K: float, D: float, tau: float, u: FloatArray, x: FloatArray, xd: FloatArray
 ) -> FloatArray:

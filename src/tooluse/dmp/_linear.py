@@ -8,8 +8,9 @@ choices (fit against positions, basis over phase time, defaults of ``K`` and ``a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,7 +24,6 @@ from tooluse.dmp._core import (
     phase,
     rollout_grid,
     simulate,
-    step_state,
 )
 from tooluse.errors import ValidationError
 
@@ -58,20 +58,41 @@ class LinearModel:
     dt: float
 
 
-@dataclass(frozen=True)
-class LinearState:
-    """State of an online rollout (see ``start_state`` / ``step``)."""
+class LinearState(NamedTuple):
+    """State of an online rollout (see ``start_state`` / ``step``); immutable and cheap.
+
+    ``zu`` stacks position, velocity and the transformation-system input at ``t``,
+    shape ``(3, D)``, so one step is one small matrix product.
+    """
 
     t: float
-    x: FloatArray
-    xd: FloatArray
+    zu: FloatArray
     xdd: FloatArray
     goal: FloatArray  # filtered goal
     goal_target: FloatArray
     start: FloatArray
     goal_velocity: FloatArray
     duration: float
-    u: FloatArray  # transformation-system input at time t
+
+    @property
+    def x(self) -> FloatArray:
+        return self.zu[0]
+
+    @property
+    def xd(self) -> FloatArray:
+        return self.zu[1]
+
+    @property
+    def position(self) -> FloatArray:
+        return self.zu[0]
+
+    @property
+    def velocity(self) -> FloatArray:
+        return self.zu[1]
+
+    @property
+    def acceleration(self) -> FloatArray:
+        return self.xdd
 
 
 def _moving_goal(
@@ -158,7 +179,7 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
 
 def rollout(
     p: LinearParams,
-    m: LinearModel,
+    weights: FloatArray,
     start: FloatArray,
     goal: FloatArray,
     duration: float,
@@ -171,7 +192,7 @@ def rollout(
     n = len(grid)
     tau = duration
     s = phase(grid, tau, p.alpha)
-    forcing = s[:, None] * (_basis.grid_matrix(p.basis, p.n_basis, n) @ m.weights)
+    forcing = s[:, None] * (_basis.grid_matrix(p.basis, p.n_basis, n) @ weights)
     u = _input(p, grid, s, forcing, start, goal, goal_velocity, tau)
     if n == 1:
         x, xd = start[None, :].copy(), start_velocity[None, :].copy()
@@ -180,6 +201,35 @@ def rollout(
         x, xd = simulate(disc, u, start, start_velocity)
     xdd = acceleration(p.K, p.D, tau, u, x, xd)
     return grid, x, xd, xdd
+
+
+@dataclass(frozen=True)
+class _StepConstants:
+    """Everything a step of length ``dt`` needs that does not change between steps."""
+
+    transition: FloatArray  # (2, 4): z[k+1] = T @ [x, xd, u[k], u[k+1]]
+    k_over_tau2: float
+    d_over_tau: float
+    goal_lead: float  # D tau / K - tau: offset of the moving goal's time argument
+    inv_tau: float
+    alpha_over_tau: float
+    goal_decay: float
+
+
+@lru_cache(maxsize=256)
+def _step_constants(p: LinearParams, tau: float, dt: float) -> _StepConstants:
+    disc = discretise(p.K, p.D, tau, dt)
+    tr = np.concatenate([disc.phi, disc.g0[:, None], disc.g1[:, None]], axis=1)
+    tr.setflags(write=False)
+    return _StepConstants(
+        transition=tr,
+        k_over_tau2=p.K / tau**2,
+        d_over_tau=p.D / tau,
+        goal_lead=p.D * tau / p.K - tau,
+        inv_tau=1.0 / tau,
+        alpha_over_tau=p.alpha / tau,
+        goal_decay=math.exp(-p.alpha_goal * dt / tau),
+    )
 
 
 def _input_at(
@@ -200,27 +250,25 @@ def _input_at(
 
 def start_state(
     p: LinearParams,
-    m: LinearModel,
+    weights: FloatArray,
     start: FloatArray,
     goal: FloatArray,
     duration: float,
     start_velocity: FloatArray,
     goal_velocity: FloatArray,
 ) -> LinearState:
-    u = _input_at(p, m.weights, 0.0, start, goal, goal_velocity, duration)
+    u = _input_at(p, weights, 0.0, start, goal, goal_velocity, duration)
     xdd = acceleration(p.K, p.D, duration, u, start, start_velocity)
     goal_copy = goal.copy()
     return LinearState(
         t=0.0,
-        x=start.copy(),
-        xd=start_velocity.copy(),
+        zu=np.stack([start, start_velocity, u]),
         xdd=xdd,
         goal=goal_copy,
         goal_target=goal_copy,
         start=start.copy(),
         goal_velocity=goal_velocity.copy(),
         duration=duration,
-        u=u,
     )
 
 
@@ -237,27 +285,22 @@ def step(
     ``tau dg/dt = alpha_goal (goal_target - g)`` (solved exactly over the step), so the
     input ``u``, hence the acceleration, stays continuous when the goal jumps.
     """
-    if not dt > 0.0 or not math.isfinite(dt):
+    if not 0.0 < dt < math.inf:
         raise ValidationError(f"dt must be a finite number > 0 (seconds), got {dt!r}")
-    tau = state.duration
-    target = state.goal_target if goal_target is None else goal_target
+    c = _step_constants(p, state.duration, dt)
     if goal_target is None and state.goal is state.goal_target:
-        goal = state.goal
+        goal = target = state.goal  # settled goal: the filter is the identity
     else:
-        decay = math.exp(-p.alpha_goal * dt / tau)
-        goal = target + (state.goal - target) * decay
+        target = state.goal_target if goal_target is None else goal_target
+        goal = target + (state.goal - target) * c.goal_decay
+        if np.array_equal(goal, target):
+            goal = target
     t1 = state.t + dt
-    u1 = _input_at(p, weights, t1, state.start, goal, state.goal_velocity, tau)
-    disc = discretise(p.K, p.D, tau, dt)
-    x1, xd1 = step_state(disc, state.x, state.xd, state.u, u1)
-    xdd1 = acceleration(p.K, p.D, tau, u1, x1, xd1)
-    return replace(
-        state,
-        t=t1,
-        x=x1,
-        xd=xd1,
-        xdd=xdd1,
-        goal=goal if not np.array_equal(goal, target) else target,
-        goal_target=target,
-        u=u1,
-    )
+    s1 = math.exp(-c.alpha_over_tau * t1)
+    b = _basis.evaluate_one(p.basis, p.n_basis, t1 * c.inv_tau)
+    u1 = goal + (t1 + c.goal_lead) * state.goal_velocity + s1 * (b @ weights - goal + state.start)
+    tr = c.transition
+    z1 = tr[:, :3] @ state.zu + tr[:, 3:] * u1
+    zu = np.concatenate([z1, u1[None, :]])
+    xdd1 = c.k_over_tau2 * (u1 - z1[0]) - c.d_over_tau * z1[1]
+    return LinearState(t1, zu, xdd1, goal, target, state.start, state.goal_velocity, state.duration)

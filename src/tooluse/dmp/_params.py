@@ -109,8 +109,8 @@ def check_header(data: object, kind: str) -> dict[str, Any]:
             f"{kind} has schema_version {version!r}; this tooluse reads version "
             f"{SCHEMA_VERSION}: upgrade tooluse or re-save the model"
         )
-    if data.get("type") != kind:
-        raise FileFormatError(f"expected a serialised {kind}, got type {data.get('type')!r}")
+    if data.get("kind") != kind:
+        raise FileFormatError(f"expected a serialised {kind}, got kind {data.get('kind')!r}")
     return data
 
 

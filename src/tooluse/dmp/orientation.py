@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Any, NamedTuple, Self
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,6 +34,13 @@ MAX_ANGLE_FROM_GOAL = math.pi - 1e-3
 
 
 # -- SO(3) helpers --------------------------------------------------------------------
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of ``(..., 3)`` arrays (faster than ``np.cross`` for small N)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """``a = (1-cos)/t^2``, ``b = (t-sin)/t^3`` and ``a'/t``, ``b'/t`` (series for small t)."""
     t2 = theta * theta
@@ -59,8 +66,8 @@ def right_jacobian_apply(e: FloatArray, v: FloatArray) -> FloatArray:
     """``J_r(e) v`` for batches ``(N, 3)``: ``Exp(e + d) = Exp(e) Exp(J_r(e) d)`` to first order."""
     theta = np.linalg.norm(e, axis=-1)
     a, b, _, _ = _coefficients(theta)
-    exv = np.cross(e, v)
-    return np.asarray(v - a[..., None] * exv + b[..., None] * np.cross(e, exv))
+    exv = _cross(e, v)
+    return np.asarray(v - a[..., None] * exv + b[..., None] * _cross(e, exv))
 
 
 def right_jacobian(e: FloatArray) -> FloatArray:
@@ -74,12 +81,14 @@ def angular_kinematics(
     """Spatial angular velocity and acceleration of ``R = Exp(-e) R_ref`` (batched)."""
     theta = np.linalg.norm(e, axis=-1)
     a, b, da, db = _coefficients(theta)
-    exd = np.cross(e, ed)
-    omega = -(ed - a[..., None] * exd + b[..., None] * np.cross(e, exd))
-    j_edd = right_jacobian_apply(e, edd)
-    edot = np.einsum("...i,...i->...", e, ed)[..., None]
-    dj_ed = -da[..., None] * edot * exd + db[..., None] * edot * np.cross(e, exd)
-    dj_ed = dj_ed + b[..., None] * np.cross(ed, exd)
+    a, b, da, db = a[..., None], b[..., None], da[..., None], db[..., None]
+    exd = _cross(e, ed)
+    e_exd = _cross(e, exd)
+    omega = -(ed - a * exd + b * e_exd)
+    exdd = _cross(e, edd)
+    j_edd = edd - a * exdd + b * _cross(e, exdd)
+    edot = np.sum(e * ed, axis=-1)[..., None]
+    dj_ed = (db * e_exd - da * exd) * edot + b * _cross(ed, exd)
     return np.asarray(omega), np.asarray(-(j_edd + dj_ed))
 
 
@@ -135,6 +144,24 @@ def unchart(reference: FloatArray, e: FloatArray) -> FloatArray:
     return np.asarray(_qmul(quat_exp(-e), reference))
 
 
+def unchart_one(reference: FloatArray, e: FloatArray, sign: float = 1.0) -> FloatArray:
+    """:func:`unchart` for one rotation vector, in plain floats (the ``step`` hot path)."""
+    ex, ey, ez = -float(e[0]), -float(e[1]), -float(e[2])
+    theta = math.sqrt(ex * ex + ey * ey + ez * ez)
+    k = 0.5 - theta * theta / 48.0 if theta < 1e-6 else math.sin(0.5 * theta) / theta
+    x1, y1, z1, w1 = ex * k, ey * k, ez * k, math.cos(0.5 * theta)
+    x2, y2, z2, w2 = (float(v) for v in reference)
+    out = np.array(
+        [
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        ]
+    )
+    return np.asarray(out * (sign / math.sqrt(float(out @ out))))
+
+
 # -- public types -----------------------------------------------------------------------
 @dataclass(frozen=True)
 class OrientationTrajectory:
@@ -148,9 +175,11 @@ class OrientationTrajectory:
     log_errors: FloatArray
 
 
-@dataclass(frozen=True)
-class OrientationState:
-    """State of an online orientation rollout; advance it with :meth:`OrientationDMP.step`."""
+class OrientationState(NamedTuple):
+    """State of an online orientation rollout; advance it with :meth:`OrientationDMP.step`.
+
+    ``core`` is the linear DMP state in the log chart (``core.x`` is ``e``).
+    """
 
     core: _linear.LinearState
     reference: FloatArray  # R_ref as xyzw
@@ -162,20 +191,20 @@ class OrientationState:
 
     @property
     def quaternion(self) -> FloatArray:
-        return unchart(self.reference, self.core.x) * self.sign
+        return unchart_one(self.reference, self.core.zu[0], self.sign)
 
     @property
     def angular_velocity(self) -> FloatArray:
-        return angular_kinematics(self.core.x, self.core.xd, self.core.xdd)[0]
+        return angular_kinematics(self.core.zu[0], self.core.zu[1], self.core.xdd)[0]
 
     @property
     def angular_acceleration(self) -> FloatArray:
-        return angular_kinematics(self.core.x, self.core.xd, self.core.xdd)[1]
+        return angular_kinematics(self.core.zu[0], self.core.zu[1], self.core.xdd)[1]
 
     @property
     def goal(self) -> FloatArray:
         """The filtered goal orientation (xyzw) the system is currently pulled to."""
-        return unchart(self.reference, self.core.goal)
+        return unchart_one(self.reference, self.core.goal, self.sign)
 
 
 def check_unit_quaternions(name: str, quaternions: ArrayLike, n: int | None = None) -> FloatArray:
@@ -302,7 +331,9 @@ class OrientationDMP:
             start, goal, duration, start_angular_velocity, goal_angular_velocity
         )
         h = self.model_.dt if dt is None else check_positive("dt", dt)
-        t, e, ed, edd = _linear.rollout(self._p, self.model_, e0, np.zeros(3), tau, h, v0, vg)
+        t, e, ed, edd = _linear.rollout(
+            self._p, self.model_.weights, e0, np.zeros(3), tau, h, v0, vg
+        )
         q = make_quaternions_continuous(unchart(qg, e))
         if float(q[0] @ q0) < 0.0:
             q = -q
@@ -322,8 +353,8 @@ class OrientationDMP:
         q0, qg, e0, tau, v0, vg = self._resolve(
             start, goal, duration, start_angular_velocity, goal_angular_velocity
         )
-        core = _linear.start_state(self._p, self.model_, e0, np.zeros(3), tau, v0, vg)
-        sign = 1.0 if float(unchart(qg, e0) @ q0) >= 0.0 else -1.0
+        core = _linear.start_state(self._p, self.model_.weights, e0, np.zeros(3), tau, v0, vg)
+        sign = 1.0 if float(unchart_one(qg, e0) @ q0) >= 0.0 else -1.0
         return OrientationState(core, qg, sign)
 
     def step(
@@ -346,7 +377,7 @@ class OrientationDMP:
             learned["goal_quaternion_xyzw"] = self._goal.tolist()
         return {
             "schema_version": _params.SCHEMA_VERSION,
-            "type": type(self).__name__,
+            "kind": type(self).__name__,
             "params": _params.params_to_dict(self._p),
             "learned": learned,
         }

@@ -3,17 +3,24 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Any, NamedTuple, Self
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from tooluse.dmp import _params
-from tooluse.dmp._core import FloatArray, check_times
-from tooluse.dmp.orientation import OrientationDMP, OrientationState, check_unit_quaternions
-from tooluse.dmp.position import PositionDMP, PositionState, check_positions
+from tooluse.dmp import _linear, _params
+from tooluse.dmp._core import FloatArray, check_positive, check_times
+from tooluse.dmp.orientation import (
+    OrientationDMP,
+    angular_kinematics,
+    chart,
+    check_unit_quaternions,
+    unchart,
+    unchart_one,
+)
+from tooluse.dmp.position import PositionDMP, check_positions
 from tooluse.errors import FileFormatError, ValidationError
-from tooluse.frames import Pose
+from tooluse.frames import Pose, make_quaternions_continuous
 
 
 @dataclass(frozen=True)
@@ -33,36 +40,45 @@ class PoseTrajectory:
         return Pose(self.positions[index].copy(), self.quaternions[index].copy())
 
 
-@dataclass(frozen=True)
-class PoseState:
-    """State of an online pose rollout; advance it with :meth:`PoseDMP.step`."""
+class PoseState(NamedTuple):
+    """State of an online pose rollout; advance it with :meth:`PoseDMP.step`.
 
-    position_state: PositionState
-    orientation_state: OrientationState
+    ``core`` is one 6-D linear DMP state: position, then the orientation's log chart.
+    """
+
+    core: _linear.LinearState
+    reference: FloatArray  # orientation chart reference (xyzw)
+    sign: float
 
     @property
     def t(self) -> float:
-        return self.position_state.t
+        return self.core.t
 
     @property
     def position(self) -> FloatArray:
-        return self.position_state.position
+        return self.core.zu[0, :3]
 
     @property
     def velocity(self) -> FloatArray:
-        return self.position_state.velocity
+        return self.core.zu[1, :3]
 
     @property
     def acceleration(self) -> FloatArray:
-        return self.position_state.acceleration
+        return self.core.xdd[:3]
 
     @property
     def quaternion(self) -> FloatArray:
-        return self.orientation_state.quaternion
+        return unchart_one(self.reference, self.core.zu[0, 3:], self.sign)
 
     @property
     def angular_velocity(self) -> FloatArray:
-        return self.orientation_state.angular_velocity
+        zu = self.core.zu
+        return angular_kinematics(zu[0, 3:], zu[1, 3:], self.core.xdd[3:])[0]
+
+    @property
+    def angular_acceleration(self) -> FloatArray:
+        zu = self.core.zu
+        return angular_kinematics(zu[0, 3:], zu[1, 3:], self.core.xdd[3:])[1]
 
     @property
     def pose(self) -> Pose:
@@ -96,6 +112,7 @@ class PoseDMP:
     ) -> None:
         self.position = PositionDMP(n_basis, basis, K, D, alpha, alpha_goal)
         self.orientation = OrientationDMP(n_basis, basis, K, D, alpha, alpha_goal)
+        self._joint: tuple[object, object, FloatArray] | None = None
 
     @property
     def start_(self) -> Pose:
@@ -129,6 +146,51 @@ class PoseDMP:
         self.orientation.fit(t, quaternions)
         return self
 
+    def _joint_weights(self) -> FloatArray:
+        mp, mo = self.position.model_, self.orientation.model_
+        cached = self._joint
+        if cached is None or cached[0] is not mp or cached[1] is not mo:
+            w = np.ascontiguousarray(np.concatenate([mp.weights, mo.weights], axis=1))
+            cached = self._joint = (mp, mo, w)
+        return cached[2]
+
+    def _resolve(
+        self,
+        start: Pose | None,
+        goal: Pose | None,
+        duration: float | None,
+        start_velocity: ArrayLike | None,
+        goal_velocity: ArrayLike | None,
+        start_angular_velocity: ArrayLike | None,
+        goal_angular_velocity: ArrayLike | None,
+    ) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, FloatArray, FloatArray]:
+        s = _check_pose("start", start)
+        g = _check_pose("goal", goal)
+        x0, xg, tau, v0, vg = self.position._resolve(
+            None if s is None else s.position,
+            None if g is None else g.position,
+            duration,
+            start_velocity,
+            goal_velocity,
+        )
+        q0, qg, e0, _, w0, wg = self.orientation._resolve(
+            None if s is None else s.quaternion,
+            None if g is None else g.quaternion,
+            duration,
+            start_angular_velocity,
+            goal_angular_velocity,
+        )
+        zeros = np.zeros(3)
+        return (
+            np.concatenate([x0, e0]),
+            np.concatenate([xg, zeros]),
+            tau,
+            np.concatenate([v0, w0]),
+            np.concatenate([vg, wg]),
+            q0,
+            qg,
+        )
+
     def rollout(
         self,
         start: Pose | None = None,
@@ -141,66 +203,71 @@ class PoseDMP:
         start_angular_velocity: ArrayLike | None = None,
         goal_angular_velocity: ArrayLike | None = None,
     ) -> PoseTrajectory:
-        """Roll out from ``start`` to ``goal`` (Poses; None = the demo's)."""
-        s = _check_pose("start", start)
-        g = _check_pose("goal", goal)
-        p = self.position.rollout(
-            None if s is None else s.position,
-            None if g is None else g.position,
+        """Roll out from ``start`` to ``goal`` (Poses; None = the demo's).
+
+        Position and orientation run as one 6-D linear DMP (one filter pass).
+        """
+        z0, zg, tau, v0, vg, q0, qg = self._resolve(
+            start,
+            goal,
             duration,
-            dt,
-            start_velocity=start_velocity,
-            goal_velocity=goal_velocity,
+            start_velocity,
+            goal_velocity,
+            start_angular_velocity,
+            goal_angular_velocity,
         )
-        o = self.orientation.rollout(
-            None if s is None else s.quaternion,
-            None if g is None else g.quaternion,
-            duration,
-            dt,
-            start_angular_velocity=start_angular_velocity,
-            goal_angular_velocity=goal_angular_velocity,
+        h = self.position.dt_ if dt is None else check_positive("dt", dt)
+        t, z, zd, zdd = _linear.rollout(
+            self.position._p, self._joint_weights(), z0, zg, tau, h, v0, vg
         )
-        return PoseTrajectory(
-            p.times,
-            p.positions,
-            p.velocities,
-            p.accelerations,
-            o.quaternions,
-            o.angular_velocities,
-            o.angular_accelerations,
-        )
+        q = make_quaternions_continuous(unchart(qg, z[:, 3:]))
+        if float(q[0] @ q0) < 0.0:
+            q = -q
+        omega, omega_dot = angular_kinematics(z[:, 3:], zd[:, 3:], zdd[:, 3:])
+        return PoseTrajectory(t, z[:, :3], zd[:, :3], zdd[:, :3], q, omega, omega_dot)
 
     def start_state(
         self,
         start: Pose | None = None,
         goal: Pose | None = None,
         duration: float | None = None,
+        *,
+        start_velocity: ArrayLike | None = None,
+        goal_velocity: ArrayLike | None = None,
+        start_angular_velocity: ArrayLike | None = None,
+        goal_angular_velocity: ArrayLike | None = None,
     ) -> PoseState:
-        """The state at t = 0 of an online rollout."""
-        s = _check_pose("start", start)
-        g = _check_pose("goal", goal)
-        return PoseState(
-            self.position.start_state(
-                None if s is None else s.position, None if g is None else g.position, duration
-            ),
-            self.orientation.start_state(
-                None if s is None else s.quaternion, None if g is None else g.quaternion, duration
-            ),
+        """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
+        z0, zg, tau, v0, vg, q0, qg = self._resolve(
+            start,
+            goal,
+            duration,
+            start_velocity,
+            goal_velocity,
+            start_angular_velocity,
+            goal_angular_velocity,
         )
+        core = _linear.start_state(self.position._p, self._joint_weights(), z0, zg, tau, v0, vg)
+        sign = 1.0 if float(unchart_one(qg, z0[3:]) @ q0) >= 0.0 else -1.0
+        return PoseState(core, qg, sign)
 
     def step(self, state: PoseState, dt: float, goal: Pose | None = None) -> PoseState:
-        """Advance by ``dt`` s; ``goal`` (a Pose) switches the goal online."""
-        g = _check_pose("goal", goal)
-        return PoseState(
-            self.position.step(state.position_state, dt, None if g is None else g.position),
-            self.orientation.step(state.orientation_state, dt, None if g is None else g.quaternion),
-        )
+        """Advance by ``dt`` s; ``goal`` (a Pose) switches the goal online (filtered)."""
+        w = self._joint_weights()
+        if goal is None:
+            core = _linear.step(self.position._p, w, state.core, dt)
+        else:
+            g = _check_pose("goal", goal)
+            assert g is not None
+            target = np.concatenate([g.position, chart(state.reference, g.quaternion)])
+            core = _linear.step(self.position._p, w, state.core, dt, target)
+        return PoseState(core, state.reference, state.sign)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict with ``schema_version`` (no pickle)."""
         return {
             "schema_version": _params.SCHEMA_VERSION,
-            "type": type(self).__name__,
+            "kind": type(self).__name__,
             "position": self.position.to_dict(),
             "orientation": self.orientation.to_dict(),
         }
@@ -212,6 +279,7 @@ class PoseDMP:
         try:
             obj.position = PositionDMP.from_dict(d["position"])
             obj.orientation = OrientationDMP.from_dict(d["orientation"])
+            obj._joint = None
         except KeyError as exc:
             raise FileFormatError(f"a PoseDMP dict lacks {exc}; re-save the model") from exc
         return obj

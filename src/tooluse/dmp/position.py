@@ -29,32 +29,9 @@ class PositionTrajectory:
         return float(self.times[1] - self.times[0]) if len(self.times) > 1 else 0.0
 
 
-@dataclass(frozen=True)
-class PositionState:
-    """State of an online rollout; advance it with :meth:`PositionDMP.step`."""
-
-    core: _linear.LinearState
-
-    @property
-    def t(self) -> float:
-        return self.core.t
-
-    @property
-    def position(self) -> FloatArray:
-        return self.core.x
-
-    @property
-    def velocity(self) -> FloatArray:
-        return self.core.xd
-
-    @property
-    def acceleration(self) -> FloatArray:
-        return self.core.xdd
-
-    @property
-    def goal(self) -> FloatArray:
-        """The filtered goal the system is currently pulled to."""
-        return self.core.goal
+#: State of an online position rollout (``t``, ``x``, ``xd``, ``xdd``, ``goal`` ...);
+#: advance it with :meth:`PositionDMP.step`. Immutable.
+PositionState = _linear.LinearState
 
 
 def check_positions(name: str, positions: ArrayLike, n: int) -> FloatArray:
@@ -208,7 +185,7 @@ class PositionDMP:
         """
         x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
         h = self.model_.dt if dt is None else check_positive("dt", dt)
-        t, x, xd, xdd = _linear.rollout(self._p, self.model_, x0, g, tau, h, v0, vg)
+        t, x, xd, xdd = _linear.rollout(self._p, self.model_.weights, x0, g, tau, h, v0, vg)
         return PositionTrajectory(t, x, xd, xdd)
 
     def start_state(
@@ -222,12 +199,14 @@ class PositionDMP:
     ) -> PositionState:
         """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
         x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
-        return PositionState(_linear.start_state(self._p, self.model_, x0, g, tau, v0, vg))
+        return _linear.start_state(self._p, self.model_.weights, x0, g, tau, v0, vg)
 
     def step(self, state: PositionState, dt: float, goal: ArrayLike | None = None) -> PositionState:
         """Advance ``state`` by ``dt`` seconds; ``goal`` switches the goal online (filtered)."""
-        target = None if goal is None else _params.vector("goal", goal, len(state.core.x))
-        return PositionState(_linear.step(self._p, self.model_.weights, state.core, dt, target))
+        if goal is None:
+            return _linear.step(self._p, self.model_.weights, state, dt)
+        target = _params.vector("goal", goal, state.zu.shape[1])
+        return _linear.step(self._p, self.model_.weights, state, dt, target)
 
     def times_for(self, duration: float | None = None, dt: float | None = None) -> FloatArray:
         """The sample times :meth:`rollout` would use."""
@@ -240,7 +219,7 @@ class PositionDMP:
         """Plain JSON-able dict with ``schema_version`` (no pickle)."""
         return {
             "schema_version": _params.SCHEMA_VERSION,
-            "type": type(self).__name__,
+            "kind": type(self).__name__,
             "params": _params.params_to_dict(self._p),
             "learned": None if self._m is None else _params.model_to_dict(self._m),
         }
