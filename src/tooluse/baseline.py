@@ -1,0 +1,55 @@
+"""The paper's "Sequential MPs" baseline (Fig. 15 right): only start and goal per primitive.
+
+Each motion keeps the segmentation, frames, goals and durations of the DMP model, but not
+the demonstrated path: it is what a planner gives between the two poses.
+
+* ``sequential-cartesian``: a straight line in position and a slerp in orientation,
+  both timed by the minimum-jerk profile ``s(u) = 10u^3 - 15u^4 + 6u^5`` (``u = t / T``),
+  so it starts and stops at rest like the DMP.
+* ``sequential-joint``: the executor interpolates in joint space between the IK
+  solutions of the step's first and last pose (``PlanStep.interpolation == "joint"``).
+  The poses this module writes into the plan for such a step are the Cartesian
+  minimum-jerk ones, only as a reference (a joint-space path has no closed form in
+  Cartesian space without the robot's kinematics).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse.frames import FloatArray, Pose
+
+
+def min_jerk(u: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Minimum-jerk phase ``s(u)`` and its derivative ``ds/du`` for ``u`` in [0, 1]."""
+    uu = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    s = 10 * uu**3 - 15 * uu**4 + 6 * uu**5
+    ds = 30 * uu**2 - 60 * uu**3 + 30 * uu**4
+    return s, ds
+
+
+def straight_line(
+    start: Pose, goal: Pose, times: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Positions, quaternions, linear and angular (world-frame) velocities on ``times``.
+
+    ``times`` run from 0 to the duration ``T = times[-1]``; ``T`` must be > 0.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    duration = float(t[-1])
+    s, ds = min_jerk(t / duration)
+    sdot = ds / duration
+    delta = goal.position - start.position
+    pos = start.position + s[:, None] * delta
+    vel = sdot[:, None] * delta
+    r0 = start.rotation
+    rel = (r0.inv() * goal.rotation).as_rotvec()
+    keys = Rotation.from_quat(np.stack([start.quaternion, goal.quaternion]))
+    quat = Slerp([0.0, 1.0], keys)(s).as_quat()
+    # rotation about a fixed axis: omega_world = R0 (axis * angle) * ds/dt
+    omega = sdot[:, None] * r0.apply(rel)[None, :]
+    return pos, quat, vel, omega
+
+
+__all__ = ["min_jerk", "straight_line"]

@@ -1,0 +1,581 @@
+"""The tool-use model (paper Sec. III.C): one pose DMP per motion segment, in temporal order.
+
+``ToolUse_X := {M(i, T'_i)_tau, S_i}``: the segmentation (:mod:`tooluse.segment`) gives
+the temporal order of the arms' primitives and their gripper commands; each motion
+segment gets a :class:`~tooluse.dmp.PoseDMP` learned in the frame where its goal is
+expressed; each ``during`` part is a hold of constant, demonstrated duration.
+
+Frame rule (recorded per segment in ``LearnedSegment.frame`` / ``frame_reason``,
+overridable with ``learn(..., frames={"mp1.after": "action"})``):
+
+* a motion whose goal is within ``return_tolerance`` (default 3 cm and 10 deg) of its
+  arm's pose at the start of the demonstration, and whose own start is not, *returns the
+  arm to its starting (neutral) pose*: it is learned in the robot base frame and on replay
+  goes to the arm's start pose of the plan (``frame="start"``);
+* every other motion is learned in the action-point frame (``action_from_ee`` with the
+  demonstrated P), so on replay for P' its goal is ``P' @ action_from_ee`` in full SE(3)
+  and its path turns and moves with P'.
+
+Override values: ``"action"``, ``"base"`` (goal fixed in the base frame where it was
+demonstrated) and ``"start"`` (base frame, goal = the arm's start pose of the plan).
+
+Replay (:meth:`ToolUseModel.plan`): the DMP of a segment starts from the arm's *current*
+pose in the plan (its start pose, or where its previous segment ended), so consecutive
+segments chain without jumps; idle time of the demonstration is left out; the arm that is
+not scheduled holds its pose and gripper command.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse._atomic import atomic_write_text
+from tooluse._schema import ARMS, TOOLS, check_arm, check_schema, other_arm
+from tooluse.baseline import straight_line
+from tooluse.demo import Demonstration
+from tooluse.dmp import PoseDMP
+from tooluse.errors import FileFormatError, ModelError, ToolUseError, ValidationError
+from tooluse.frames import FloatArray, Pose, compose
+from tooluse.plan import ArmPlan, Plan, PlanStep
+from tooluse.segment import Segmentation, SegmentOptions, segment
+
+MODEL_SCHEMA_VERSION = 1
+Method = Literal["dmp", "sequential-cartesian", "sequential-joint"]
+METHODS: tuple[str, ...] = ("dmp", "sequential-cartesian", "sequential-joint")
+FrameName = Literal["action", "base", "start"]
+FRAMES: tuple[str, ...] = ("action", "base", "start")
+#: Default plan time step (s).
+DEFAULT_DT = 0.01
+#: A DMP needs this many samples; shorter motions are resampled (linear/slerp) to it.
+_MIN_FIT_SAMPLES = 5
+
+
+def check_method(method: object) -> str:
+    if method not in METHODS:
+        raise ValidationError(f"method must be one of {list(METHODS)}, got {method!r}")
+    return str(method)
+
+
+@dataclass(frozen=True)
+class LearnedSegment:
+    """One replayable part of the model: a motion (with its DMP) or a hold."""
+
+    index: int
+    label: str
+    arm: str
+    kind: str  #: "motion" or "hold"
+    phase: str  #: "full", "before", "during", "after"
+    primitive: int
+    duration: float  #: demonstrated duration (s)
+    gripper_command: float  #: commanded opening during the segment
+    frame: str  #: "action", "base" or "start" (see the module docstring)
+    frame_reason: str  #: why this frame was chosen
+    start: Pose  #: demonstrated start, in ``frame`` (base frame for "start")
+    goal: Pose  #: demonstrated goal, in ``frame`` (base frame for "start")
+    demo_t_start: float
+    demo_t_end: float
+    dmp: PoseDMP | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def plan_frame(self) -> str:
+        """The PlanStep frame: ``"action"`` or ``"base"``."""
+        return "action" if self.frame == "action" else "base"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "index": self.index,
+            "label": self.label,
+            "arm": self.arm,
+            "kind": self.kind,
+            "phase": self.phase,
+            "primitive": self.primitive,
+            "duration": self.duration,
+            "gripper_command": self.gripper_command,
+            "frame": self.frame,
+            "frame_reason": self.frame_reason,
+            "start": self.start.to_dict(),
+            "goal": self.goal.to_dict(),
+            "demo_t_start": self.demo_t_start,
+            "demo_t_end": self.demo_t_end,
+            "dmp": None if self.dmp is None else self.dmp.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> LearnedSegment:
+        return cls(
+            index=int(d["index"]),
+            label=str(d["label"]),
+            arm=check_arm("segment.arm", d["arm"]),
+            kind=str(d["kind"]),
+            phase=str(d["phase"]),
+            primitive=int(d["primitive"]),
+            duration=float(d["duration"]),
+            gripper_command=float(d["gripper_command"]),
+            frame=str(d["frame"]),
+            frame_reason=str(d["frame_reason"]),
+            start=Pose.from_dict(d["start"]),
+            goal=Pose.from_dict(d["goal"]),
+            demo_t_start=float(d["demo_t_start"]),
+            demo_t_end=float(d["demo_t_end"]),
+            dmp=None if d["dmp"] is None else PoseDMP.from_dict(d["dmp"]),
+        )
+
+
+def _frame_pose(frame: str, action_point: Pose) -> Pose:
+    """``base_from_frame`` for a segment frame."""
+    return action_point if frame == "action" else Pose.identity()
+
+
+def _grid(duration: float, dt: float) -> FloatArray:
+    """Uniform times from 0 to exactly ``duration`` with a step no larger than ``dt``."""
+    n = max(1, math.ceil(duration / dt - 1e-9))
+    return np.linspace(0.0, duration, n + 1)
+
+
+def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> tuple[
+    FloatArray, FloatArray, FloatArray
+]:
+    t = np.linspace(times[0], times[-1], n)
+    p = np.stack([np.interp(t, times, pos[:, k]) for k in range(3)], axis=1)
+    q = Slerp(times, Rotation.from_quat(quat.copy()))(t).as_quat()
+    return t, p, q
+
+
+@dataclass(frozen=True)
+class ToolUseModel:
+    """A learned tool use: segments in temporal order with their frames, DMPs and holds."""
+
+    tool: str
+    tool_arm: str
+    method: str  #: the method it was learned for; "dmp" models can also replay baselines
+    segments: tuple[LearnedSegment, ...]
+    action_point: Pose  #: P of the demonstration
+    start_poses: Mapping[str, Pose]  #: each arm's pose at the start of the demonstration
+    initial_gripper: Mapping[str, float]  #: each arm's gripper command at the start
+    dmp_params: Mapping[str, Any] = field(default_factory=dict)
+    segmentation: Mapping[str, Any] = field(default_factory=dict)  #: options and notes
+    source: str = ""
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.tool not in TOOLS:
+            raise ModelError(f"model tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        check_arm("tool_arm", self.tool_arm)
+        check_method(self.method)
+        if not self.segments:
+            raise ModelError("a model needs at least one segment; the demonstration had none")
+        for s in self.segments:
+            if s.frame not in FRAMES:
+                raise ModelError(f"segment {s.label} has frame {s.frame!r}; use one of {FRAMES}")
+            if self.method == "dmp" and s.kind == "motion" and s.dmp is None:
+                raise ModelError(f"segment {s.label} of a 'dmp' model has no DMP")
+        object.__setattr__(self, "segments", tuple(self.segments))
+        object.__setattr__(self, "start_poses", {a: self.start_poses[a] for a in ARMS})
+        object.__setattr__(self, "initial_gripper",
+                           {a: float(self.initial_gripper[a]) for a in ARMS})
+
+    @property
+    def button_arm(self) -> str:
+        return other_arm(self.tool_arm)
+
+    @property
+    def duration(self) -> float:
+        """Duration of a replay at ``duration_scale=1`` (idle time left out)."""
+        return float(sum(s.duration for s in self.segments))
+
+    # ------------------------------------------------------------------ learning
+    @classmethod
+    def learn(
+        cls,
+        demo: Demonstration,
+        *,
+        method: str = "dmp",
+        segmentation: Segmentation | None = None,
+        segment_options: SegmentOptions | None = None,
+        frames: Mapping[str | int, str] | None = None,
+        return_tolerance: tuple[float, float] = (0.03, math.radians(10.0)),
+        n_basis: int = 50,
+        basis: str = "fourier",
+        K: float = 625.0,
+        alpha: float = 12.0,
+    ) -> ToolUseModel:
+        """Learn a model from one demonstration.
+
+        Args:
+            demo: the demonstration.
+            method: ``"dmp"`` (the paper's model) or a Sequential-MPs baseline
+                (``"sequential-cartesian"``, ``"sequential-joint"``: no DMPs are fitted).
+            segmentation: a ready segmentation (else :func:`tooluse.segment.segment` with
+                ``segment_options``).
+            frames: per-segment frame overrides by label (``"mp1.after"``) or index:
+                ``"action"``, ``"base"`` or ``"start"``.
+            return_tolerance: (m, rad) within which a goal counts as the arm's start pose.
+            n_basis, basis, K, alpha: the pose DMPs' hyperparameters.
+        """
+        check_method(method)
+        seg = segmentation if segmentation is not None else segment(demo, segment_options)
+        overrides = dict(frames or {})
+        labels = {s.label for s in seg.segments}
+        for key, value in overrides.items():
+            if value not in FRAMES:
+                raise ValidationError(
+                    f"frames[{key!r}] is {value!r}; use one of {list(FRAMES)}"
+                )
+            if not (key in labels or (isinstance(key, int) and 0 <= key < len(seg.segments))):
+                raise ValidationError(
+                    f"frames names segment {key!r}, which does not exist; the segments are "
+                    f"{[s.label for s in seg.segments]}"
+                )
+        ap = demo.action_point()
+        ap_inv = ap.inverse()
+        start_poses = {a: demo.arms[a].pose(0) for a in ARMS}
+        pos_tol, ang_tol = return_tolerance
+        params = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
+        learned: list[LearnedSegment] = []
+        for s in seg.segments:
+            rec = demo.arms[s.arm]
+            sl = slice(s.start_index, s.end_index + 1)
+            first, last = rec.pose(s.start_index), rec.pose(s.end_index)
+            if s.kind == "hold":
+                frame, reason = "action", "hold: the arm stays where the previous motion left it"
+            else:
+                dg = start_poses[s.arm].distance_to(last)
+                d0 = start_poses[s.arm].distance_to(first)
+                returns = dg[0] <= pos_tol and dg[1] <= ang_tol and not (
+                    d0[0] <= pos_tol and d0[1] <= ang_tol
+                )
+                if returns:
+                    frame = "start"
+                    reason = (f"goal within {dg[0] * 1000:.1f} mm / {math.degrees(dg[1]):.1f} deg "
+                              "of the arm's start pose: returns to start (base frame)")
+                else:
+                    frame, reason = "action", "goal relative to the action point"
+            for key in (s.label, s.index):
+                if key in overrides:
+                    frame, reason = overrides[key], "set by the user"
+            to_frame = ap_inv if frame == "action" else Pose.identity()
+            dmp = None
+            if s.kind == "motion" and method == "dmp":
+                t = demo.times[sl] - demo.times[s.start_index]
+                pos, quat = rec.positions[sl], rec.quaternions[sl]
+                if frame == "action":
+                    pos, quat = compose(ap_inv.position, ap_inv.quaternion, pos, quat)
+                if len(t) < _MIN_FIT_SAMPLES:
+                    t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
+                try:
+                    dmp = PoseDMP(n_basis=n_basis, basis=basis, K=K, alpha=alpha).fit(
+                        t, pos, quat
+                    )
+                except ToolUseError as exc:
+                    raise ModelError(f"cannot learn a DMP for segment {s.label}: {exc}") from exc
+            learned.append(LearnedSegment(
+                index=len(learned),
+                label=s.label,
+                arm=s.arm,
+                kind=s.kind,
+                phase=s.phase,
+                primitive=s.primitive,
+                duration=s.duration,
+                gripper_command=s.gripper_command,
+                frame=frame,
+                frame_reason=reason,
+                start=to_frame @ first,
+                goal=to_frame @ last,
+                demo_t_start=s.t_start,
+                demo_t_end=s.t_end,
+                dmp=dmp,
+            ))
+        return cls(
+            tool=demo.tool,
+            tool_arm=demo.tool_arm,
+            method=method,
+            segments=tuple(learned),
+            action_point=ap,
+            start_poses=start_poses,
+            initial_gripper=dict(seg.initial_gripper),
+            dmp_params=params if method == "dmp" else {},
+            segmentation={
+                "options": {k: getattr(seg.options, k) for k in seg.options.__dataclass_fields__},
+                "gripper_source": dict(seg.gripper_source),
+                "notes": list(seg.notes),
+            },
+            source=demo.source,
+            metadata={"demo_duration": demo.duration, "demo_samples": demo.n_samples},
+        )
+
+    # ------------------------------------------------------------------ replay
+    def goal_for(self, index: int, action_point: Pose, start_poses: Mapping[str, Pose]) -> Pose:
+        """The base-frame goal of segment ``index`` for ``action_point`` and ``start_poses``."""
+        s = self.segments[index]
+        if s.frame == "start":
+            return start_poses[s.arm]
+        return _frame_pose(s.frame, action_point) @ s.goal
+
+    def plan(
+        self,
+        action_point: Pose,
+        start_poses: Mapping[str, Pose] | None = None,
+        duration_scale: float = 1.0,
+        *,
+        dt: float = DEFAULT_DT,
+        method: str | None = None,
+    ) -> Plan:
+        """Plan both arms for a new action point P' (see the module docstring).
+
+        Args:
+            action_point: P' in the base frame.
+            start_poses: the arms' current poses (default: the demonstrated start poses);
+                a mapping may give only one arm.
+            duration_scale: multiplies every motion's duration (holds keep theirs).
+            dt: largest time step (s); each segment is sampled uniformly with
+                ``ceil(duration / dt)`` steps so its duration is exact.
+            method: replay method (default: the model's); a ``"dmp"`` model can also
+                replay the Sequential-MPs baselines with the same goals and timing.
+        """
+        how = check_method(self.method if method is None else method)
+        if how == "dmp" and self.method != "dmp":
+            raise ModelError(
+                f"this model was learned with method {self.method!r} and has no DMPs; "
+                "learn it with method='dmp' to replay DMPs"
+            )
+        if not isinstance(action_point, Pose):
+            raise ValidationError(
+                f"action_point must be a tooluse.frames.Pose, got {type(action_point).__name__}"
+            )
+        scale = float(duration_scale)
+        if not math.isfinite(scale) or scale <= 0:
+            raise ValidationError(
+                f"duration_scale must be a finite number > 0, got {duration_scale!r}"
+            )
+        if not math.isfinite(dt) or dt <= 0:
+            raise ValidationError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+        starts = dict(self.start_poses)
+        for arm, pose in (start_poses or {}).items():
+            check_arm("start_poses key", arm)
+            if not isinstance(pose, Pose):
+                raise ValidationError(f"start_poses[{arm!r}] must be a Pose, got {pose!r}")
+            starts[arm] = pose
+
+        current = dict(starts)
+        grip = dict(self.initial_gripper)
+        chunks: list[dict[str, Any]] = []
+        steps: list[PlanStep] = []
+        t0 = 0.0
+        for s in self.segments:
+            here = current[s.arm]
+            if s.kind == "hold":
+                t = _grid(s.duration, dt) if s.duration > 0 else np.zeros(1)
+                m = len(t)
+                pos = np.broadcast_to(here.position, (m, 3))
+                quat = np.broadcast_to(here.quaternion, (m, 4))
+                vel = np.zeros((m, 3))
+                omega = np.zeros((m, 3))
+                interp = "cartesian"
+            else:
+                duration = s.duration * scale
+                goal = self.goal_for(s.index, action_point, starts)
+                t = _grid(duration, dt) if duration > 0 else np.zeros(1)
+                if how == "dmp" and duration > 0:
+                    assert s.dmp is not None
+                    base_from_frame = _frame_pose(s.plan_frame, action_point)
+                    frame_from_base = base_from_frame.inverse()
+                    traj = s.dmp.rollout(
+                        start=frame_from_base @ here, goal=frame_from_base @ goal,
+                        duration=duration, dt=dt,
+                    )
+                    t = traj.times
+                    r = base_from_frame.rotation
+                    pos = base_from_frame.position + r.apply(traj.positions)
+                    quat = (r * Rotation.from_quat(traj.quaternions)).as_quat()
+                    vel = r.apply(traj.velocities)
+                    omega = r.apply(traj.angular_velocities)
+                elif duration > 0:
+                    pos, quat, vel, omega = straight_line(here, goal, t)
+                else:
+                    pos = goal.position[None, :]
+                    quat = goal.quaternion[None, :]
+                    vel = np.zeros((1, 3))
+                    omega = np.zeros((1, 3))
+                interp = "joint" if how == "sequential-joint" else "cartesian"
+            grip[s.arm] = s.gripper_command
+            chunks.append({"arm": s.arm, "t": t0 + t, "pos": pos, "quat": quat,
+                           "vel": vel, "omega": omega, "grip": dict(grip),
+                           "hold": {a: current[a] for a in ARMS if a != s.arm}})
+            t_end = t0 + float(t[-1])
+            steps.append(PlanStep(
+                arm=s.arm, kind="hold" if s.kind == "hold" else "motion", label=s.label,
+                t_start=t0, t_end=t_end, gripper_command=s.gripper_command,
+                interpolation=interp,  # type: ignore[arg-type]
+                frame=s.plan_frame, segment_index=s.index,
+            ))
+            current[s.arm] = Pose(pos[-1].copy(), quat[-1].copy())
+            t0 = t_end
+        return self._assemble(chunks, steps, starts, action_point, how, scale, dt)
+
+    def _assemble(
+        self,
+        chunks: list[dict[str, Any]],
+        steps: list[PlanStep],
+        starts: Mapping[str, Pose],
+        action_point: Pose,
+        how: str,
+        scale: float,
+        dt: float,
+    ) -> Plan:
+        # every chunk but the last drops its final sample: it equals the next one's first,
+        # and the boundary belongs to the step that starts there (its gripper command)
+        keep = [slice(0, len(c["t"]) - 1 if k < len(chunks) - 1 else len(c["t"]))
+                for k, c in enumerate(chunks)]
+        times = np.concatenate([c["t"][sl] for c, sl in zip(chunks, keep, strict=True)])
+        if len(times) == 0:
+            times = np.zeros(1)
+        arms: dict[str, ArmPlan] = {}
+        for arm in ARMS:
+            parts: dict[str, list[FloatArray]] = {"p": [], "q": [], "v": [], "w": [], "g": []}
+            for c, sl in zip(chunks, keep, strict=True):
+                m = len(c["t"][sl])
+                if c["arm"] == arm:
+                    parts["p"].append(np.asarray(c["pos"])[sl])
+                    parts["q"].append(np.asarray(c["quat"])[sl])
+                    parts["v"].append(np.asarray(c["vel"])[sl])
+                    parts["w"].append(np.asarray(c["omega"])[sl])
+                else:
+                    held: Pose = c["hold"][arm]
+                    parts["p"].append(np.broadcast_to(held.position, (m, 3)))
+                    parts["q"].append(np.broadcast_to(held.quaternion, (m, 4)))
+                    parts["v"].append(np.zeros((m, 3)))
+                    parts["w"].append(np.zeros((m, 3)))
+                parts["g"].append(np.full(m, c["grip"][arm]))
+            arms[arm] = ArmPlan(
+                positions=np.concatenate(parts["p"]),
+                quaternions=np.concatenate(parts["q"]),
+                linear_velocities=np.concatenate(parts["v"]),
+                angular_velocities=np.concatenate(parts["w"]),
+                gripper_command=np.concatenate(parts["g"]),
+            )
+        return Plan(
+            times=times,
+            arms=arms,
+            steps=tuple(steps),
+            action_point=action_point,
+            tool=self.tool,
+            tool_arm=self.tool_arm,
+            method=how,
+            metadata={
+                "duration_scale": scale,
+                "dt": dt,
+                "model_source": self.source,
+                "start_poses": {a: starts[a].to_dict() for a in ARMS},
+            },
+        )
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict with ``kind``, ``schema_version``, roles, segments and DMP weights."""
+        return {
+            "kind": "model",
+            "schema_version": MODEL_SCHEMA_VERSION,
+            "tool": self.tool,
+            "tool_arm": self.tool_arm,
+            "button_arm": self.button_arm,
+            "method": self.method,
+            "action_point": self.action_point.to_dict(),
+            "start_poses": {a: self.start_poses[a].to_dict() for a in ARMS},
+            "initial_gripper": dict(self.initial_gripper),
+            "dmp_params": dict(self.dmp_params),
+            "segmentation": dict(self.segmentation),
+            "source": self.source,
+            "metadata": dict(self.metadata),
+            "segments": [s.to_dict() for s in self.segments],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str = "model") -> ToolUseModel:
+        if not isinstance(data, Mapping):
+            raise FileFormatError(f"{source} does not hold a JSON object; pass a model file")
+        check_schema("model", dict(data), MODEL_SCHEMA_VERSION, source)
+        try:
+            return cls(
+                tool=data["tool"],
+                tool_arm=data["tool_arm"],
+                method=data["method"],
+                segments=tuple(LearnedSegment.from_dict(s) for s in data["segments"]),
+                action_point=Pose.from_dict(data["action_point"]),
+                start_poses={a: Pose.from_dict(data["start_poses"][a]) for a in ARMS},
+                initial_gripper={a: float(data["initial_gripper"][a]) for a in ARMS},
+                dmp_params=data.get("dmp_params", {}),
+                segmentation=data.get("segmentation", {}),
+                source=data.get("source", ""),
+                metadata=data.get("metadata", {}),
+            )
+        except KeyError as exc:
+            raise FileFormatError(f"{source} lacks the field {exc}; re-learn the model") from exc
+        except (TypeError, ValueError) as exc:
+            raise FileFormatError(f"{source} has a malformed field ({exc}); re-learn the model") \
+                from exc
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the model as JSON (atomically) and return the path."""
+        atomic_write_text(path, self.to_json())
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ToolUseModel:
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"model file {str(p)!r} does not exist")
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise FileFormatError(
+                f"{str(p)!r} is not a JSON model file ({exc}); is it truncated or corrupt?"
+            ) from exc
+        return cls.from_dict(data, source=repr(str(p)))
+
+    def summary(self) -> str:
+        lines = [
+            f"model: {self.tool}, tool arm {self.tool_arm}, button arm {self.button_arm}, "
+            f"method {self.method}, {len(self.segments)} segments, {self.duration:.2f} s",
+            f"{'segment':<14}{'arm':<7}{'kind':<8}{'dur s':>7}  {'gripper':<8}{'frame':<7}why",
+        ]
+        for s in self.segments:
+            lines.append(
+                f"{s.label:<14}{s.arm:<7}{s.kind:<8}{s.duration:>7.3f}  "
+                f"{'open' if s.gripper_command > 0.5 else 'closed':<8}{s.frame:<7}{s.frame_reason}"
+            )
+        return "\n".join(lines)
+
+
+def learn(demo: Demonstration, **options: Any) -> ToolUseModel:
+    """Shorthand for :meth:`ToolUseModel.learn`."""
+    return ToolUseModel.learn(demo, **options)
+
+
+def load_model(path: str | os.PathLike[str]) -> ToolUseModel:
+    return ToolUseModel.load(path)
+
+
+__all__ = [
+    "DEFAULT_DT",
+    "FRAMES",
+    "METHODS",
+    "MODEL_SCHEMA_VERSION",
+    "LearnedSegment",
+    "ToolUseModel",
+    "check_method",
+    "learn",
+    "load_model",
+]
+
