@@ -1,0 +1,86 @@
+"""``tooluse experiment``: Table I of the paper in simulation, or the extended study."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from tooluse._schema import TOOLS
+from tooluse.errors import ValidationError
+
+
+def register(app: typer.Typer) -> None:
+    app.command("experiment")(experiment)
+
+
+def experiment(
+    protocol: Annotated[
+        str, typer.Option(help="'paper' (Table I, 12 configurations) or 'extended'.")
+    ] = "paper",
+    results: Annotated[
+        Path, typer.Option(help="Results directory (an interrupted run resumes in it).")
+    ] = Path("results"),
+    tools: Annotated[str, typer.Option(help="Comma-separated tools.")] = ",".join(TOOLS),
+    seed: Annotated[int, typer.Option(help="Master seed; every run's seed derives from it.")] = 0,
+    workers: Annotated[int, typer.Option(help="Worker processes (0 = all cores).")] = 0,
+    backend: Annotated[str, typer.Option(help="'process' (local pool) or 'ray'.")] = "process",
+    ray_address: Annotated[
+        str, typer.Option(help="Ray cluster address (empty: start a local Ray).")
+    ] = "",
+    baseline: Annotated[
+        str, typer.Option(help="Baseline method: sequential-joint or sequential-cartesian.")
+    ] = "sequential-joint",
+    trial: Annotated[
+        str,
+        typer.Option(help="'sim' (simulated Baxter), 'synthetic' (fake, for tests) or 'auto'."),
+    ] = "auto",
+    configs: Annotated[
+        str, typer.Option(help="Only these configuration ids, comma-separated (e.g. c05,c06).")
+    ] = "",
+    points: Annotated[
+        int, typer.Option(help="Extended: action points per tool (0 = the default, 40).")
+    ] = 0,
+    video: Annotated[bool, typer.Option(help="Write one video per tool (sim only).")] = True,
+    progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+) -> None:
+    """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
+    from rich.console import Console
+
+    from tooluse.experiment import ExtendedDesign, run_protocol
+    from tooluse.experiment.report import extended_markdown, table_i_rich
+
+    if protocol not in ("paper", "extended"):
+        raise ValidationError(f"--protocol must be 'paper' or 'extended', got {protocol!r}")
+    console = Console()
+    chosen = [t.strip() for t in tools.split(",") if t.strip()]
+    design = ExtendedDesign().scaled(points) if points > 0 else None
+    start = time.perf_counter()
+    result = run_protocol(
+        protocol,
+        results,
+        tools=chosen,
+        baseline=baseline,
+        master_seed=seed,
+        workers=workers or None,
+        backend=backend,
+        trial=trial,
+        configs=[c.strip() for c in configs.split(",") if c.strip()] or None,
+        design=design,
+        video=video,
+        progress=progress,
+        ray_address=ray_address or None,
+        console=console,
+    )
+    elapsed = time.perf_counter() - start
+    for note in result.notes:
+        console.print(f"[yellow]note:[/] {note}")
+    if protocol == "paper":
+        console.print(table_i_rich(result.rows, baseline))
+    else:
+        console.print(extended_markdown(result.rows, baseline), markup=False)
+    console.print(f"{len(result.rows)} runs ({result.trial} trial) in {elapsed:.1f} s")
+    for label, path in sorted(result.files.items()):
+        console.print(f"  {label}: {path}", highlight=False)

@@ -1,0 +1,445 @@
+"""Tables, summaries and plots of experiment results (matplotlib Agg, no pyplot state).
+
+Everything here reads the rows the runner stored (``runner.load_results``): the report
+can be rebuilt from ``results/`` at any time without rerunning anything.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tooluse._atomic import atomic_path, atomic_write_text
+from tooluse._schema import TOOLS
+from tooluse.experiment.scenarios import PAPER_BASELINE
+from tooluse.experiment.stats import cell, cells, failure_taxonomy, group, paired_counts
+from tooluse.experiment.trial import STAGES
+
+Row = Mapping[str, Any]
+
+#: Table I of the paper: (successes, trials) per tool for Sequential MPs (the baseline) and
+#: Sequential MPs + DMPs.
+PAPER_TABLE_I: dict[str, dict[str, tuple[int, int]]] = {
+    "glue-pen": {"baseline": (8, 12), "dmp": (12, 12)},
+    "drill": {"baseline": (4, 12), "dmp": (8, 12)},
+    "tacker": {"baseline": (8, 12), "dmp": (11, 12)},
+}
+METHOD_LABELS = {
+    "dmp": "Sequential MPs + DMPs",
+    "sequential-joint": "Sequential MPs (joint)",
+    "sequential-cartesian": "Sequential MPs (Cartesian)",
+}
+SYNTHETIC_WARNING = (
+    "SYNTHETIC RESULTS: produced by the fake trial (random outcomes for testing the "
+    "harness), not by the simulated robot; they say nothing about either method."
+)
+
+
+def _fmt(k: int, n: int) -> str:
+    return f"{100.0 * k / n:.1f}% ({k}/{n})" if n else "-"
+
+
+def _tools(rows: Sequence[Row]) -> list[str]:
+    present = {r["tool"] for r in rows}
+    return [t for t in TOOLS if t in present]
+
+
+def is_synthetic(rows: Sequence[Row]) -> bool:
+    return any(r.get("trial") == "synthetic" for r in rows)
+
+
+# --------------------------------------------------------------------------- Table I
+
+
+def table_i(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> list[dict[str, Any]]:
+    """Per tool: our (successes, trials) for the baseline and DMPs beside the paper's."""
+    out = []
+    for tool in _tools(rows):
+        mine = [r for r in rows if r["tool"] == tool]
+        base = [r for r in mine if r["method"] == baseline]
+        dmp = [r for r in mine if r["method"] == "dmp"]
+        paper = PAPER_TABLE_I[tool]
+        pc = paired_counts(mine, "dmp", baseline)
+        out.append(
+            {
+                "tool": tool,
+                "baseline_method": baseline,
+                "ours_baseline": (sum(bool(r["success"]) for r in base), len(base)),
+                "ours_dmp": (sum(bool(r["success"]) for r in dmp), len(dmp)),
+                "paper_baseline": paper["baseline"],
+                "paper_dmp": paper["dmp"],
+                "mcnemar_p": pc.p_value,
+            }
+        )
+    return out
+
+
+def table_i_markdown(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> str:
+    lines = []
+    if is_synthetic(rows):
+        lines += [f"> {SYNTHETIC_WARNING}", ""]
+    lines += [
+        "| Tool | Sequential MPs (paper) | Sequential MPs (ours) "
+        "| Sequential MPs + DMPs (paper) | Sequential MPs + DMPs (ours) | McNemar p (ours) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for t in table_i(rows, baseline):
+        lines.append(
+            f"| {t['tool']} | {_fmt(*t['paper_baseline'])} | {_fmt(*t['ours_baseline'])} "
+            f"| {_fmt(*t['paper_dmp'])} | {_fmt(*t['ours_dmp'])} | {t['mcnemar_p']:.3g} |"
+        )
+    lines += [
+        "",
+        f"Baseline: `{baseline}` (end-to-end start/end poses per primitive, IK + joint-space "
+        "motion). Ours: simulated Baxter, one scripted demonstration per tool.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def table_i_rich(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> Any:
+    from rich.table import Table
+
+    title = "Table I: success rate of tool use (paper vs this reproduction)"
+    if is_synthetic(rows):
+        title += "\n[bold red]" + SYNTHETIC_WARNING + "[/]"
+    table = Table(title=title)
+    table.add_column("Tool")
+    table.add_column("Seq. MPs (paper)", justify="right")
+    table.add_column("Seq. MPs (ours)", justify="right")
+    table.add_column("Seq. MPs + DMPs (paper)", justify="right")
+    table.add_column("Seq. MPs + DMPs (ours)", justify="right")
+    table.add_column("McNemar p", justify="right")
+    for t in table_i(rows, baseline):
+        table.add_row(
+            t["tool"],
+            _fmt(*t["paper_baseline"]),
+            _fmt(*t["ours_baseline"]),
+            _fmt(*t["paper_dmp"]),
+            _fmt(*t["ours_dmp"]),
+            f"{t['mcnemar_p']:.3g}",
+        )
+    return table
+
+
+# --------------------------------------------------------------------------- summaries
+
+
+def summary(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> dict[str, Any]:
+    """Per tool and method (and per condition): trials, successes, stages, failures, CIs;
+    McNemar's exact test per tool (DMP vs baseline, paired by configuration and draw)."""
+    per_tool: dict[str, Any] = {}
+    for (tool, method), c in cells(rows, "tool", "method").items():
+        per_tool.setdefault(tool, {"methods": {}})["methods"][method] = c.to_dict()
+    for tool in per_tool:
+        mine = [r for r in rows if r["tool"] == tool]
+        per_tool[tool]["mcnemar_dmp_vs_baseline"] = paired_counts(mine, "dmp", baseline).to_dict()
+    per_condition: dict[str, Any] = {}
+    for (tool, condition, method), c in cells(rows, "tool", "condition", "method").items():
+        per_condition.setdefault(tool, {}).setdefault(condition, {})[method] = c.to_dict()
+    per_region: dict[str, Any] = {}
+    for (tool, region, method), c in cells(rows, "tool", "region", "method").items():
+        per_region.setdefault(tool, {}).setdefault(region, {})[method] = c.to_dict()
+    taxonomy = {
+        f"{tool}/{method}": counts
+        for (tool, method), counts in failure_taxonomy(rows, "tool", "method").items()
+    }
+    return {
+        "kind": "experiment-summary",
+        "schema_version": 1,
+        "synthetic": is_synthetic(rows),
+        "note": SYNTHETIC_WARNING if is_synthetic(rows) else "simulated Baxter (MuJoCo)",
+        "protocols": sorted({r["protocol"] for r in rows}),
+        "master_seeds": sorted({int(r["master_seed"]) for r in rows}),
+        "baseline_method": baseline,
+        "n_runs": len(rows),
+        "stages": list(STAGES),
+        "tools": per_tool,
+        "conditions": per_condition,
+        "regions": per_region,
+        "failure_taxonomy": taxonomy,
+        "paper_table_i": {t: {m: list(v) for m, v in d.items()} for t, d in PAPER_TABLE_I.items()},
+    }
+
+
+def write_json(path: str | os.PathLike[str], data: Any) -> Path:
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=False) + "\n")
+    return Path(path)
+
+
+def extended_markdown(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> str:
+    """Per tool x condition x method success with Wilson 95% CIs, McNemar per tool."""
+    lines = []
+    if is_synthetic(rows):
+        lines += [f"> {SYNTHETIC_WARNING}", ""]
+    lines += [
+        "| Tool | Condition | Method | Success | Wilson 95% |",
+        "|---|---|---|---|---|",
+    ]
+    for (tool, condition, method), c in cells(rows, "tool", "condition", "method").items():
+        lines.append(
+            f"| {tool} | {condition} | {method} | {_fmt(c.successes, c.trials)} "
+            f"| [{100 * c.ci_low:.1f}%, {100 * c.ci_high:.1f}%] |"
+        )
+    lines += ["", "| Tool | Region | Method | Success | Wilson 95% |", "|---|---|---|---|---|"]
+    for (tool, region, method), c in cells(rows, "tool", "region", "method").items():
+        lines.append(
+            f"| {tool} | {region} | {method} | {_fmt(c.successes, c.trials)} "
+            f"| [{100 * c.ci_low:.1f}%, {100 * c.ci_high:.1f}%] |"
+        )
+    lines += [
+        "",
+        "| Tool | Pairs | both | DMP only | baseline only | neither | McNemar exact p |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for tool in _tools(rows):
+        pc = paired_counts([r for r in rows if r["tool"] == tool], "dmp", baseline)
+        lines.append(
+            f"| {tool} | {pc.n} | {pc.both} | {pc.a_only} | {pc.b_only} | {pc.neither} "
+            f"| {pc.p_value:.3g} |"
+        )
+    lines += ["", "Failure taxonomy (first failed stage : reason):", ""]
+    for (tool, method), counts in failure_taxonomy(rows, "tool", "method").items():
+        items = ", ".join(f"{k} {v}" for k, v in counts.items())
+        lines.append(f"- {tool} / {method}: {items}")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------- plots
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    FigureCanvasAgg(fig)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    return Path(path)
+
+
+def _methods(rows: Sequence[Row]) -> list[str]:
+    present = {r["method"] for r in rows}
+    order = [PAPER_BASELINE, "sequential-cartesian", "dmp"]
+    return [m for m in order if m in present] + sorted(present - set(order))
+
+
+def plot_top_view(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
+    """Fig. 14 style: top view of the configurations, success/failure marked per method.
+
+    Horizontal axis: y (robot's left to the left), vertical: x (forward up). Each
+    configuration shows one marker per method side by side; filled green = success,
+    red cross = failure; the seen configuration is ringed.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
+    tools = _tools(rows)
+    methods = _methods(rows)
+    markers = ["s", "^", "o", "D"]
+    fig = Figure(figsize=(4.2 * max(1, len(tools)), 4.6), layout="constrained")
+    for i, tool in enumerate(tools):
+        ax = fig.add_subplot(1, max(1, len(tools)), i + 1)
+        mine = [r for r in rows if r["tool"] == tool]
+        offsets = np.linspace(-0.015, 0.015, len(methods)) if len(methods) > 1 else [0.0]
+        for r in mine:
+            if r["region"] == "seen" and r["method"] == methods[0]:
+                ax.scatter(r["y"], r["x"], s=520, facecolors="none", edgecolors="tab:green",
+                           linewidths=2.0, zorder=1)
+        for m, method, dy in zip(range(len(methods)), methods, offsets, strict=True):
+            for r in (r for r in mine if r["method"] == method):
+                ok = bool(r["success"])
+                ax.scatter(
+                    r["y"] - dy, r["x"], marker=markers[m % len(markers)] if ok else "x",
+                    s=70, c="tab:green" if ok else "tab:red", zorder=2,
+                )
+        ax.set_title(tool)
+        ax.set_xlabel("y (m), robot's left to the left")
+        ax.invert_xaxis()
+        ax.set_ylabel("x (m), forward")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+    handles = [
+        Line2D([], [], marker=markers[m % len(markers)], ls="", c="tab:green",
+               label=f"{METHOD_LABELS.get(method, method)}: success")
+        for m, method in enumerate(methods)
+    ]
+    handles += [
+        Line2D([], [], marker="x", ls="", c="tab:red", label="failure"),
+        Line2D([], [], marker="o", ls="", mfc="none", mec="tab:green", ms=14,
+               label="seen in the demonstration"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8)
+    title = "Configurations (top view); markers left to right: " + ", ".join(methods)
+    if is_synthetic(rows):
+        title += "\nSYNTHETIC (fake trial)"
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_timeline(episode: Any, plan: Any, path: str | os.PathLike[str], title: str = "") -> Path:
+    """Fig. 11-13 style: S1, S2, G2, tool-tip height and button travel over time."""
+    from matplotlib.figure import Figure
+
+    t = np.asarray(episode.times)
+    tool_arm = episode.tool_arm
+    button_arm = "left" if tool_arm == "right" else "right"
+    steps = list(plan.steps)
+    index = np.asarray(episode.step_index)
+    arm_of = np.array([s.arm for s in steps] + [""], dtype=object)
+    active = arm_of[np.where(index >= 0, index, len(steps))]
+    s1 = (active == tool_arm).astype(float)
+    s2 = (active == button_arm).astype(float)
+    g2 = np.asarray(episode.gripper_opening[button_arm])
+    tip_z = np.asarray(episode.tip_positions)[:, 2]
+    travel = np.asarray(episode.button_travel) * 1000.0
+    series = [
+        (f"S1 ({tool_arm})", s1, "active"),
+        (f"S2 ({button_arm})", s2, "active"),
+        (f"G2 ({button_arm})", g2, "opening"),
+        ("tool tip z", tip_z, "m"),
+        ("button travel", travel, "mm"),
+    ]
+    fig = Figure(figsize=(8, 7), layout="constrained")
+    axes = fig.subplots(len(series), 1, sharex=True)
+    for ax, (label, values, unit) in zip(axes, series, strict=True):
+        ax.plot(t, values, lw=1.4)
+        ax.set_ylabel(f"{label}\n[{unit}]", fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title or f"{episode.tool}: one run ({episode.plan_method})", fontsize=10)
+    return _save(fig, path)
+
+
+def _rate_ci(members: Sequence[Row]) -> tuple[float, float, float]:
+    c = cell(members)
+    return c.rate, c.ci_low, c.ci_high
+
+
+def plot_success_vs_noise(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
+    """Success (Wilson 95% bars) against the marker position noise, per tool and method."""
+    from matplotlib.figure import Figure
+
+    noisy = [r for r in rows if r["condition"].startswith("noise-")]
+    tools = _tools(noisy) or _tools(rows)
+    fig = Figure(figsize=(4.2 * max(1, len(tools)), 3.8), layout="constrained")
+    for i, tool in enumerate(tools):
+        ax = fig.add_subplot(1, max(1, len(tools)), i + 1)
+        for j, method in enumerate(_methods(noisy)):
+            groups = group(
+                [r for r in noisy if r["tool"] == tool and r["method"] == method],
+                "noise_position_sigma", "noise_orientation_sigma",
+            )
+            xs, ys, lo, hi = [], [], [], []
+            for (sp, _sr), members in sorted(groups.items()):
+                rate, a, b = _rate_ci(members)
+                xs.append(sp * 1000.0 + 0.1 * (j - 0.5))
+                ys.append(rate)
+                lo.append(rate - a)
+                hi.append(b - rate)
+            ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
+        ax.set_title(tool)
+        ax.set_xlabel("marker noise: position sigma (mm) [orientation 0/1/2 deg]")
+        ax.set_ylabel("success rate")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    if is_synthetic(rows):
+        fig.suptitle("SYNTHETIC (fake trial)", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_success_vs_distance(
+    rows: Sequence[Row], path: str | os.PathLike[str], bins: Sequence[float] | None = None
+) -> Path:
+    """Success (Wilson 95% bars) against the distance of P from the seen P (no noise)."""
+    from matplotlib.figure import Figure
+
+    nominal = [r for r in rows if r["condition"] in ("nominal", "noise-0mm-0deg")]
+    tools = _tools(nominal) or _tools(rows)
+    edges = list(bins) if bins is not None else [0.0, 0.05, 0.10, 0.15, 0.20, 0.25, 0.40]
+    fig = Figure(figsize=(4.2 * max(1, len(tools)), 3.8), layout="constrained")
+    for i, tool in enumerate(tools):
+        ax = fig.add_subplot(1, max(1, len(tools)), i + 1)
+        for j, method in enumerate(_methods(nominal)):
+            mine = [r for r in nominal if r["tool"] == tool and r["method"] == method]
+            xs, ys, lo, hi = [], [], [], []
+            for a, b in itertools.pairwise(edges):
+                members = [r for r in mine if a <= r["distance_from_seen"] < b]
+                if not members:
+                    continue
+                rate, ca, cb = _rate_ci(members)
+                xs.append(100.0 * (a + b) / 2 + 0.4 * (j - 0.5))
+                ys.append(rate)
+                lo.append(rate - ca)
+                hi.append(cb - rate)
+            ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
+        ax.set_title(tool)
+        ax.set_xlabel("distance of P from the seen P (cm)")
+        ax.set_ylabel("success rate")
+        ax.set_ylim(-0.05, 1.05)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    if is_synthetic(rows):
+        fig.suptitle("SYNTHETIC (fake trial)", fontsize=10)
+    return _save(fig, path)
+
+
+# --------------------------------------------------------------------------- writers
+
+
+def write_paper_report(
+    rows: Sequence[Row], out_dir: str | os.PathLike[str], baseline: str = PAPER_BASELINE
+) -> dict[str, Path]:
+    """summary.json, table_i.md, top_view.png under ``out_dir``."""
+    out = Path(out_dir)
+    files = {
+        "summary": write_json(out / "summary.json", summary(rows, baseline)),
+        "table": out / "table_i.md",
+        "top_view": plot_top_view(rows, out / "top_view.png"),
+    }
+    atomic_write_text(files["table"], table_i_markdown(rows, baseline))
+    return files
+
+
+def write_extended_report(
+    rows: Sequence[Row], out_dir: str | os.PathLike[str], baseline: str = PAPER_BASELINE
+) -> dict[str, Path]:
+    """summary.json, extended.md, success_vs_noise.png, success_vs_distance.png."""
+    out = Path(out_dir)
+    files = {
+        "summary": write_json(out / "summary.json", summary(rows, baseline)),
+        "table": out / "extended.md",
+        "noise": plot_success_vs_noise(rows, out / "success_vs_noise.png"),
+        "distance": plot_success_vs_distance(rows, out / "success_vs_distance.png"),
+        "top_view": plot_top_view(
+            [r for r in rows if r["condition"] in ("nominal", "noise-0mm-0deg")],
+            out / "top_view.png",
+        ),
+    }
+    atomic_write_text(files["table"], extended_markdown(rows, baseline))
+    return files
+
+
+__all__ = [
+    "METHOD_LABELS",
+    "PAPER_TABLE_I",
+    "SYNTHETIC_WARNING",
+    "extended_markdown",
+    "is_synthetic",
+    "plot_success_vs_distance",
+    "plot_success_vs_noise",
+    "plot_timeline",
+    "plot_top_view",
+    "summary",
+    "table_i",
+    "table_i_markdown",
+    "table_i_rich",
+    "write_extended_report",
+    "write_json",
+    "write_paper_report",
+]

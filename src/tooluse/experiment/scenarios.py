@@ -1,0 +1,481 @@
+"""What is run: the paper's 12 configurations, the extended study, and their seeds.
+
+Every run is a :class:`RunSpec`: one tool, one method, one true action point P (where
+the workpiece and its marker are), the perception noise that corrupts the P the planner
+sees, the temporal scaling ``tau`` and an optional motion of P during execution. A run's
+``key`` names it uniquely inside an experiment; its ``pair_key`` is the key without the
+method, so both methods of a pair get the *same* seed, hence the same noise draw and the
+same executor seed (the paired design).
+
+Seeds: a run's random state is ``numpy.random.SeedSequence(master_seed, spawn_key=words)``
+with ``words`` the first 4 x 32 bits of SHA-256(``pair_key``): independent of the run
+order, of the number of workers and of the other runs in the experiment.
+
+The configurations are fixed here, before any result is seen; they were chosen from the
+reach of the arm holding the tool (see ``docs/experiment.md``), never from outcomes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from tooluse._schema import TOOLS, check_arm
+from tooluse.errors import ValidationError
+from tooluse.frames import Pose
+
+#: The method labels understood by ``ToolUseModel.learn(demo, method=...)``.
+METHODS: tuple[str, ...] = ("dmp", "sequential-cartesian", "sequential-joint")
+#: The paper's Sequential-MPs baseline: an end-to-end model per primitive (start and end
+#: pose relative to the action point) executed by querying IK for the end pose and moving
+#: in joint space (Sec. IV-D, Fig. 15 right).
+PAPER_BASELINE = "sequential-joint"
+PAPER_METHODS: tuple[str, str] = (PAPER_BASELINE, "dmp")
+
+#: Paper grid: 3 rows (x, forward) x 4 columns (y, lateral) with 0.10 m spacing. Offsets are
+#: from the seen action point, y given for a right tool arm (mirrored for a left one): one
+#: column outwards (away from the button arm), two towards the middle, so the button arm
+#: can still reach the tool. The seen configuration (0, 0) is inside the grid.
+GRID_DX: tuple[float, ...] = (-0.10, 0.0, 0.10)
+GRID_DY_RIGHT_ARM: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20)
+#: Extended study: P sampled uniformly in the paper grid's rectangle widened by this margin
+#: (m) on every side, yaw of P uniform in +-YAW_RANGE about the seen yaw.
+EXTENDED_MARGIN = 0.05
+YAW_RANGE = math.radians(30.0)
+
+#: Fallback seen action point when tooluse.sim.teacher is not available (fake trials).
+_FALLBACK_SEEN = {"right": (0.70, -0.15, -0.05), "left": (0.70, 0.15, -0.05)}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of one method at one configuration (all lengths in m, angles in rad)."""
+
+    protocol: str
+    tool: str
+    method: str
+    config_id: str
+    position: tuple[float, float, float]  #: true action point P (world = Baxter base)
+    quaternion: tuple[float, float, float, float]  #: true P orientation, xyzw
+    tool_arm: str = "right"
+    condition: str = "nominal"
+    region: str = "grid"  #: "seen", "grid", "interpolation" or "extrapolation"
+    distance_from_seen: float = 0.0  #: horizontal distance of P from the seen P
+    yaw_offset: float = 0.0  #: yaw of P relative to the seen P
+    noise_position_sigma: float = 0.0  #: per-axis std of the marker position error
+    noise_orientation_sigma: float = 0.0  #: per-axis std of the marker rotation error
+    tau: float = 1.0  #: temporal scaling (>1 slower)
+    move: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: displacement of P during the run
+    master_seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.tool not in TOOLS:
+            raise ValidationError(f"RunSpec.tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        if self.method not in METHODS:
+            raise ValidationError(
+                f"RunSpec.method must be one of {list(METHODS)}, got {self.method!r}"
+            )
+        check_arm("RunSpec.tool_arm", self.tool_arm)
+        if not self.tau > 0:
+            raise ValidationError(f"RunSpec.tau must be > 0, got {self.tau!r}")
+        if self.noise_position_sigma < 0 or self.noise_orientation_sigma < 0:
+            raise ValidationError(
+                "RunSpec noise sigmas must be >= 0, got "
+                f"{self.noise_position_sigma!r}, {self.noise_orientation_sigma!r}"
+            )
+        for name in ("protocol", "config_id", "condition"):
+            value = getattr(self, name)
+            if not value or "/" in value or "__" in value:
+                raise ValidationError(
+                    f"RunSpec.{name} must be a non-empty name without '/' or '__', "
+                    f"got {value!r}"
+                )
+
+    @property
+    def pair_key(self) -> str:
+        """The run's key without the method: both methods of a pair share it (and a seed)."""
+        return f"{self.protocol}/{self.tool}/{self.condition}/{self.config_id}"
+
+    @property
+    def key(self) -> str:
+        return f"{self.pair_key}/{self.method}"
+
+    @property
+    def action_point(self) -> Pose:
+        """The true action point P."""
+        return Pose(np.array(self.position), np.array(self.quaternion))
+
+    @property
+    def moving(self) -> bool:
+        return any(v != 0.0 for v in self.move)
+
+    def seed_sequence(self) -> np.random.SeedSequence:
+        return run_seed_sequence(self.master_seed, self.pair_key)
+
+    def perceived_action_point(self) -> Pose:
+        """P as the AR marker reports it: the true P with this run's noise draw.
+
+        The unit draw depends only on (protocol, tool, config_id), not on the method or the
+        condition: both methods see the same perceived P, and the noise levels of one
+        configuration are scaled copies of one draw (common random numbers). Position
+        noise: N(0, sigma_p^2) per axis; orientation noise: a rotation vector
+        N(0, sigma_r^2) per axis applied in the marker frame.
+        """
+        noise_key = f"{self.protocol}/{self.tool}/{self.config_id}/marker-noise"
+        rng = np.random.default_rng(run_seed_sequence(self.master_seed, noise_key))
+        dp = rng.normal(0.0, 1.0, 3) * self.noise_position_sigma
+        dr = rng.normal(0.0, 1.0, 3) * self.noise_orientation_sigma
+        true = self.action_point
+        rot = true.rotation * Rotation.from_rotvec(dr)
+        return Pose(true.position + dp, rot.as_quat())
+
+    def executor_seed(self) -> int:
+        """The seed handed to the executor (shared by both methods of a pair)."""
+        return int(self.seed_sequence().generate_state(1, dtype=np.uint32)[0])
+
+    def to_row(self) -> dict[str, Any]:
+        """Flat columns for the results table."""
+        row: dict[str, Any] = {"key": self.key, "pair_key": self.pair_key}
+        for name, value in asdict(self).items():
+            if name == "position":
+                row.update(zip(("x", "y", "z"), (float(v) for v in value), strict=True))
+            elif name == "quaternion":
+                row.update(zip(("qx", "qy", "qz", "qw"), (float(v) for v in value), strict=True))
+            elif name == "move":
+                row.update(
+                    zip(("move_x", "move_y", "move_z"), (float(v) for v in value), strict=True)
+                )
+            else:
+                row[name] = value
+        return row
+
+    @classmethod
+    def from_row(cls, row: dict[str, Any]) -> RunSpec:
+        kwargs = {
+            name: row[name]
+            for name in (
+                "protocol", "tool", "method", "config_id", "tool_arm", "condition", "region",
+                "distance_from_seen", "yaw_offset", "noise_position_sigma",
+                "noise_orientation_sigma", "tau", "master_seed",
+            )
+        }
+        return cls(
+            position=(row["x"], row["y"], row["z"]),
+            quaternion=(row["qx"], row["qy"], row["qz"], row["qw"]),
+            move=(row["move_x"], row["move_y"], row["move_z"]),
+            **kwargs,
+        )
+
+
+def run_seed_sequence(master_seed: int, key: str) -> np.random.SeedSequence:
+    """``SeedSequence`` for ``key`` under ``master_seed`` (stable across Python runs)."""
+    if master_seed < 0:
+        raise ValidationError(f"master_seed must be >= 0, got {master_seed!r}")
+    digest = hashlib.sha256(key.encode("utf-8")).digest()
+    words = tuple(int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4))
+    return np.random.SeedSequence(master_seed, spawn_key=words)
+
+
+def seen_action_point(tool: str, tool_arm: str = "right") -> Pose:
+    """The action point of the demonstration: the teacher's, or a fixed fallback."""
+    teacher = _optional_module("tooluse.sim.teacher")
+    if teacher is not None and hasattr(teacher, "seen_action_point"):
+        try:
+            return teacher.seen_action_point(tool, tool_arm=tool_arm)
+        except TypeError:
+            return teacher.seen_action_point(tool)
+    return Pose(np.array(_FALLBACK_SEEN[check_arm("tool_arm", tool_arm)]), np.array([0, 0, 0, 1.0]))
+
+
+def _optional_module(name: str) -> Any:
+    """``name`` imported, or None when it (or something it needs) is not installed/built."""
+    import importlib
+
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        return None
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One placement of the action point, before methods and conditions are crossed."""
+
+    config_id: str
+    pose: Pose
+    region: str
+    distance_from_seen: float
+    yaw_offset: float
+
+
+def _lateral_sign(tool_arm: str) -> float:
+    return 1.0 if check_arm("tool_arm", tool_arm) == "right" else -1.0
+
+
+def grid_offsets(tool_arm: str = "right") -> list[tuple[float, float]]:
+    """The 12 (dx, dy) offsets of the paper grid from the seen P, row-major."""
+    sign = _lateral_sign(tool_arm)
+    return [(dx, sign * dy) for dx in GRID_DX for dy in GRID_DY_RIGHT_ARM]
+
+
+def paper_configurations(seen: Pose, tool_arm: str = "right") -> list[Configuration]:
+    """The 12 configurations (Fig. 14): a 3 x 4 grid on the table, the seen one inside.
+
+    Every configuration keeps the seen P's height and orientation; ids are ``c00``..``c11``
+    row-major (rows: x from near to far; columns: y as in :data:`GRID_DY_RIGHT_ARM`).
+    """
+    configs = []
+    for i, (dx, dy) in enumerate(grid_offsets(tool_arm)):
+        pos = seen.position + np.array([dx, dy, 0.0])
+        configs.append(
+            Configuration(
+                config_id=f"c{i:02d}",
+                pose=Pose(pos, seen.quaternion.copy()),
+                region="seen" if dx == 0.0 and dy == 0.0 else "grid",
+                distance_from_seen=float(math.hypot(dx, dy)),
+                yaw_offset=0.0,
+            )
+        )
+    return configs
+
+
+def grid_hull(seen: Pose, tool_arm: str = "right") -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) of the paper grid: its convex hull is this rectangle."""
+    offsets = np.array(grid_offsets(tool_arm))
+    x = seen.position[0] + offsets[:, 0]
+    y = seen.position[1] + offsets[:, 1]
+    return float(x.min()), float(x.max()), float(y.min()), float(y.max())
+
+
+def sample_configurations(
+    seen: Pose,
+    n: int,
+    rng: np.random.Generator,
+    tool_arm: str = "right",
+    *,
+    margin: float = EXTENDED_MARGIN,
+    yaw_range: float = YAW_RANGE,
+    accept: Callable[[Pose], bool] | None = None,
+    max_tries: int = 100,
+) -> list[Configuration]:
+    """``n`` random action points around the seen one, labelled by the grid's hull.
+
+    Positions are uniform in the grid rectangle widened by ``margin`` on each side (same
+    height as the seen P), yaw uniform in ``+-yaw_range``. ``region`` is "interpolation"
+    when the position lies inside the convex hull of the paper grid, else "extrapolation".
+    ``accept`` (optional) rejects placements (e.g. a method-neutral reachability test);
+    rejection never looks at any method's outcome.
+    """
+    if n < 0:
+        raise ValidationError(f"n must be >= 0, got {n!r}")
+    x0, x1, y0, y1 = grid_hull(seen, tool_arm)
+    configs: list[Configuration] = []
+    tries = 0
+    while len(configs) < n:
+        tries += 1
+        if tries > max_tries * max(n, 1):
+            raise ValidationError(
+                f"only {len(configs)} of {n} sampled action points were accepted after "
+                f"{tries - 1} tries; widen the workspace or relax the accept test"
+            )
+        x = rng.uniform(x0 - margin, x1 + margin)
+        y = rng.uniform(y0 - margin, y1 + margin)
+        yaw = rng.uniform(-yaw_range, yaw_range)
+        rot = Rotation.from_euler("z", yaw) * seen.rotation
+        pose = Pose(np.array([x, y, seen.position[2]]), rot.as_quat())
+        if accept is not None and not accept(pose):
+            continue
+        inside = x0 - 1e-9 <= x <= x1 + 1e-9 and y0 - 1e-9 <= y <= y1 + 1e-9
+        configs.append(
+            Configuration(
+                config_id=f"p{len(configs):03d}",
+                pose=pose,
+                region="interpolation" if inside else "extrapolation",
+                distance_from_seen=float(
+                    math.hypot(x - seen.position[0], y - seen.position[1])
+                ),
+                yaw_offset=float(yaw),
+            )
+        )
+    return configs
+
+
+def _spec(
+    protocol: str,
+    tool: str,
+    method: str,
+    config: Configuration,
+    tool_arm: str,
+    master_seed: int,
+    **extra: Any,
+) -> RunSpec:
+    return RunSpec(
+        protocol=protocol,
+        tool=tool,
+        method=method,
+        config_id=config.config_id,
+        position=tuple(float(v) for v in config.pose.position),  # type: ignore[arg-type]
+        quaternion=tuple(float(v) for v in config.pose.quaternion),  # type: ignore[arg-type]
+        tool_arm=tool_arm,
+        region=config.region,
+        distance_from_seen=config.distance_from_seen,
+        yaw_offset=config.yaw_offset,
+        master_seed=master_seed,
+        **extra,
+    )
+
+
+def paper_protocol(
+    tools: Sequence[str] = TOOLS,
+    methods: Sequence[str] = PAPER_METHODS,
+    *,
+    tool_arm: str = "right",
+    master_seed: int = 0,
+    configs: Iterable[str] | None = None,
+    seen: Callable[[str, str], Pose] = seen_action_point,
+) -> list[RunSpec]:
+    """Sec. IV-D: every tool, every method, the 12 grid configurations (no noise, tau 1).
+
+    ``configs`` restricts to some configuration ids (the reduced protocol of the tests).
+    """
+    wanted = None if configs is None else set(configs)
+    specs = []
+    for tool in tools:
+        for config in paper_configurations(seen(tool, tool_arm), tool_arm):
+            if wanted is not None and config.config_id not in wanted:
+                continue
+            for method in methods:
+                specs.append(_spec("paper", tool, method, config, tool_arm, master_seed))
+    return specs
+
+
+@dataclass(frozen=True)
+class ExtendedDesign:
+    """Size and factors of the extended study (defaults: the documented default study)."""
+
+    n_points: int = 40
+    #: (position sigma m, orientation sigma rad) levels, crossed with every point.
+    noise_levels: tuple[tuple[float, float], ...] = (
+        (0.0, 0.0),
+        (0.002, math.radians(1.0)),
+        (0.005, math.radians(2.0)),
+    )
+    #: temporal scalings other than 1, each on the first ``n_tau_points`` points, no noise.
+    taus: tuple[float, ...] = (0.5, 2.0)
+    n_tau_points: int = 20
+    #: moving action point: displacement (m) in a random horizontal direction, on the first
+    #: ``n_moving_points`` points, no noise. 0 points disables it.
+    move_distance: float = 0.03
+    n_moving_points: int = 20
+    margin: float = EXTENDED_MARGIN
+    yaw_range: float = YAW_RANGE
+
+    def __post_init__(self) -> None:
+        if self.n_points < 1:
+            raise ValidationError(f"ExtendedDesign.n_points must be >= 1, got {self.n_points}")
+        if self.n_tau_points > self.n_points or self.n_moving_points > self.n_points:
+            raise ValidationError(
+                "ExtendedDesign.n_tau_points and n_moving_points must be <= n_points, got "
+                f"{self.n_tau_points}, {self.n_moving_points} with n_points={self.n_points}"
+            )
+
+    def scaled(self, n_points: int) -> ExtendedDesign:
+        """The same design with ``n_points`` points (tau/moving subsets scaled alike)."""
+        frac_tau = self.n_tau_points / self.n_points
+        frac_mov = self.n_moving_points / self.n_points
+        return replace(
+            self,
+            n_points=n_points,
+            n_tau_points=round(frac_tau * n_points),
+            n_moving_points=round(frac_mov * n_points),
+        )
+
+
+def noise_condition(sigma_p: float, sigma_r: float) -> str:
+    return f"noise-{sigma_p * 1000:g}mm-{math.degrees(sigma_r):g}deg"
+
+
+def extended_protocol(
+    tools: Sequence[str] = TOOLS,
+    methods: Sequence[str] = PAPER_METHODS,
+    *,
+    design: ExtendedDesign | None = None,
+    tool_arm: str = "right",
+    master_seed: int = 0,
+    seen: Callable[[str, str], Pose] = seen_action_point,
+    accept: Callable[[str, Pose], bool] | None = None,
+    moving_supported: bool = True,
+) -> list[RunSpec]:
+    """The powered study: random P (with yaw), marker noise, tau and a moving P.
+
+    Conditions (each crossed with both methods on identical seeds):
+    ``noise-<p>mm-<r>deg`` for every noise level on all points (``noise-0mm-0deg`` is the
+    nominal condition), ``tau-<t>`` on the first ``n_tau_points`` points, ``moving-<d>cm``
+    on the first ``n_moving_points`` points (skipped when ``moving_supported`` is False).
+    """
+    design = design or ExtendedDesign()
+    specs: list[RunSpec] = []
+    for tool in tools:
+        rng = np.random.default_rng(run_seed_sequence(master_seed, f"extended/points/{tool}"))
+        tool_accept = None if accept is None else (lambda p, t=tool: accept(t, p))
+        configs = sample_configurations(
+            seen(tool, tool_arm),
+            design.n_points,
+            rng,
+            tool_arm,
+            margin=design.margin,
+            yaw_range=design.yaw_range,
+            accept=tool_accept,
+        )
+        directions = rng.uniform(0.0, 2 * math.pi, len(configs))
+        for i, config in enumerate(configs):
+            conditions: list[tuple[str, dict[str, Any]]] = []
+            for sp, sr in design.noise_levels:
+                conditions.append(
+                    (
+                        noise_condition(sp, sr),
+                        {"noise_position_sigma": sp, "noise_orientation_sigma": sr},
+                    )
+                )
+            if i < design.n_tau_points:
+                conditions.extend((f"tau-{t:g}", {"tau": t}) for t in design.taus)
+            if moving_supported and design.move_distance > 0 and i < design.n_moving_points:
+                d = design.move_distance
+                move = (d * math.cos(directions[i]), d * math.sin(directions[i]), 0.0)
+                conditions.append((f"moving-{d * 100:g}cm", {"move": move}))
+            for condition, extra in conditions:
+                for method in methods:
+                    specs.append(
+                        _spec(
+                            "extended", tool, method, config, tool_arm, master_seed,
+                            condition=condition, **extra,
+                        )
+                    )
+    return specs
+
+
+__all__ = [
+    "GRID_DX",
+    "GRID_DY_RIGHT_ARM",
+    "METHODS",
+    "PAPER_BASELINE",
+    "PAPER_METHODS",
+    "Configuration",
+    "ExtendedDesign",
+    "RunSpec",
+    "extended_protocol",
+    "grid_hull",
+    "grid_offsets",
+    "noise_condition",
+    "paper_configurations",
+    "paper_protocol",
+    "run_seed_sequence",
+    "sample_configurations",
+    "seen_action_point",
+]
