@@ -398,6 +398,9 @@ class ToolUseModel:
                     quat = (r * Rotation.from_quat(traj.quaternions)).as_quat()
                     vel = r.apply(traj.velocities)
                     omega = r.apply(traj.angular_velocities)
+                    # the rollout starts where the arm is; drop the round-off of the frames
+                    pos[0] = here.position
+                    quat[0] = here.quaternion
                 elif duration > 0:
                     pos, quat, vel, omega = straight_line(here, goal, t)
                 else:

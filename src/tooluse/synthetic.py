@@ -140,7 +140,7 @@ class _Move:
 
 
 def _min_jerk(s: FloatArray) -> FloatArray:
-    return np.asarray(10 * s**3 - 15 * s**4 + 6 * s**5)
+    return np.clip(10 * s**3 - 15 * s**4 + 6 * s**5, 0.0, 1.0)
 
 
 def _evaluate(
