@@ -13,6 +13,7 @@ from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from tooluse.dmp import basis as _basis
 from tooluse.dmp._core import (
@@ -20,7 +21,6 @@ from tooluse.dmp._core import (
     acceleration,
     discretise,
     endpoint_velocity,
-    hermite,
     phase,
     rollout_grid,
     simulate,
@@ -31,6 +31,9 @@ from tooluse.errors import ValidationError
 #: basis is numerically redundant; this keeps the weights O(1e3) (so ``step`` and
 #: ``rollout`` agree to ~1e-13) at no measurable cost in accuracy.
 RCOND = 1e-9
+
+#: Minimum number of uniform samples the fit works on (shorter demos are resampled).
+FIT_SAMPLES = 1000
 
 
 @dataclass(frozen=True)
@@ -140,7 +143,10 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
 
     ``t`` must be validated (strictly increasing, >= 5 samples). The rollout is linear in
     the weights, so matching positions (not twice-differentiated accelerations) is one
-    linear least-squares problem, and it stays exact on noisy demos.
+    linear least-squares problem, and it stays exact on noisy demos. Demos that are short
+    (fewer than ``FIT_SAMPLES``) or not uniformly sampled are first resampled with a cubic
+    spline onto a uniform grid of ``FIT_SAMPLES`` points, so that the forcing is pinned
+    down between the recorded samples and any later ``dt`` reproduces the same path.
     """
     n = len(t)
     t = t - t[0]
@@ -149,23 +155,18 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     goal = x[-1].copy()
     xd0 = endpoint_velocity(t, x, at_end=False)
     gd = endpoint_velocity(t, x, at_end=True)
-    grid = np.linspace(0.0, tau, n)
-    h = tau / (n - 1)
-    disc = discretise(p.K, p.D, tau, h)
-    s = phase(grid, tau, p.alpha)
-    u_fixed = _input(p, grid, s, np.zeros_like(x), start, goal, gd, tau)
-    x_fixed, xd_fixed = simulate(disc, u_fixed, start, xd0)
-    uniform = bool(np.max(np.abs(t - grid)) <= 1e-9 * tau)
-    if uniform:
-        _, pinv = _fit_operator(p, n)
-        weights = pinv @ (x - x_fixed)
+    n_fit = max(n, FIT_SAMPLES)
+    grid = np.linspace(0.0, tau, n_fit)
+    if n_fit == n and bool(np.max(np.abs(t - grid)) <= 1e-9 * tau):
+        target = x
     else:
-        cols = s[:, None] * _basis.grid_matrix(p.basis, p.n_basis, n)
-        zero = np.zeros(p.n_basis)
-        m, md = simulate(disc, cols, zero, zero)
-        m_q = hermite(grid, m, md, t)
-        x_fixed_q = hermite(grid, x_fixed, xd_fixed, t)
-        weights = np.linalg.pinv(m_q, rcond=RCOND) @ (x - x_fixed_q)
+        target = CubicSpline(t, x, axis=0)(grid)
+    disc = discretise(p.K, p.D, tau, tau / (n_fit - 1))
+    s = phase(grid, tau, p.alpha)
+    u_fixed = _input(p, grid, s, np.zeros_like(target), start, goal, gd, tau)
+    x_fixed, _ = simulate(disc, u_fixed, start, xd0)
+    _, pinv = _fit_operator(p, n_fit)
+    weights = pinv @ (target - x_fixed)
     return LinearModel(
         weights=np.ascontiguousarray(weights),
         start=start,
@@ -188,19 +189,30 @@ def rollout(
     goal_velocity: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Times ``(N,)`` and positions, velocities, accelerations ``(N, D)`` of a batch rollout."""
-    grid = rollout_grid(duration, dt)
-    n = len(grid)
+    out = rollout_grid(duration, dt)
+    if len(out) == 1:
+        return out, start[None, :].copy(), start_velocity[None, :].copy(), np.zeros((1, len(start)))
+    m = substeps(duration, float(out[1] - out[0]))
+    n = (len(out) - 1) * m + 1
+    grid = out if m == 1 else np.linspace(0.0, duration, n)
     tau = duration
     s = phase(grid, tau, p.alpha)
     forcing = s[:, None] * (_basis.grid_matrix(p.basis, p.n_basis, n) @ weights)
     u = _input(p, grid, s, forcing, start, goal, goal_velocity, tau)
-    if n == 1:
-        x, xd = start[None, :].copy(), start_velocity[None, :].copy()
-    else:
-        disc = discretise(p.K, p.D, tau, float(grid[1] - grid[0]))
-        x, xd = simulate(disc, u, start, start_velocity)
+    disc = discretise(p.K, p.D, tau, float(grid[1] - grid[0]))
+    x, xd = simulate(disc, u, start, start_velocity)
+    if m > 1:
+        u, x, xd = u[::m], x[::m], xd[::m]
     xdd = acceleration(p.K, p.D, tau, u, x, xd)
-    return grid, x, xd, xdd
+    return out, x, xd, xdd
+
+
+def substeps(duration: float, dt: float) -> int:
+    """Internal steps per output step: the integration step never exceeds
+    ``duration / (FIT_SAMPLES - 1)``, so a coarse ``dt`` only thins the output and the
+    path does not depend on the sampling (the forcing is held linear over one step).
+    """
+    return max(1, math.ceil(dt * (FIT_SAMPLES - 1) / duration - 1e-6))
 
 
 @dataclass(frozen=True)
@@ -287,7 +299,22 @@ def step(
     """
     if not 0.0 < dt < math.inf:
         raise ValidationError(f"dt must be a finite number > 0 (seconds), got {dt!r}")
-    c = _step_constants(p, state.duration, dt)
+    m = substeps(state.duration, dt)
+    h = dt / m if m > 1 else dt
+    c = _step_constants(p, state.duration, h)
+    for _ in range(m):
+        state = _substep(p, weights, state, h, c, goal_target)
+    return state
+
+
+def _substep(
+    p: LinearParams,
+    weights: FloatArray,
+    state: LinearState,
+    dt: float,
+    c: _StepConstants,
+    goal_target: FloatArray | None,
+) -> LinearState:
     if goal_target is None and state.goal is state.goal_target:
         goal = target = state.goal  # settled goal: the filter is the identity
     else:

@@ -12,7 +12,7 @@ squeeze the end of the motion into a sliver of ``s`` near 0 (see ``docs/dmp.md``
   like ``1/n^2``; leaving a margin on both sides (a "Fourier extension") removes that
   constraint and makes 50 terms about 30x more accurate (measured in ``docs/dmp.md``).
 * ``"rbf"``: normalised Gaussians with centres evenly spaced over the same widened
-  coordinate and a width that makes neighbours cross at half height.
+  coordinate, wide enough that neighbours cross at 84 % of their peak.
 """
 
 from __future__ import annotations
@@ -52,7 +52,9 @@ def evaluate(kind: BasisKind, n_basis: int, xi: FloatArray) -> FloatArray:
     if n_basis == 1:
         return np.ones((x.shape[0], 1))
     centres = np.linspace(0.0, 1.0, n_basis)
-    width = 4.0 * np.log(2.0) * (n_basis - 1) ** 2  # half height at the neighbour
+    # neighbours cross at 2^(-1/4) = 84 % of the peak: wide, overlapping bumps fit the
+    # smooth forcing ~10x better than the usual half-height overlap (docs/dmp.md)
+    width = np.log(2.0) * (n_basis - 1) ** 2
     psi = np.exp(-width * (x[:, None] - centres[None, :]) ** 2)
     return np.asarray(psi / psi.sum(axis=1, keepdims=True))
 
