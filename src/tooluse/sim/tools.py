@@ -167,7 +167,7 @@ def _glue_pen() -> ToolSpec:
     # button arm: fingers close along the button axis (z), approach across the barrel (-y);
     # grip site midway between the cap top (z = r + 8 mm) and the barrel's underside (-r),
     # so the open jaws clear both by the same margin
-    press = _frame([(0, 0, 1), (-1, 0, 0), (0, -1, 0)], (0.090, 0.0, 0.5 * (0.008)))
+    press = _frame([(0, 0, -1), (1, 0, 0), (0, -1, 0)], (0.090, 0.0, 0.5 * (0.008)))
     return _finish("glue-pen", parts, button, "close", tool_from_grasp, tip, press,
                    hover=0.02, length=0.210, travel=0.006, threshold=0.004, release=0.0015)
 
@@ -201,7 +201,7 @@ def _drill() -> ToolSpec:
     # button arm: jaws across the handle front to back (x), approach from the side (-y);
     # grip site at trigger height midway between the trigger face (x = 25 mm) and the
     # handle's back (x = -18 mm)
-    press = _frame([(1, 0, 0), (0, 0, 1), (0, -1, 0)], (0.5 * (0.025 - 0.018), 0.0, -0.050))
+    press = _frame([(-1, 0, 0), (0, 0, -1), (0, -1, 0)], (0.5 * (0.025 - 0.018), 0.0, -0.050))
     return _finish("drill", parts, button, "close", tool_from_grasp, tip, press,
                    hover=0.02, length=0.300, travel=0.006, threshold=0.004, release=0.0015)
 
@@ -298,10 +298,18 @@ TOOL_SPECS: dict[str, ToolSpec] = {"glue-pen": _glue_pen(), "drill": _drill(), "
 _MIRROR = np.diag([1.0, -1.0, 1.0])
 
 
-def mirror_pose(pose: Pose) -> Pose:
-    """Mirror a frame through its parent's x-z plane (y -> -y), kept right-handed."""
-    r = pose.rotation.as_matrix()
-    return Pose(_MIRROR @ pose.position, Rotation.from_matrix(_MIRROR @ r @ _MIRROR).as_quat())
+def mirror_pose(pose: Pose, gripper: bool = False) -> Pose:
+    """Mirror a frame through its parent's x-z plane (y -> -y), kept right-handed.
+
+    A tool frame maps to ``S R S`` (x and z mirrored, y flipped; the tools are symmetric
+    about their x-z plane). A grip-site frame (``gripper=True``) is further turned by 180
+    degrees about its z axis, which is how Baxter's left and right arms mirror each other
+    (joint angles mirrored: x and y flipped, z mirrored).
+    """
+    r = _MIRROR @ pose.rotation.as_matrix() @ _MIRROR
+    if gripper:
+        r = r @ np.diag([-1.0, -1.0, 1.0])
+    return Pose(_MIRROR @ pose.position, Rotation.from_matrix(r).as_quat())
 
 
 def tool_spec(tool: str, tool_arm: str = "right") -> ToolSpec:
@@ -318,8 +326,8 @@ def tool_spec(tool: str, tool_arm: str = "right") -> ToolSpec:
         return spec
     return replace(
         spec,
-        tool_from_press=mirror_pose(spec.tool_from_press),
-        tool_from_approach=mirror_pose(spec.tool_from_approach),
+        tool_from_press=mirror_pose(spec.tool_from_press, gripper=True),
+        tool_from_approach=mirror_pose(spec.tool_from_approach, gripper=True),
         action_from_tool=mirror_pose(spec.action_from_tool),
     )
 
