@@ -39,7 +39,7 @@ def _finite(field_name: str, arr: NDArray[Any]) -> None:
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise DemonstrationError(
-            f"{field_name} is {arr[tuple(bad)]!r} at sample {int(bad[0])}; "
+            f"{field_name} is {float(arr[tuple(bad)])} at sample {int(bad[0])}; "
             "drop or interpolate that sample before building the Demonstration"
         )
 
@@ -80,7 +80,15 @@ def _quaternions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
             f"{field_name} at sample {i} has norm {norms[i]:.6g}, not a unit quaternion; "
             "pass unit quaternions in [x, y, z, w] order"
         )
-    return q / norms[:, None]
+    return unit_rows(q, norms)
+
+
+def unit_rows(q: FloatArray, norms: FloatArray | None = None) -> FloatArray:
+    """Rows of ``q`` scaled to unit norm; rows already unit to 1e-12 are kept bit for bit,
+    so writing and reading a file gives back exactly the same numbers."""
+    n = np.linalg.norm(q, axis=-1) if norms is None else norms
+    scale = np.where(np.abs(n - 1.0) > 1e-12, n, 1.0)
+    return np.asarray(q / scale[..., None])
 
 
 @dataclass(frozen=True)
@@ -361,8 +369,16 @@ class Demonstration:
                 f"{str(p)!r} has no tooluse metadata; it was not written by tooluse "
                 "(hand-made data: use Demonstration.from_csv)"
             )
-        header = json.loads(raw)
+        try:
+            header = json.loads(raw)
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
+        if not isinstance(header, dict):
+            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
         check_schema("demonstration", header, DEMO_SCHEMA_VERSION, repr(str(p)))
+        missing = [k for k in ("tool", "tool_arm") if k not in header]
+        if missing:
+            raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; re-export the demo")
         cols = {name: table.column(name).to_numpy() for name in table.column_names}
         return cls.from_columns(
             cols,
@@ -417,4 +433,5 @@ __all__ = [
     "ArmRecording",
     "Demonstration",
     "load_demonstration",
+    "unit_rows",
 ]

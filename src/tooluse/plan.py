@@ -35,6 +35,13 @@ Interpolation = Literal["cartesian", "joint"]
 _COLS = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz", "gripper")
 
 
+def _unit_quaternions(name: str, q: FloatArray) -> FloatArray:
+    """Validate unit quaternions; rows already unit to 1e-12 are kept bit for bit."""
+    check_quaternions(name, q)
+    n = np.linalg.norm(q, axis=-1)
+    return np.asarray(q / np.where(np.abs(n - 1.0) > 1e-12, n, 1.0)[:, None])
+
+
 @dataclass(frozen=True)
 class PlanStep:
     """One entry of the schedule: ``arm`` does ``label`` from ``t_start`` to ``t_end``."""
@@ -109,7 +116,7 @@ class Plan:
             a = self.arms[arm]
             arms[arm] = ArmPlan(
                 positions=check_shape(f"Plan.{arm}.positions", a.positions, (m, 3)),
-                quaternions=check_quaternions(
+                quaternions=_unit_quaternions(
                     f"Plan.{arm}.quaternions",
                     check_shape(f"Plan.{arm}.quaternions", a.quaternions, (m, 4)),
                 ),
@@ -213,8 +220,16 @@ class Plan:
         raw = (table.schema.metadata or {}).get(b"tooluse")
         if raw is None:
             raise FileFormatError(f"{str(p)!r} has no tooluse metadata; it is not a tooluse plan")
-        header = json.loads(raw)
+        try:
+            header = json.loads(raw)
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
+        if not isinstance(header, dict):
+            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
         check_schema("plan", header, PLAN_SCHEMA_VERSION, repr(str(p)))
+        missing = [k for k in ("steps", "action_point", "tool", "tool_arm") if k not in header]
+        if missing:
+            raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; re-plan and save again")
         try:
             times = table.column("time").to_numpy()
             arms = {}
