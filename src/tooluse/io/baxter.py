@@ -12,7 +12,7 @@ the same wire layout.
 from __future__ import annotations
 
 from functools import cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from tooluse._schema import check_arm
 
@@ -68,7 +68,7 @@ uint8   calibrated          # true if calibration has completed
 uint8   ready               # true if ready to grip
 uint8   moving              # true if moving
 uint8   gripping            # true if gripping
-uint8   missed              # true if GRIP/GOTO/SET was commanded and the gripper reaches the end of travel
+uint8   missed  # true if GRIP/GOTO/SET was commanded and the gripper reaches the end of travel
 uint8   error               # true if the gripper is in an error state
 uint8   reverse             # true if the gripper is in reverse mode
 #
@@ -190,7 +190,7 @@ def typestore(ros_version: int) -> Typestore:
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.ROS1_NOETIC if ros_version == 1 else Stores.ROS2_HUMBLE)
-    types: dict = {}  # type: ignore[type-arg]
+    types: dict[str, Any] = {}
     for name, text in definitions(ros_version).items():
         types.update(get_types_from_msg(text, name))
     store.register(types)

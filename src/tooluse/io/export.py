@@ -196,7 +196,7 @@ class _BagWriter:
         self.events: list[tuple[int, int, str, str, Any]] = []
 
     @property
-    def T(self) -> Mapping[str, Any]:  # noqa: N802 - the message classes
+    def T(self) -> Mapping[str, Any]:
         return self.store.types
 
     def time(self, ns: int) -> Any:

@@ -79,14 +79,11 @@ class TopicMap:
                     f"TopicMap.activation_buttons has keys {unknown}; use the arm names "
                     f"{list(ARMS)}"
                 )
-            resolved = {
-                arm: tuple(
-                    t.format(arm=arm)
-                    for t in ((buttons[arm],) if isinstance(buttons.get(arm), str)
-                              else tuple(buttons.get(arm, ())))
-                )
-                for arm in ARMS
-            }
+            resolved = {}
+            for arm in ARMS:
+                given: Any = buttons.get(arm, ())
+                listed = (given,) if isinstance(given, str) else tuple(given)
+                resolved[arm] = tuple(str(t).format(arm=arm) for t in listed)
         for arm, topics in resolved.items():
             if not topics:
                 raise ValidationError(
@@ -349,7 +346,7 @@ def _decode_joints(topic: str, raws: Sequence[bytes], cdr: bool, ros_version: in
         store = baxter.typestore(ros_version)
         decode = store.deserialize_cdr if cdr else store.deserialize_ros1
         index = {n: k for k, n in enumerate(names)}
-        for i in slow:
+        for i in slow.tolist():
             try:
                 msg: Any = decode(raws[i], baxter.JointState)
             except Exception as exc:
@@ -511,7 +508,16 @@ def _read(
     streams: dict[str, _Stream] = {}
 
     def want(key: str, topic: str, msgtype: str, optional: bool = False) -> None:
-        streams[key] = _Stream(topic, msgtype, optional)
+        stream = _Stream(topic, msgtype, optional)
+        for other in streams.values():  # one topic read for several signals: share its data
+            if other.topic == topic:
+                if other.msgtype != msgtype:
+                    raise ValidationError(
+                        f"topic {topic} is mapped to both {other.msgtype} and {msgtype}; "
+                        "give each signal its own topic in the topic map"
+                    )
+                stream.stamps, stream.raws = other.stamps, other.raws
+        streams[key] = stream
 
     for arm in ARMS:
         want(f"ep/{arm}", tm.topic("endpoint_state", arm), baxter.EndpointState)
@@ -549,7 +555,7 @@ def _read(
                         f"Baxter SDK's definition has MD5 {want_md5}; the bag was recorded "
                         "with another version of the message"
                     )
-            conn_key[c.id] = key
+            conn_key.setdefault(c.id, key)
     if missing:
         raise BagError(
             f"bag {str(bag.path)!r} lacks the topic(s) {', '.join(missing)}; {_listing(bag)}. "
@@ -573,8 +579,8 @@ def _read(
         raise _fail(bag.path, exc) from exc
     if progress is not None:
         progress(done, total)
-    for key, s in streams.items():
-        if not s.raws and not s.optional and (key in streams):
+    for s in streams.values():
+        if not s.raws and not s.optional:
             raise BagError(
                 f"topic {s.topic} in {str(bag.path)!r} has no messages; record the "
                 "demonstration again, or map another topic with --topic-map"
