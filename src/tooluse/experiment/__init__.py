@@ -154,12 +154,9 @@ def run_protocol(
     if name == "sim":
         demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed)
         setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed)
-    moving = name != "sim" or moving_action_point_supported()
-    if protocol == "extended" and not moving:
-        notes.append("moving action point: not supported by the executor; condition skipped")
     specs = build_specs(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,
-        configs=configs, design=design, moving_supported=moving,
+        configs=configs, design=design,
     )
     run_experiment(
         specs, out, trial=trial_fn, setup=setup, workers=workers, backend=backend,
@@ -175,23 +172,6 @@ def run_protocol(
     if name == "sim" and (timelines or video):
         files.update(_artifacts(rows, out, setup, timelines=timelines, video=video, notes=notes))
     return ProtocolResult(protocol, out, rows, files, name, notes)
-
-
-def moving_action_point_supported() -> bool:
-    """Whether the executor can move the action point during a run."""
-    import importlib
-    import inspect
-
-    try:
-        executor = importlib.import_module("tooluse.sim.executor")
-    except ImportError:
-        return False
-
-    try:
-        params = inspect.signature(executor.execute).parameters
-    except (TypeError, ValueError):
-        return False
-    return "action_point_motion" in params
 
 
 def _artifacts(

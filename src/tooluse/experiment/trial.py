@@ -190,18 +190,31 @@ class TrialArtifacts:
 def run_sim(
     spec: RunSpec, setup: TrialSetup, *, keep: bool = False
 ) -> tuple[TrialResult, TrialArtifacts]:
-    """The real run on the simulated Baxter; ``keep`` returns the plan, episode and scene."""
+    """The real run on the simulated Baxter; ``keep`` returns the plan, episode and scene.
+
+    The scene holds the workpiece at the true P (for a moving P: where it ends up); the
+    plan is made for the perceived P (true P + marker noise) from the scene's neutral
+    poses, with ``duration_scale = tau``; the executor gets the pair's seed.
+    """
     executor = importlib.import_module("tooluse.sim.executor")
     monitor = importlib.import_module("tooluse.sim.monitor")
     scene_mod = importlib.import_module("tooluse.sim.scene")
 
     model = learn_model(spec, setup)
-    perceived = spec.perceived_action_point()
     artifacts = TrialArtifacts()
-    plan = _plan(model, perceived, spec)
-    artifacts.plan = plan
-    scene = scene_mod.build_scene(spec.tool, tool_arm=spec.tool_arm, action_point=spec.action_point)
+    true_p = spec.action_point
+    final_p = moved(true_p, spec.move) if spec.moving else true_p
+    scene = scene_mod.build_scene(spec.tool, tool_arm=spec.tool_arm, action_point=final_p)
     artifacts.scene = scene
+    starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
+    if spec.moving:
+        plan = moving_plan(
+            model, spec.perceived_action_point(), final_p, start_poses=starts,
+            duration_scale=spec.tau,
+        )
+    else:
+        plan = model.plan(spec.perceived_action_point(), starts, spec.tau)
+    artifacts.plan = plan
     try:
         executor.check_reachable(scene, plan)
     except UnreachableError as exc:
@@ -215,10 +228,130 @@ def run_sim(
     return _from_outcome(outcome, duration, {}), artifacts
 
 
-def _plan(model: Any, perceived: Any, spec: RunSpec) -> Any:
-    if spec.tau != 1.0:
-        return model.plan(perceived, tau=spec.tau)
-    return model.plan(perceived)
+def moved(pose: Any, move: tuple[float, float, float]) -> Any:
+    """``pose`` translated by ``move`` (base frame)."""
+    from tooluse.frames import Pose
+
+    return Pose(pose.position + np.asarray(move, dtype=np.float64), pose.quaternion.copy())
+
+
+#: Fraction of the tool arm's first motion after which the moved P is perceived.
+MOVE_SWITCH_FRACTION = 0.5
+
+
+def moving_plan(
+    model: Any,
+    p0: Any,
+    p1: Any,
+    *,
+    start_poses: dict[str, Any],
+    duration_scale: float = 1.0,
+    switch_fraction: float = MOVE_SWITCH_FRACTION,
+) -> Any:
+    """A plan for an action point that jumps from ``p0`` to ``p1`` during the tool arm's
+    first motion (at ``switch_fraction`` of it), as a tracker update would report it.
+
+    * DMP: the motion's DMP runs online and its goal is switched to the goal for ``p1``
+      at the switch (``PoseDMP.step(goal=...)``: the goal is filtered, the motion stays
+      smooth); it keeps converging while the tool arm is idle, until the arm's next motion.
+    * Sequential MPs: at the switch the primitive is replanned from where the arm is
+      commanded to be, to the goal for ``p1``, over the primitive's remaining time (a
+      straight line in Cartesian space, or a new joint-space move to the IK solution of
+      the new goal: the step is split in two so the executor solves IK anew).
+
+    Every later primitive of either method is the plan for ``p1``.
+    """
+    from tooluse.baseline import straight_line
+    from tooluse.frames import Pose
+    from tooluse.plan import Plan, PlanStep
+
+    plan0 = model.plan(p0, start_poses, duration_scale)
+    plan1 = model.plan(p1, start_poses, duration_scale)
+    times = np.asarray(plan0.times)
+    if len(times) != len(plan1.times) or not np.allclose(times, plan1.times):
+        raise ValidationError("the plans for the two action points have different time bases")
+    arm = plan0.tool_arm
+    index = next(
+        (i for i, st in enumerate(plan0.steps) if st.arm == arm and st.kind == "motion"), None
+    )
+    if index is None:
+        raise ValidationError(f"the plan has no motion of the tool arm {arm!r} to update")
+    step = plan0.steps[index]
+    t_switch = step.t_start + switch_fraction * (step.t_end - step.t_start)
+    arms = {a: _arm_copy(plan1.arms[a]) for a in plan1.arms}
+    before = times < t_switch
+    for a in arms:
+        src = plan0.arms[a]
+        for name in ("positions", "quaternions", "linear_velocities", "angular_velocities",
+                     "gripper_command"):
+            getattr(arms[a], name)[before] = np.asarray(getattr(src, name))[before]
+    tool = arms[arm]
+    steps = list(plan1.steps)
+    seg = model.segments[step.segment_index]
+    goal1 = model.goal_for(step.segment_index, p1, start_poses)
+    if plan0.method == "dmp":
+        goal0 = model.goal_for(step.segment_index, p0, start_poses)
+        frame = p0 if seg.plan_frame == "action" else Pose.identity()
+        inv = frame.inverse()
+        here = plan0.arms[arm].pose(int(np.searchsorted(times, step.t_start)))
+        duration = (step.t_end - step.t_start)
+        state = seg.dmp.start_state(start=inv @ here, goal=inv @ goal0, duration=duration)
+        next_motion = next(
+            (st.t_start for st in plan1.steps[index + 1 :] if st.arm == arm
+             and st.kind == "motion"),
+            float(times[-1]) + 1.0,
+        )
+        k0 = int(np.searchsorted(times, step.t_start))
+        r = frame.rotation
+        t_prev = float(times[k0])
+        for k in range(k0 + 1, len(times)):
+            t = float(times[k])
+            if t >= next_motion:
+                break
+            state = seg.dmp.step(state, t - t_prev, goal=(inv @ goal1) if t >= t_switch
+                                 else None)
+            t_prev = t
+            if t < t_switch:
+                continue
+            pose = frame @ state.pose
+            tool.positions[k] = pose.position
+            tool.quaternions[k] = pose.quaternion
+            tool.linear_velocities[k] = r.apply(state.velocity)
+            tool.angular_velocities[k] = r.apply(state.angular_velocity)
+    else:
+        k1 = int(np.searchsorted(times, t_switch))
+        k_end = int(np.searchsorted(times, step.t_end, side="right"))
+        here = plan0.arms[arm].pose(k1)
+        t_local = times[k1:k_end] - times[k1]
+        if len(t_local) > 1 and t_local[-1] > 0:
+            pos, quat, vel, omega = straight_line(here, goal1, t_local)
+            tool.positions[k1:k_end] = pos
+            tool.quaternions[k1:k_end] = quat
+            tool.linear_velocities[k1:k_end] = vel
+            tool.angular_velocities[k1:k_end] = omega
+        if step.interpolation == "joint":
+            first = PlanStep(**{**step.to_dict(), "t_end": float(times[k1])})
+            second = PlanStep(**{**step.to_dict(), "t_start": float(times[k1]),
+                                 "label": step.label + ".replanned"})
+            steps[index : index + 1] = [first, second]
+    return Plan(
+        times=times, arms=arms, steps=tuple(steps), action_point=p1, tool=plan1.tool,
+        tool_arm=arm, method=plan1.method,
+        metadata={**dict(plan1.metadata), "moving_action_point": {
+            "from": p0.to_dict(), "to": p1.to_dict(), "t_switch": t_switch}},
+    )
+
+
+def _arm_copy(a: Any) -> Any:
+    from tooluse.plan import ArmPlan
+
+    return ArmPlan(
+        positions=np.array(a.positions, dtype=np.float64),
+        quaternions=np.array(a.quaternions, dtype=np.float64),
+        linear_velocities=np.array(a.linear_velocities, dtype=np.float64),
+        angular_velocities=np.array(a.angular_velocities, dtype=np.float64),
+        gripper_command=np.array(a.gripper_command, dtype=np.float64),
+    )
 
 
 def _from_outcome(outcome: Any, duration: float, extra: dict[str, Any]) -> TrialResult:
