@@ -177,10 +177,21 @@ class ArmIK:
         The joint motion is bounded by the velocity limits over ``dt`` seconds and by the
         joint limits; the returned angles are the next joint command.
         """
+        return self.track_arrays(target.position, target.quaternion, q, dt, iterations)
+
+    def track_arrays(
+        self, position: FloatArray, quat_xyzw: FloatArray, q: FloatArray, dt: float,
+        iterations: int = 1,
+    ) -> FloatArray:
+        """:meth:`track` for a target given as arrays (no Pose validation: the hot path)."""
         self.configuration.update(np.asarray(q, dtype=np.float64))
-        self.frame_task.set_target(_to_se3(target))
+        w = quat_xyzw
+        self.frame_task.set_target(
+            mink.SE3(np.array([w[3], w[0], w[1], w[2], position[0], position[1], position[2]]))
+        )
         limits = [self.config_limit, self.velocity_limit]
         start = self.configuration.q.copy()
+        bound = VELOCITY_LIMITS * dt
         for _ in range(iterations):
             v = mink.solve_ik(
                 self.configuration,
@@ -190,12 +201,18 @@ class ArmIK:
                 damping=self.damping,
                 limits=limits,
             )
-            self.configuration.integrate_inplace(v, dt)
-            # keep the accumulated step inside the per-tick velocity bound
-            bound = VELOCITY_LIMITS * dt
-            step = np.clip(self.configuration.q - start, -bound, bound)
-            self.configuration.update(start + step)
+            q_next = self.configuration.q + v * dt  # hinge joints only: nq == nv
+            self.configuration.update(start + np.clip(q_next - start, -bound, bound))
         return self.configuration.q.copy()
+
+    def site_arrays(self) -> tuple[FloatArray, FloatArray]:
+        """Grip-site position (3,) and rotation matrix (3, 3) of the current configuration."""
+        data = self.configuration.data
+        return data.site_xpos[self._site_id].copy(), data.site_xmat[self._site_id].reshape(3, 3)
+
+    def current_error(self, target: Pose) -> tuple[float, float]:
+        """Pose error (m, rad) of the configuration left by the last solve/track call."""
+        return self._errors(target)
 
 
 @functools.lru_cache(maxsize=2)

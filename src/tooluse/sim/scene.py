@@ -296,7 +296,7 @@ def _add_environment(spec: mujoco.MjSpec, action_point: Pose, opt: SceneOptions)
     head_target = np.array([cx - 0.05, 0.0, opt.table_top_z])
     world.add_camera(name="head_camera", pos=head_eye.tolist(),
                      quat=look_at_quaternion(head_eye, head_target), fovy=opt.head_camera_fovy)
-    side_eye = np.array([1.35, -1.55, 0.55])
+    side_eye = np.array([1.25, -1.25, 0.45])
     side_target = np.array([0.55, 0.0, -0.05])
     world.add_camera(name="side_camera", pos=side_eye.tolist(),
                      quat=look_at_quaternion(side_eye, side_target), fovy=50.0)

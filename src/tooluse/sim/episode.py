@@ -1,0 +1,229 @@
+"""Episode: what the simulated robot did while executing a plan (100 Hz control time base).
+
+Everything is in the base frame, quaternions xyzw. ``button_travel`` is the button's slide
+travel (m, 0 at rest, positive pushed in); ``tool_slip`` is the distance (m) of the tool
+body from where the holding gripper's weld keeps it (grip pose @ grip_from_tool).
+
+Collisions are contact *events* between bodies of different groups: one
+:class:`Collision` per pair of bodies from the first control tick they touch
+(penetration >= 0) until they separate, with the deepest penetration seen. The expected
+contacts are recorded too (the holding fingers on the tool from t = 0, the button arm's
+gripper on the button); the monitor decides which contacts count as a failure.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tooluse._atomic import atomic_path
+from tooluse._schema import ARMS, check_schema
+from tooluse.errors import FileFormatError
+from tooluse.frames import FloatArray, Pose
+
+EPISODE_SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Collision:
+    """A contact event between two bodies of different groups."""
+
+    time: float  #: s, first control tick of the contact
+    body_a: str
+    body_b: str
+    group_a: str
+    group_b: str
+    depth: float  #: m, deepest penetration during the event (>= 0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "time": self.time,
+            "body_a": self.body_a,
+            "body_b": self.body_b,
+            "group_a": self.group_a,
+            "group_b": self.group_b,
+            "depth": self.depth,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Collision:
+        return cls(**dict(data))
+
+    @property
+    def groups(self) -> frozenset[str]:
+        return frozenset((self.group_a, self.group_b))
+
+
+@dataclass
+class Episode:
+    """The executed trajectory of one plan on the simulated Baxter."""
+
+    times: FloatArray  #: (T,) s from the start of execution
+    ee_positions: dict[str, FloatArray]  #: arm -> (T, 3) grip-site position
+    ee_quaternions: dict[str, FloatArray]  #: arm -> (T, 4) xyzw
+    joint_positions: dict[str, FloatArray]  #: arm -> (T, 7) rad, s0..w2
+    gripper_opening: dict[str, FloatArray]  #: arm -> (T,) measured, 0 closed .. 1 open
+    gripper_command: dict[str, FloatArray]  #: arm -> (T,) commanded, 0 .. 1
+    button_travel: FloatArray  #: (T,) m
+    tip_positions: FloatArray  #: (T, 3) tool tip site
+    tip_quaternions: FloatArray  #: (T, 4)
+    tool_slip: FloatArray  #: (T,) m
+    collisions: list[Collision]
+    step_index: np.ndarray  #: (T,) int, index into plan.steps, -1 between steps
+    action_point: Pose
+    neutral: dict[str, Pose]
+    tool: str
+    tool_arm: str
+    timed_out: bool
+    plan_method: str
+    #: commanded grip-site targets (what the controller was asked to track)
+    target_positions: dict[str, FloatArray] = field(default_factory=dict)
+    target_quaternions: dict[str, FloatArray] = field(default_factory=dict)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0]) if len(self.times) else 0.0
+
+    @property
+    def button_arm(self) -> str:
+        return ARMS[1] if self.tool_arm == ARMS[0] else ARMS[0]
+
+    def ee_pose(self, arm: str, index: int) -> Pose:
+        return Pose(self.ee_positions[arm][index], self.ee_quaternions[arm][index])
+
+    def tip_pose(self, index: int) -> Pose:
+        return Pose(self.tip_positions[index], self.tip_quaternions[index])
+
+    # ------------------------------------------------------------ comparison
+    def equals(self, other: Episode) -> bool:
+        """Bit-for-bit equality of every signal and field (for determinism checks)."""
+        if not isinstance(other, Episode):
+            return False
+        a, b = self.to_columns(), other.to_columns()
+        if a.keys() != b.keys():
+            return False
+        if any(not np.array_equal(a[k], b[k]) for k in a):
+            return False
+        return self._header() == other._header()
+
+    # ------------------------------------------------------------ files
+    def to_columns(self) -> dict[str, np.ndarray]:
+        cols: dict[str, np.ndarray] = {"time": self.times}
+        for arm in ARMS:
+            for k, c in enumerate("xyz"):
+                cols[f"{arm}_{c}"] = self.ee_positions[arm][:, k]
+            for k, c in enumerate(("qx", "qy", "qz", "qw")):
+                cols[f"{arm}_{c}"] = self.ee_quaternions[arm][:, k]
+            for k in range(7):
+                cols[f"{arm}_joint{k}"] = self.joint_positions[arm][:, k]
+            cols[f"{arm}_gripper_opening"] = self.gripper_opening[arm]
+            cols[f"{arm}_gripper_command"] = self.gripper_command[arm]
+            if arm in self.target_positions:
+                for k, c in enumerate("xyz"):
+                    cols[f"{arm}_target_{c}"] = self.target_positions[arm][:, k]
+                for k, c in enumerate(("qx", "qy", "qz", "qw")):
+                    cols[f"{arm}_target_{c}"] = self.target_quaternions[arm][:, k]
+        cols["button_travel"] = self.button_travel
+        for k, c in enumerate("xyz"):
+            cols[f"tip_{c}"] = self.tip_positions[:, k]
+        for k, c in enumerate(("qx", "qy", "qz", "qw")):
+            cols[f"tip_{c}"] = self.tip_quaternions[:, k]
+        cols["tool_slip"] = self.tool_slip
+        cols["step_index"] = np.asarray(self.step_index, dtype=np.int64)
+        return cols
+
+    def _header(self) -> dict[str, Any]:
+        return {
+            "kind": "episode",
+            "schema_version": EPISODE_SCHEMA_VERSION,
+            "tool": self.tool,
+            "tool_arm": self.tool_arm,
+            "plan_method": self.plan_method,
+            "timed_out": bool(self.timed_out),
+            "action_point": self.action_point.to_dict(),
+            "neutral": {arm: p.to_dict() for arm, p in self.neutral.items()},
+            "collisions": [c.to_dict() for c in self.collisions],
+            "metadata": dict(self.metadata),
+        }
+
+    def to_parquet(self, path: str | os.PathLike[str]) -> Path:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(self.to_columns())
+        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
+        with atomic_path(path) as tmp:
+            pq.write_table(table, tmp)
+        return Path(path)
+
+    @classmethod
+    def from_parquet(cls, path: str | os.PathLike[str]) -> Episode:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"episode file {str(p)!r} does not exist")
+        try:
+            table = pq.read_table(p)
+        except (pa.ArrowException, OSError) as exc:
+            raise FileFormatError(f"{str(p)!r} is not a readable Parquet file ({exc})") from exc
+        raw = (table.schema.metadata or {}).get(b"tooluse")
+        if raw is None:
+            raise FileFormatError(f"{str(p)!r} has no tooluse metadata; it is not an episode")
+        header = json.loads(raw)
+        check_schema("episode", header, EPISODE_SCHEMA_VERSION, repr(str(p)))
+        names = set(table.column_names)
+
+        def col(name: str) -> np.ndarray:
+            return table.column(name).to_numpy()
+
+        def stack(names_: list[str]) -> np.ndarray:
+            return np.column_stack([col(n) for n in names_])
+
+        try:
+            q_names = ("qx", "qy", "qz", "qw")
+            targets_p = {}
+            targets_q = {}
+            for arm in ARMS:
+                if f"{arm}_target_x" in names:
+                    targets_p[arm] = stack([f"{arm}_target_{c}" for c in "xyz"])
+                    targets_q[arm] = stack([f"{arm}_target_{c}" for c in q_names])
+            return cls(
+                times=col("time"),
+                ee_positions={a: stack([f"{a}_{c}" for c in "xyz"]) for a in ARMS},
+                ee_quaternions={a: stack([f"{a}_{c}" for c in q_names]) for a in ARMS},
+                joint_positions={a: stack([f"{a}_joint{k}" for k in range(7)]) for a in ARMS},
+                gripper_opening={a: col(f"{a}_gripper_opening") for a in ARMS},
+                gripper_command={a: col(f"{a}_gripper_command") for a in ARMS},
+                button_travel=col("button_travel"),
+                tip_positions=stack([f"tip_{c}" for c in "xyz"]),
+                tip_quaternions=stack([f"tip_{c}" for c in q_names]),
+                tool_slip=col("tool_slip"),
+                collisions=[Collision.from_dict(c) for c in header["collisions"]],
+                step_index=col("step_index").astype(np.int64),
+                action_point=Pose.from_dict(header["action_point"]),
+                neutral={a: Pose.from_dict(v) for a, v in header["neutral"].items()},
+                tool=header["tool"],
+                tool_arm=header["tool_arm"],
+                timed_out=bool(header["timed_out"]),
+                plan_method=header["plan_method"],
+                target_positions=targets_p,
+                target_quaternions=targets_q,
+                metadata=header.get("metadata", {}),
+            )
+        except KeyError as exc:
+            raise FileFormatError(f"{str(p)!r} lacks episode column or key {exc}") from exc
+
+
+__all__ = ["EPISODE_SCHEMA_VERSION", "Collision", "Episode"]

@@ -1,0 +1,158 @@
+"""Offscreen pictures of the scene and videos of episodes (head camera and side view).
+
+Rendering uses MuJoCo's offscreen OpenGL context: set ``MUJOCO_GL=egl`` (or ``osmesa``)
+on a machine without a display (this module sets ``egl`` if nothing is set). Renderers are
+closed explicitly after use.
+
+Videos replay an :class:`~tooluse.sim.episode.Episode` kinematically: each frame sets the
+recorded joint angles, finger openings, button travel and the tool's pose (from the
+recorded tip pose) and calls ``mj_forward``; no physics is run.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from tooluse._atomic import atomic_path
+from tooluse._schema import ARMS
+from tooluse.errors import ValidationError
+from tooluse.sim.episode import Episode
+from tooluse.sim.robot import finger_positions
+from tooluse.sim.scene import Scene
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # (after MUJOCO_GL is set)
+
+CAMERAS = ("head_camera", "side_camera")
+
+
+def _check_camera(scene: Scene, camera: str) -> None:
+    try:
+        scene.model.camera(camera)
+    except KeyError as exc:
+        names = [scene.model.camera(i).name for i in range(scene.model.ncam)]
+        raise ValidationError(f"camera {camera!r} is not in the scene; use one of {names}") from exc
+
+
+def _renderer(scene: Scene, width: int, height: int) -> mujoco.Renderer:
+    gl = scene.model.vis.global_
+    if width > gl.offwidth or height > gl.offheight:
+        raise ValidationError(
+            f"image size {width}x{height} exceeds the offscreen buffer "
+            f"{gl.offwidth}x{gl.offheight}; render smaller images"
+        )
+    return mujoco.Renderer(scene.model, height=height, width=width)
+
+
+def render_frame(
+    scene: Scene, camera: str = "head_camera", width: int = 640, height: int = 480
+) -> np.ndarray:
+    """An RGB image (height, width, 3) uint8 of the scene's current state from ``camera``."""
+    _check_camera(scene, camera)
+    renderer = _renderer(scene, width, height)
+    try:
+        renderer.update_scene(scene.data, camera)
+        return renderer.render().copy()
+    finally:
+        renderer.close()
+
+
+def save_frame(
+    scene: Scene,
+    path: str | os.PathLike[str],
+    camera: str = "head_camera",
+    width: int = 640,
+    height: int = 480,
+) -> Path:
+    """Write the current state as a PNG (atomically) and return its path."""
+    import imageio.v3 as iio
+
+    image = render_frame(scene, camera, width, height)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, image, extension=".png")
+    return Path(path)
+
+
+def set_replay_state(scene: Scene, episode: Episode, index: int) -> None:
+    """Pose the scene as in sample ``index`` of ``episode`` (kinematics only)."""
+    model, data, names = scene.model, scene.data, scene.names
+    for arm in ARMS:
+        data.qpos[names.arm_qpos[arm]] = episode.joint_positions[arm][index]
+        data.qpos[names.finger_qpos[arm]] = finger_positions(
+            float(episode.gripper_opening[arm][index])
+        )
+    if names.tool_body >= 0 and scene.tool_spec is not None:
+        world_from_tool = episode.tip_pose(index) @ scene.tool_spec.tool_from_tip.inverse()
+        q = world_from_tool.quaternion
+        data.qpos[names.tool_qpos:names.tool_qpos + 3] = world_from_tool.position
+        data.qpos[names.tool_qpos + 3:names.tool_qpos + 7] = [q[3], q[0], q[1], q[2]]
+        data.qpos[names.button_qpos] = episode.button_travel[index]
+    data.qvel[:] = 0.0
+    mujoco.mj_forward(model, data)
+
+
+def render_episode(
+    scene: Scene,
+    episode: Episode,
+    path: str | os.PathLike[str],
+    *,
+    cameras: Sequence[str] = CAMERAS,
+    fps: float = 10.0,
+    width: int = 480,
+    height: int = 360,
+) -> Path:
+    """Write a video of ``episode`` (``.mp4`` via imageio-ffmpeg, or ``.gif``).
+
+    The views of ``cameras`` are placed side by side; ``fps`` frames per simulated second.
+    The scene is reset afterwards.
+    """
+    import imageio.v2 as imageio
+
+    out = Path(path)
+    suffix = out.suffix.lower()
+    if suffix not in (".mp4", ".gif"):
+        raise ValidationError(f"video path {str(out)!r} must end in .mp4 or .gif")
+    if fps <= 0:
+        raise ValidationError(f"fps must be positive, got {fps}")
+    for cam in cameras:
+        _check_camera(scene, cam)
+    if len(episode) == 0:
+        raise ValidationError("the episode has no samples to render")
+    frame_times = np.arange(episode.times[0], episode.times[-1] + 1e-9, 1.0 / fps)
+    indices = np.searchsorted(episode.times, frame_times).clip(0, len(episode) - 1)
+    renderer = _renderer(scene, width, height)
+    try:
+        with atomic_path(out) as tmp:
+            # the writers pick the container from the file name: write beside, then rename
+            named = tmp.with_name(tmp.name + suffix)
+            if suffix == ".mp4":
+                writer = imageio.get_writer(
+                    named, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                    macro_block_size=8, quality=7,
+                )
+            else:
+                writer = imageio.get_writer(named, format="GIF", mode="I", duration=1.0 / fps,
+                                            loop=0)
+            try:
+                for index in indices:
+                    set_replay_state(scene, episode, int(index))
+                    views = []
+                    for cam in cameras:
+                        renderer.update_scene(scene.data, cam)
+                        views.append(renderer.render().copy())
+                    writer.append_data(np.concatenate(views, axis=1))
+            finally:
+                writer.close()
+            named.rename(tmp)
+    finally:
+        renderer.close()
+        scene.reset()
+    return out
+
+
+__all__ = ["CAMERAS", "render_episode", "render_frame", "save_frame", "set_replay_state"]
