@@ -1,0 +1,255 @@
+"""``tooluse learn | plan | inspect | plot-demo``: from a demonstration to a plan.
+
+Thin commands over :mod:`tooluse.model`, :mod:`tooluse.segment` and the file types;
+user errors are :class:`~tooluse.errors.ToolUseError` and end in one line (exit 2).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from tooluse.errors import FileFormatError, ValidationError
+
+
+def register(app: typer.Typer) -> None:
+    app.command("learn")(learn)
+    app.command("plan")(plan)
+    app.command("inspect")(inspect)
+    app.command("plot-demo")(plot_demo)
+
+
+def _console() -> Any:
+    from rich.console import Console
+
+    return Console()
+
+
+def _load_demo(path: Path, tool: str | None, tool_arm: str | None) -> Any:
+    from tooluse.demo import load_demonstration
+
+    if path.suffix.lower() == ".csv":
+        if tool is None or tool_arm is None:
+            raise ValidationError(
+                f"{str(path)!r} is a CSV file: pass --tool and --tool-arm (CSV has no metadata)"
+            )
+        return load_demonstration(path, tool=tool, tool_arm=tool_arm)
+    return load_demonstration(path)
+
+
+def _segment_table(seg: Any, title: str) -> Any:
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in ("segment", "arm", "kind", "start s", "end s", "duration s", "gripper"):
+        table.add_column(col, justify="right" if col.endswith(" s") else "left")
+    for r in seg.rows():
+        table.add_row(r["label"], r["arm"], r["kind"], f"{r['t_start']:.3f}",
+                      f"{r['t_end']:.3f}", f"{r['duration']:.3f}", r["gripper"])
+    return table
+
+
+def learn(
+    demo: Annotated[Path, typer.Argument(help="Demonstration (.parquet, or .csv with --tool).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Model file to write (JSON).")],
+    method: Annotated[
+        str, typer.Option(help="dmp, sequential-cartesian or sequential-joint.")
+    ] = "dmp",
+    min_duration: Annotated[
+        float, typer.Option(help="Debounce: shortest activation/gripper run kept (s).")
+    ] = 0.1,
+    overlap: Annotated[
+        str, typer.Option(help="Both arms active at once: 'error' or 'split'.")
+    ] = "error",
+    tool: Annotated[str | None, typer.Option(help="Tool name (CSV input only).")] = None,
+    tool_arm: Annotated[str | None, typer.Option(help="Arm holding the tool (CSV only).")] = None,
+    n_basis: Annotated[int, typer.Option(help="Basis functions per DMP.")] = 50,
+) -> None:
+    """Segment a demonstration and learn a tool-use model; prints the segment table."""
+    from tooluse.model import ToolUseModel, check_method
+    from tooluse.segment import SegmentOptions, segment
+
+    check_method(method)
+    if overlap not in ("error", "split"):
+        raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
+    d = _load_demo(demo, tool, tool_arm)
+    seg = segment(d, SegmentOptions(min_duration=min_duration, overlap=overlap))  # type: ignore[arg-type]
+    model = ToolUseModel.learn(d, method=method, segmentation=seg, n_basis=n_basis)
+    model.save(output)
+    console = _console()
+    console.print(_segment_table(seg, f"{d.tool}: {len(seg.primitives)} primitives"))
+    for note in seg.notes:
+        console.print(f"note: {note}", highlight=False)
+    frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
+    console.print(f"frames: {frames}", highlight=False)
+    console.print(f"wrote {method} model to {output}", highlight=False)
+
+
+def plan(
+    model_path: Annotated[Path, typer.Argument(metavar="MODEL", help="Model file (JSON).")],
+    action_point: Annotated[
+        tuple[float, float, float],
+        typer.Option("--action-point", help="P' position X Y Z in the base frame (m)."),
+    ],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Plan file to write (.parquet).")],
+    yaw: Annotated[float, typer.Option(help="Yaw of P' about the base z axis (deg).")] = 0.0,
+    method: Annotated[
+        str | None, typer.Option(help="Replay method (default: the model's).")
+    ] = None,
+    duration_scale: Annotated[float, typer.Option(help="Slow down (>1) or speed up.")] = 1.0,
+    dt: Annotated[float, typer.Option(help="Largest plan time step (s).")] = 0.01,
+) -> None:
+    """Plan both arms for a new action point P' and write the plan."""
+    from tooluse.frames import yaw_pose
+    from tooluse.model import ToolUseModel
+
+    if not all(math.isfinite(v) for v in (*action_point, yaw)):
+        raise ValidationError(f"--action-point and --yaw must be finite, got {action_point}, {yaw}")
+    model = ToolUseModel.load(model_path)
+    p = model.plan(yaw_pose(action_point, math.radians(yaw)), duration_scale=duration_scale,
+                   dt=dt, method=method)
+    p.to_parquet(output)
+    console = _console()
+    console.print(_plan_summary(p), highlight=False)
+    console.print(f"wrote plan to {output}", highlight=False)
+
+
+def _plan_summary(p: Any) -> str:
+    lines = [
+        f"plan: {p.tool}, method {p.method}, {len(p.times)} samples, {p.duration:.2f} s, "
+        f"P' at {[round(float(v), 4) for v in p.action_point.position]}"
+    ]
+    for s in p.steps:
+        lines.append(
+            f"  {s.label:<14}{s.arm:<6}{s.kind:<7}{s.t_start:>8.2f} -> {s.t_end:>7.2f} s  "
+            f"gripper {'open' if s.gripper_command > 0.5 else 'closed'}  {s.interpolation}, "
+            f"frame {s.frame}"
+        )
+    return "\n".join(lines)
+
+
+def _kind_of(path: Path) -> str:
+    if not path.is_file():
+        raise FileFormatError(f"{str(path)!r} does not exist")
+    if path.suffix.lower() == ".json":
+        try:
+            return str(json.loads(path.read_text(encoding="utf-8")).get("kind", "?"))
+        except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
+            raise FileFormatError(f"{str(path)!r} is not a tooluse JSON file ({exc})") from exc
+    if path.suffix.lower() == ".csv":
+        return "csv"
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as exc:
+        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({exc})") from exc
+    raw = meta.get(b"tooluse")
+    if raw is None:
+        raise FileFormatError(f"{str(path)!r} has no tooluse metadata; not a tooluse file")
+    try:
+        return str(json.loads(raw).get("kind", "?"))
+    except (json.JSONDecodeError, AttributeError) as exc:
+        raise FileFormatError(f"{str(path)!r} has corrupt tooluse metadata") from exc
+
+
+def inspect(
+    path: Annotated[Path, typer.Argument(help="A demonstration, model or plan file.")],
+    tool: Annotated[str | None, typer.Option(help="Tool name (CSV demos only).")] = None,
+    tool_arm: Annotated[str | None, typer.Option(help="Tool arm (CSV demos only).")] = None,
+) -> None:
+    """Summarise a demonstration (with its segments), a model or a plan."""
+    kind = _kind_of(path)
+    console = _console()
+    if kind in ("demonstration", "csv"):
+        from tooluse.segment import segment
+
+        d = _load_demo(path, tool, tool_arm)
+        rate = (d.n_samples - 1) / d.duration
+        console.print(
+            f"demonstration: {d.tool}, tool arm {d.tool_arm}, {d.n_samples} samples, "
+            f"{d.duration:.2f} s (~{rate:.0f} Hz), source {d.source or '-'}", highlight=False)
+        ap = d.action_point()
+        console.print(f"action point: {[round(float(v), 4) for v in ap.position]} "
+                      f"quaternion {[round(float(v), 4) for v in ap.quaternion]}",
+                      highlight=False)
+        seg = segment(d)
+        console.print(_segment_table(seg, "segments"))
+        for note in seg.notes:
+            console.print(f"note: {note}", highlight=False)
+    elif kind == "model":
+        from tooluse.model import ToolUseModel
+
+        console.print(ToolUseModel.load(path).summary(), highlight=False)
+    elif kind == "plan":
+        from tooluse.plan import Plan
+
+        console.print(_plan_summary(Plan.from_parquet(path)), highlight=False)
+    else:
+        raise FileFormatError(
+            f"{str(path)!r} holds a {kind!r} record; inspect reads demonstrations, models "
+            "and plans"
+        )
+
+
+def plot_demo(
+    demo: Annotated[Path, typer.Argument(help="Demonstration (.parquet or .csv).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Image to write (.png).")],
+    tool: Annotated[str | None, typer.Option(help="Tool name (CSV only).")] = None,
+    tool_arm: Annotated[str | None, typer.Option(help="Tool arm (CSV only).")] = None,
+) -> None:
+    """Plot S1, S2, the grippers and the end-effector positions over time (Figs. 11-13)."""
+    d = _load_demo(demo, tool, tool_arm)
+    from tooluse.segment import segment
+
+    seg = segment(d)
+    write_demo_figure(d, seg, output)
+    _console().print(f"wrote {output}", highlight=False)
+
+
+def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
+    """The signal plot of a demonstration with its segments shaded (matplotlib Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tooluse._atomic import atomic_path
+
+    arms = (d.tool_arm, d.button_arm)
+    fig, axes = plt.subplots(5, 1, figsize=(9, 8), sharex=True,
+                             gridspec_kw={"height_ratios": [1, 1, 1, 2, 2]})
+    t = d.times
+    for k, arm in enumerate(arms):
+        axes[k].step(t, d.arms[arm].activation.astype(float), where="post", color=f"C{k}")
+        axes[k].set_ylabel(f"S{k + 1}\n({arm})")
+        axes[k].set_ylim(-0.1, 1.1)
+    for k, arm in enumerate(arms):
+        axes[2].plot(t, d.arms[arm].gripper, color=f"C{k}", label=f"G{k + 1} measured")
+        axes[2].step(t, d.arms[arm].gripper_command, where="post", color=f"C{k}", ls="--",
+                     label=f"G{k + 1} command")
+    axes[2].set_ylabel("gripper\n0 closed, 1 open")
+    axes[2].legend(loc="right", fontsize=7)
+    for k, arm in enumerate(arms):
+        for j, c in enumerate("xyz"):
+            axes[3 + k].plot(t, d.arms[arm].positions[:, j], label=c)
+        axes[3 + k].set_ylabel(f"T{k + 1} ({arm})\nposition m")
+        axes[3 + k].legend(loc="right", fontsize=7)
+    for s in seg.segments:
+        for ax in axes:
+            ax.axvspan(s.t_start, s.t_end, color="0.9" if s.kind == "motion" else "0.75",
+                       zorder=0)
+        axes[0].text(0.5 * (s.t_start + s.t_end), 1.15, s.label, ha="center", fontsize=7)
+    axes[-1].set_xlabel("time s")
+    fig.suptitle(f"{d.tool} demonstration: activation, gripper and end-effector positions")
+    fig.tight_layout()
+    suffix = output.suffix or ".png"
+    with atomic_path(output) as tmp:
+        fig.savefig(tmp, format=suffix.lstrip("."), dpi=110)
+    plt.close(fig)
+    return output
