@@ -33,6 +33,14 @@ from tooluse.perception.camera import (
     intrinsics_from_fovy,
     render_camera,
 )
+from tooluse.perception.perceive import (
+    add_image_noise,
+    marker_geometry,
+    marker_scene_options,
+    perceive_action_point,
+    true_action_point,
+    write_marker_png,
+)
 
 __all__ = [
     "DEFAULT_DICTIONARY",
@@ -46,12 +54,18 @@ __all__ = [
     "MarkerDetection",
     "MarkerNotFoundError",
     "MarkerTexture",
+    "add_image_noise",
     "add_marker_texture",
     "camera_from_mujoco",
     "detect_action_point",
     "draw_detection",
     "intrinsics_from_fovy",
+    "marker_geometry",
     "marker_image",
     "marker_plane_side",
+    "marker_scene_options",
+    "perceive_action_point",
     "render_camera",
+    "true_action_point",
+    "write_marker_png",
 ]

@@ -180,7 +180,8 @@ def add_marker_texture(
     The material is matte, grey ``albedo`` (the texture's white is multiplied by it):
     printed paper does not reflect all light, and a pure white texture under MuJoCo's
     default lights (head light plus scene lights) clips at 255, which shrinks the black
-    square's rendered edges by ~0.2 px and biases the range by ~0.5 %. Calling it again with another id or size replaces texture and material.
+    square's rendered edges by ~0.2 px and biases the range by ~0.5 %. Calling it again
+    with another id or size replaces texture and material.
     Recompile the spec afterwards (``spec.compile()`` or ``spec.recompile``).
     """
     import mujoco

@@ -138,7 +138,7 @@ def marker_test_scene(
 
     cam = world.add_camera()
     cam.name = CAMERA_NAME
-    cam.pos = list(camera_position)
+    cam.pos = np.asarray(camera_position, dtype=np.float64).tolist()
     cam.quat = look_at_quaternion_wxyz(camera_position, camera_target).tolist()
     cam.fovy = float(fovy)
     if resolution is not None:
