@@ -98,7 +98,7 @@ def build_specs(
     master_seed: int,
     configs: Sequence[str] | None = None,
     design: ExtendedDesign | None = None,
-    moving_supported: bool = True,
+    accept: Any = None,
 ) -> list[RunSpec]:
     if protocol == "paper":
         return paper_protocol(
@@ -107,7 +107,7 @@ def build_specs(
     if protocol == "extended":
         specs = extended_protocol(
             tools, methods, design=design, tool_arm=tool_arm, master_seed=master_seed,
-            moving_supported=moving_supported,
+            accept=accept,
         )
         if configs is not None:
             wanted = set(configs)
@@ -154,9 +154,16 @@ def run_protocol(
     if name == "sim":
         demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed)
         setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed)
+    accept = None
+    if name == "sim" and protocol == "extended":
+        from tooluse.experiment.trial import tool_arm_reachable
+
+        def accept(tool: str, pose: Any) -> bool:
+            return tool_arm_reachable(tool, tool_arm, pose, setup)
+
     specs = build_specs(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,
-        configs=configs, design=design,
+        configs=configs, design=design, accept=accept,
     )
     run_experiment(
         specs, out, trial=trial_fn, setup=setup, workers=workers, backend=backend,
