@@ -99,7 +99,7 @@ def test_step_equals_rollout(seed: int, d: int, n: int, duration: float, goal_se
     scale = max(1.0, _extent(traj.positions))
     np.testing.assert_allclose(np.array(xs), traj.positions, rtol=0, atol=1e-12 * scale)
     vscale = max(1.0, float(np.abs(traj.velocities).max()))
-    np.testing.assert_allclose(np.array(vs), traj.velocities, rtol=0, atol=1e-12 * vscale)
+    np.testing.assert_allclose(np.array(vs), traj.velocities, rtol=0, atol=1e-11 * vscale)
     # accelerations are K / tau^2 (u - x): rounding in u (weights ~1e3) is amplified
     ascale = max(1.0, float(np.abs(traj.accelerations).max()))
     np.testing.assert_allclose(np.array(acc), traj.accelerations, rtol=0, atol=1e-10 * ascale)

@@ -55,8 +55,8 @@ class LinearModel:
     weights: FloatArray
     start: FloatArray
     goal: FloatArray
-    start_velocity: FloatArray
-    goal_velocity: FloatArray
+    start_velocity: FloatArray  # estimated from the first samples (a default only)
+    goal_velocity: FloatArray  # the fitted DMP's own velocity at t = duration
     duration: float
     dt: float
 
@@ -122,7 +122,8 @@ def _input(
 
 @lru_cache(maxsize=32)
 def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
-    """Positions per unit weight ``M`` ``(n, n_basis)`` on a uniform n-sample grid and its pinv.
+    """Pseudo-inverse of the positions-per-unit-weight operator on a uniform n-sample grid,
+    and the end velocity per unit weight (in units of 1/duration).
 
     The operator does not depend on the duration (time enters only as ``t / tau``), so it
     is cached per grid size: a refit of a same-length demo is two matrix products.
@@ -131,11 +132,12 @@ def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
     disc = discretise(p.K, p.D, 1.0, 1.0 / (n - 1))
     cols = phase(grid, 1.0, p.alpha)[:, None] * _basis.grid_matrix(p.basis, p.n_basis, n)
     zero = np.zeros(p.n_basis)
-    m, _ = simulate(disc, cols, zero, zero)
+    m, md = simulate(disc, cols, zero, zero)
     pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
-    m.setflags(write=False)
+    end_velocity = np.ascontiguousarray(md[-1])
     pinv.setflags(write=False)
-    return m, pinv
+    end_velocity.setflags(write=False)
+    return pinv, end_velocity
 
 
 def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
@@ -147,6 +149,9 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     (fewer than ``FIT_SAMPLES``) or not uniformly sampled are first resampled with a cubic
     spline onto a uniform grid of ``FIT_SAMPLES`` points, so that the forcing is pinned
     down between the recorded samples and any later ``dt`` reproduces the same path.
+
+    The learned ``goal_velocity`` is the velocity the fitted DMP itself reaches at ``t = T``
+    (the demo's end velocity as reproduced): no noisy derivative estimate is involved.
     """
     n = len(t)
     t = t - t[0]
@@ -154,7 +159,6 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     start = x[0].copy()
     goal = x[-1].copy()
     xd0 = endpoint_velocity(t, x, at_end=False)
-    gd = endpoint_velocity(t, x, at_end=True)
     n_fit = max(n, FIT_SAMPLES)
     grid = np.linspace(0.0, tau, n_fit)
     if n_fit == n and bool(np.max(np.abs(t - grid)) <= 1e-9 * tau):
@@ -163,16 +167,18 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
         target = CubicSpline(t, x, axis=0)(grid)
     disc = discretise(p.K, p.D, tau, tau / (n_fit - 1))
     s = phase(grid, tau, p.alpha)
-    u_fixed = _input(p, grid, s, np.zeros_like(target), start, goal, gd, tau)
-    x_fixed, _ = simulate(disc, u_fixed, start, xd0)
-    _, pinv = _fit_operator(p, n_fit)
+    zero = np.zeros_like(start)
+    u_fixed = _input(p, grid, s, np.zeros_like(target), start, goal, zero, tau)
+    x_fixed, xd_fixed = simulate(disc, u_fixed, start, xd0)
+    pinv, end_velocity = _fit_operator(p, n_fit)
     weights = pinv @ (target - x_fixed)
+    goal_velocity = xd_fixed[-1] + (end_velocity @ weights) / tau
     return LinearModel(
         weights=np.ascontiguousarray(weights),
         start=start,
         goal=goal,
         start_velocity=xd0,
-        goal_velocity=gd,
+        goal_velocity=np.asarray(goal_velocity, dtype=np.float64),
         duration=tau,
         dt=tau / (n - 1),
     )
@@ -188,7 +194,11 @@ def rollout(
     start_velocity: FloatArray,
     goal_velocity: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Times ``(N,)`` and positions, velocities, accelerations ``(N, D)`` of a batch rollout."""
+    """Times ``(N,)`` and positions, velocities, accelerations ``(N, D)`` of a batch rollout.
+
+    ``goal_velocity`` here is the velocity of the *moving goal*, i.e. the change of the end
+    velocity relative to the learned one (the classes convert; 0 = as demonstrated).
+    """
     out = rollout_grid(duration, dt)
     if len(out) == 1:
         return out, start[None, :].copy(), start_velocity[None, :].copy(), np.zeros((1, len(start)))

@@ -260,6 +260,11 @@ class OrientationDMP:
         return self._goal
 
     @property
+    def goal_angular_velocity_(self) -> FloatArray:
+        """The demo's angular velocity at its end, as the fitted DMP reproduces it."""
+        return np.asarray(-self.model_.goal_velocity)
+
+    @property
     def duration_(self) -> float:
         return self.model_.duration
 
@@ -278,12 +283,17 @@ class OrientationDMP:
         )
         e = chart(q[-1], q)
         angles = np.linalg.norm(e, axis=1)
+        jumps = np.linalg.norm(np.diff(e, axis=0), axis=1)
         worst = int(np.argmax(angles))
-        if angles[worst] > MAX_ANGLE_FROM_GOAL:
+        if angles[worst] > MAX_ANGLE_FROM_GOAL or np.any(jumps > 0.5 * math.pi):
+            if np.any(jumps > 0.5 * math.pi):
+                worst = int(np.argmax(jumps > 0.5 * math.pi)) + 1
             raise ValidationError(
-                f"quaternions: the demo is {np.degrees(angles[worst]):.2f} deg away from its final "
-                f"orientation at index {worst}; the orientation DMP needs every sample less than "
-                "180 deg from the goal: split the demonstration into shorter segments"
+                f"quaternions: at index {worst} the demo is "
+                f"{np.degrees(angles[worst]):.1f} deg away from its final orientation and "
+                "passes through the far side (180 deg); the orientation DMP needs every "
+                "sample less than 180 deg from the goal: split the demonstration into "
+                "shorter segments"
             )
         e[-1] = 0.0
         self._m = _linear.fit(self._p, t, e)
@@ -311,9 +321,10 @@ class OrientationDMP:
             w0 = _params.vector("start_angular_velocity", start_angular_velocity, 3)
             v0 = -np.asarray(np.linalg.solve(right_jacobian(e0), w0), dtype=np.float64)
         if goal_angular_velocity is None:
-            vg = m.goal_velocity * scale
-        else:
-            vg = -_params.vector("goal_angular_velocity", goal_angular_velocity, 3)
+            vg = np.zeros(3)
+        else:  # at the goal e = 0 and J_r = I, so de/dt = -omega
+            wg = _params.vector("goal_angular_velocity", goal_angular_velocity, 3)
+            vg = -wg - m.goal_velocity * scale
         return q0, qg, e0, tau, v0, vg
 
     def rollout(

@@ -160,11 +160,11 @@ class PositionDMP:
             if start_velocity is None
             else _params.vector("start_velocity", start_velocity, dims)
         )
-        vg = (
-            m.goal_velocity * scale
-            if goal_velocity is None
-            else _params.vector("goal_velocity", goal_velocity, dims)
-        )
+        # the moving goal's velocity is the change from the demonstrated end velocity
+        if goal_velocity is None:
+            vg = np.zeros(dims)
+        else:
+            vg = _params.vector("goal_velocity", goal_velocity, dims) - m.goal_velocity * scale
         return x0, g, tau, v0, vg
 
     def rollout(
@@ -180,8 +180,10 @@ class PositionDMP:
         """Roll out from ``start`` to ``goal`` over ``duration`` s, sampled every ``dt`` s.
 
         Defaults are the demo's. The samples run from 0 to exactly ``duration``; the step is
-        ``duration / ceil(duration / dt)`` (see :attr:`PositionTrajectory.dt`). Velocities
-        default to the demonstrated ones, scaled by ``duration_ / duration``.
+        ``duration / ceil(duration / dt)`` (see :attr:`PositionTrajectory.dt`).
+        ``start_velocity`` is the velocity at t = 0 and ``goal_velocity`` the one reached at
+        t = ``duration`` (a moving goal); both default to the demonstrated ones scaled by
+        ``duration_ / duration``, which keeps the path.
         """
         x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
         h = self.model_.dt if dt is None else check_positive("dt", dt)
