@@ -141,6 +141,17 @@ def _grid(duration: float, dt: float) -> FloatArray:
     return np.linspace(0.0, duration, n + 1)
 
 
+_EYE3 = np.eye(3)
+_EYE4 = np.eye(4)
+_ZERO3 = np.zeros(3)
+
+
+def _left_product(q: FloatArray) -> FloatArray:
+    """The 4x4 matrix ``L`` with ``q * p == L @ p`` (Hamilton product, xyzw)."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
+
+
 def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> tuple[
     FloatArray, FloatArray, FloatArray
 ]:
@@ -264,11 +275,13 @@ class ToolUseModel:
                     frame, reason = overrides[key], "set by the user"
             to_frame = ap_inv if frame == "action" else Pose.identity()
             dmp = None
+            start_f, goal_f = None, None
             if s.kind == "motion" and method == "dmp":
                 t = demo.times[sl] - demo.times[s.start_index]
                 pos, quat = rec.positions[sl], rec.quaternions[sl]
                 if frame == "action":
                     pos, quat = compose(ap_inv.position, ap_inv.quaternion, pos, quat)
+                start_f, goal_f = Pose(pos[0], quat[0]), Pose(pos[-1], quat[-1])
                 if len(t) < _MIN_FIT_SAMPLES:
                     t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
                 try:
@@ -288,8 +301,8 @@ class ToolUseModel:
                 gripper_command=s.gripper_command,
                 frame=frame,
                 frame_reason=reason,
-                start=to_frame @ first,
-                goal=to_frame @ last,
+                start=start_f if start_f is not None else to_frame @ first,
+                goal=goal_f if goal_f is not None else to_frame @ last,
                 demo_t_start=s.t_start,
                 demo_t_end=s.t_end,
                 dmp=dmp,
@@ -365,6 +378,9 @@ class ToolUseModel:
                 raise ValidationError(f"start_poses[{arm!r}] must be a Pose, got {pose!r}")
             starts[arm] = pose
 
+        ap_inv = action_point.inverse()
+        ap_rot = action_point.rotation.as_matrix()
+        ap_lprod = _left_product(action_point.quaternion)
         current = dict(starts)
         grip = dict(self.initial_gripper)
         chunks: list[dict[str, Any]] = []
@@ -386,18 +402,19 @@ class ToolUseModel:
                 t = _grid(duration, dt) if duration > 0 else np.zeros(1)
                 if how == "dmp" and duration > 0:
                     assert s.dmp is not None
-                    base_from_frame = _frame_pose(s.plan_frame, action_point)
-                    frame_from_base = base_from_frame.inverse()
+                    in_action = s.plan_frame == "action"
                     traj = s.dmp.rollout(
-                        start=frame_from_base @ here, goal=frame_from_base @ goal,
+                        start=ap_inv @ here if in_action else here,
+                        goal=s.goal if in_action else goal,
                         duration=duration, dt=dt,
                     )
                     t = traj.times
-                    r = base_from_frame.rotation
-                    pos = base_from_frame.position + r.apply(traj.positions)
-                    quat = (r * Rotation.from_quat(traj.quaternions)).as_quat()
-                    vel = r.apply(traj.velocities)
-                    omega = r.apply(traj.angular_velocities)
+                    rot, lprod, offset = (ap_rot, ap_lprod, action_point.position) if in_action \
+                        else (_EYE3, _EYE4, _ZERO3)
+                    pos = offset + traj.positions @ rot.T
+                    quat = traj.quaternions @ lprod.T
+                    vel = traj.velocities @ rot.T
+                    omega = traj.angular_velocities @ rot.T
                     # the rollout starts where the arm is; drop the round-off of the frames
                     pos[0] = here.position
                     quat[0] = here.quaternion

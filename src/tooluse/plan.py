@@ -27,7 +27,13 @@ from scipy.spatial.transform import Rotation, Slerp
 from tooluse._atomic import atomic_path
 from tooluse._schema import ARMS, TOOLS, check_arm, check_schema
 from tooluse.errors import FileFormatError, ValidationError
-from tooluse.frames import FloatArray, Pose, check_quaternions, check_shape
+from tooluse.frames import (
+    QUATERNION_NORM_TOLERANCE,
+    FloatArray,
+    Pose,
+    check_quaternions,
+    check_shape,
+)
 
 PLAN_SCHEMA_VERSION = 1
 StepKind = Literal["motion", "hold"]
@@ -37,9 +43,11 @@ _COLS = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "w
 
 def _unit_quaternions(name: str, q: FloatArray) -> FloatArray:
     """Validate unit quaternions; rows already unit to 1e-12 are kept bit for bit."""
-    check_quaternions(name, q)
-    n = np.linalg.norm(q, axis=-1)
-    return np.asarray(q / np.where(np.abs(n - 1.0) > 1e-12, n, 1.0)[:, None])
+    n = np.sqrt(np.einsum("ij,ij->i", q, q))
+    off = np.abs(n - 1.0)
+    if np.any(off > QUATERNION_NORM_TOLERANCE):
+        check_quaternions(name, q)  # raises with the index and the fix
+    return np.asarray(q / np.where(off > 1e-12, n, 1.0)[:, None])
 
 
 @dataclass(frozen=True)

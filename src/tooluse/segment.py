@@ -257,15 +257,10 @@ def threshold_opening(
     if hysteresis <= 0:
         return np.asarray(g > threshold)
     hi, lo = threshold + hysteresis, threshold - hysteresis
-    out = np.empty(g.shape, dtype=bool)
-    state = bool(g[0] > threshold)
-    for k, v in enumerate(g):
-        if v > hi:
-            state = True
-        elif v < lo:
-            state = False
-        out[k] = state
-    return out
+    mark = np.where(g > hi, 1, np.where(g < lo, 0, -1))
+    last = np.maximum.accumulate(np.where(mark >= 0, np.arange(g.size), -1))
+    initial = bool(g[0] > threshold)
+    return np.asarray(np.where(last >= 0, mark[np.maximum(last, 0)] == 1, initial))
 
 
 # ---------------------------------------------------------------------- segmentation

@@ -1,0 +1,115 @@
+"""Benchmark of the tool-use model: learn, plan, save and load (``python benchmarks/model.py``).
+
+Budgets (issue 3): learning a full model from a 60 s, 100 Hz dual-arm demonstration in
+<= 50 ms, planning for a new action point in <= 5 ms. Two 60 s demonstrations from
+:mod:`tooluse.synthetic`: a slow teacher (the glue-pen pattern, few long segments) and a
+busy one (the glue-pen pattern with 8 presses, many short segments). Times are the
+*best* of repeated runs after one warm-up (caches of the basis matrices and discretisations
+filled), which is the least disturbed by other processes on a shared machine; the median
+is printed beside it. Budgets are checked against the best time.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+LEARN_BUDGET_MS = 50.0
+PLAN_BUDGET_MS = 5.0
+
+
+def _median_ms(fn: Callable[[], Any], repeat: int) -> float:
+    """Best time (ms) over ``repeat`` runs; the median goes to ``_MEDIANS``."""
+    fn()  # warm-up
+    samples = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        samples.append((time.perf_counter() - t0) * 1e3)
+    _MEDIANS.append(statistics.median(samples))
+    return min(samples)
+
+
+_MEDIANS: list[float] = []
+
+
+def _demos() -> dict[str, Any]:
+    from tooluse.synthetic import synthetic_demo
+
+    slow = synthetic_demo("glue-pen", speed=10.0 / 60.0, rate=100.0)
+    busy = synthetic_demo("glue-pen", press_cycles=8, move_time=4.0, rate=100.0)
+    return {"slow teacher (4 segments)": slow.demo, "8 presses (25 segments)": busy.demo}
+
+
+def run(repeat: int = 15) -> list[dict[str, Any]]:
+    from tooluse.frames import Pose
+    from tooluse.model import ToolUseModel
+    from tooluse.segment import segment
+
+    rows = []
+    p_new = Pose.from_xyz_rpy((0.80, 0.05, -0.04), (0.0, 0.0, 0.5))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "model.json"
+        for name, demo in _demos().items():
+            model = ToolUseModel.learn(demo)
+            _MEDIANS.clear()
+            model.save(path)
+            rows.append({
+                "demo": name,
+                "duration s": demo.duration,
+                "samples": demo.n_samples,
+                "segments": len(model.segments),
+                "segment ms": _median_ms(lambda d=demo: segment(d), repeat),
+                "learn ms": _median_ms(lambda d=demo: ToolUseModel.learn(d), repeat),
+                "learn baseline ms": _median_ms(
+                    lambda d=demo: ToolUseModel.learn(d, method="sequential-cartesian"), repeat
+                ),
+                "plan ms": _median_ms(lambda m=model: m.plan(p_new), repeat),
+                "plan cartesian ms": _median_ms(
+                    lambda m=model: m.plan(p_new, method="sequential-cartesian"), repeat
+                ),
+                "save ms": _median_ms(lambda m=model: m.save(path), repeat),
+                "load ms": _median_ms(lambda: ToolUseModel.load(path), repeat),
+                "file kB": path.stat().st_size / 1024,
+            })
+            rows[-1]["medians ms"] = " / ".join(f"{m:.1f}" for m in _MEDIANS)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    rows = run()
+    console = Console(width=120)
+    for r in rows:
+        table = Table(title=f"tooluse.model, {r['demo']} (best of 15 runs)")
+        table.add_column("quantity")
+        table.add_column("value", justify="right")
+        for k, v in r.items():
+            if k != "demo":
+                table.add_row(k, f"{v:.2f}" if isinstance(v, float) else str(v))
+        console.print(table)
+    ok = True
+    for r in rows:
+        lr = r["learn ms"] / LEARN_BUDGET_MS
+        pr = r["plan ms"] / PLAN_BUDGET_MS
+        ok = ok and lr <= 1.0 and pr <= 1.0
+        console.print(
+            f"{r['demo']}: learn {r['learn ms']:.1f} ms = {lr:.2f} x budget "
+            f"({LEARN_BUDGET_MS:g} ms); plan {r['plan ms']:.2f} ms = {pr:.2f} x budget "
+            f"({PLAN_BUDGET_MS:g} ms); DMP plan / straight-line plan = "
+            f"{r['plan ms'] / r['plan cartesian ms']:.2f}",
+            highlight=False,
+        )
+    console.print("within budget" if ok else "OVER BUDGET", style="bold")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
