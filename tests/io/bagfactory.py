@@ -90,8 +90,13 @@ def _time(store: Any, ns: int) -> Any:
 
 
 def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
-                        skip: tuple[str, ...] = ()) -> Source:
-    """Write the scenario to ``path`` as ``kind`` "ros1", "sqlite3" or "mcap"; return it."""
+                        skip: tuple[str, ...] = (), compression: str | None = None,
+                        shuffle_joint_names: bool = False) -> Source:
+    """Write the scenario to ``path`` as ``kind`` "ros1", "sqlite3" or "mcap"; return it.
+
+    ``compression`` ("bz2"/"lz4", ROS 1) compresses the chunks; ``shuffle_joint_names``
+    publishes every 7th joint state with its joints in reverse order.
+    """
     ros = 1 if kind == "ros1" else 2
     store = baxter.typestore(ros)
     T = store.types
@@ -157,9 +162,10 @@ def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
             events.append((T0 + int(sec * 1e9), f"/robot/end_effector/{arm}_gripper/command",
                            baxter.EndEffectorCommand, msg))
     pose_msg = T["geometry_msgs/msg/Pose"]
-    for ns, q in zip(joint_t, joints, strict=True):
-        msg = T[baxter.JointState](header=header(int(ns), ""), name=list(JOINTS),
-                                   position=q.copy(), velocity=np.zeros(len(JOINTS)),
+    for k, (ns, q) in enumerate(zip(joint_t, joints, strict=True)):
+        order = slice(None, None, -1) if shuffle_joint_names and k % 7 == 3 else slice(None)
+        msg = T[baxter.JointState](header=header(int(ns), ""), name=list(JOINTS)[order],
+                                   position=q[order].copy(), velocity=np.zeros(len(JOINTS)),
                                    effort=np.ones(len(JOINTS)))
         events.append((int(ns), "/robot/joint_states", baxter.JointState, msg))
 
@@ -196,6 +202,8 @@ def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
         from rosbags.rosbag1 import Writer as W1
 
         writer: Any = W1(path)
+        if compression:
+            writer.set_compression(W1.CompressionFormat[compression.upper()])
     else:
         from rosbags.rosbag2 import StoragePlugin
         from rosbags.rosbag2 import Writer as W2

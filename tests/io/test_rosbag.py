@@ -98,6 +98,34 @@ def test_segments_as_generated(synthetic_bag: tuple[Path, Source]) -> None:
     assert during.gripper_command == 0.0
 
 
+@pytest.mark.parametrize("compression", ["bz2", "lz4"])
+def test_compressed_ros1_and_generic_reader_agree(tmp_path: Path, compression: str,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    plain, packed = tmp_path / "plain.bag", tmp_path / "packed.bag"
+    write_synthetic_bag(plain, "ros1")
+    write_synthetic_bag(packed, "ros1", compression=compression)
+    fast = _read(plain)
+    assert _same_demo(_read(packed), fast)
+    from tooluse.io import rosbag as module
+
+    monkeypatch.setattr(module, "_read_ros1_chunks", lambda *a: False)
+    assert _same_demo(_read(plain), fast)  # rosbags' own message reader gives the same
+
+
+def _same_demo(a: object, b: object) -> bool:
+    ca, cb = a.to_columns(), b.to_columns()  # type: ignore[attr-defined]
+    return ca.keys() == cb.keys() and all(np.array_equal(ca[k], cb[k]) for k in ca)
+
+
+def test_joint_states_in_another_order(tmp_path: Path) -> None:
+    path = tmp_path / "shuffled.bag"
+    src = write_synthetic_bag(path, "ros1", shuffle_joint_names=True)
+    demo = _read(path)
+    idx = np.maximum(np.arange(len(src.right_t)) - 1, 0)
+    assert demo.joint_names == JOINTS
+    np.testing.assert_array_equal(demo.joint_positions, src.joints[idx])
+
+
 def test_receive_time_and_zero_stamps(tmp_path: Path) -> None:
     path = tmp_path / "nostamps.bag"
     src = write_synthetic_bag(path, "ros1", stamps=False)

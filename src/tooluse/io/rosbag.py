@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import struct
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -363,6 +364,69 @@ def _decode_joints(topic: str, raws: Sequence[bytes], cdr: bool, ros_version: in
     return stamps, names, positions
 
 
+class _Cursor:
+    """Sequential reader of a ROS 1 or CDR (little-endian) message body."""
+
+    def __init__(self, raw: bytes | memoryview, cdr: bool) -> None:
+        self.raw = bytes(raw)
+        self.cdr = cdr
+        self.o = 4 if cdr else 0
+
+    def _at(self, size: int) -> int:
+        if self.cdr:
+            self.o = 4 + ((self.o - 4 + size - 1) // size) * size
+        at = self.o
+        self.o += size
+        return at
+
+    def u32(self) -> int:
+        return int(_U32.unpack_from(self.raw, self._at(4))[0])
+
+    def stamp(self) -> int:
+        at = self._at(4)
+        sec, nsec = (_I32U32 if self.cdr else _U32U32).unpack_from(self.raw, at)
+        self.o += 4
+        return int(sec) * _NS + int(nsec)
+
+    def string(self) -> str:
+        n = self.u32()
+        text = self.raw[self.o : self.o + n]
+        if len(text) != n:
+            raise ValueError("string runs past the end of the message")
+        self.o += n
+        return (text[:-1] if self.cdr else text).decode("utf-8")
+
+    def header(self) -> tuple[int, str]:
+        if not self.cdr:
+            self.u32()  # seq
+        return self.stamp(), self.string()
+
+    def f64(self, n: int) -> tuple[float, ...]:
+        at = self._at(8)
+        self.o += 8 * (n - 1)
+        return struct.unpack_from(f"<{n}d", self.raw, at)
+
+
+_U32 = struct.Struct("<I")
+_U32U32 = struct.Struct("<II")
+_I32U32 = struct.Struct("<iI")
+
+
+def _decode_alvar(raw: bytes | memoryview, cdr: bool
+                  ) -> tuple[int, str, list[tuple[int, int, str, int, str, tuple[float, ...]]]]:
+    """AlvarMarkers -> (stamp, frame, [(id, stamp, frame, pose stamp, pose frame, pose7)])."""
+    c = _Cursor(raw, cdr)
+    stamp, frame = c.header()
+    markers = []
+    for _ in range(c.u32()):
+        m_stamp, m_frame = c.header()
+        mid = c.u32()
+        c.u32()  # confidence
+        p_stamp, p_frame = c.header()
+        markers.append((mid, m_stamp, m_frame, p_stamp, p_frame, c.f64(7)))
+    return stamp, frame, markers
+
+
 def _fail_msg(topic: str, index: int, exc: BaseException) -> BagError:
     return BagError(
         f"message {index} on {topic} cannot be decoded ({type(exc).__name__}: {exc}); the bag "
@@ -430,6 +494,76 @@ class _Stream:
     optional: bool
     stamps: list[int] = field(default_factory=list)
     raws: list[bytes] = field(default_factory=list)
+
+
+def _read_generic(reader: Any, sinks: Mapping[int, _Stream], total: int,
+                  progress: ProgressCallback | None) -> None:
+    """Messages of the sinks' connections through rosbags' reader, in time order."""
+    for s in sinks.values():
+        s.stamps.clear()
+        s.raws.clear()
+    done = 0
+    for conn, ts, raw in reader.messages(connections=[c for c in reader.connections
+                                                      if c.id in sinks]):
+        s = sinks[conn.id]
+        s.stamps.append(ts)
+        s.raws.append(raw)
+        done += 1
+        if progress is not None and done % 8192 == 0:
+            progress(done, total)
+    if progress is not None:
+        progress(done, total)
+
+
+_MSGDATA_OP = b"\x04\x00\x00\x00op=\x02"
+
+
+def _read_ros1_chunks(reader: Any, sinks: Mapping[int, _Stream], total: int,
+                      progress: ProgressCallback | None) -> bool:
+    """Fast path for ROS 1: decompress each chunk once, slice the messages by the index.
+
+    Uses the index rosbags has read (``indexes``, ``chunks``). Returns False (nothing
+    kept) when the bag's layout is not the plain one, so the caller reads it generically.
+    Messages come in file order; every consumer sorts by time.
+    """
+    indexes = getattr(reader, "indexes", None)
+    chunks = getattr(reader, "chunks", None)
+    bio = getattr(reader, "bio", None)
+    if indexes is None or chunks is None or bio is None:
+        return False
+    by_chunk: dict[int, list[tuple[int, int, int]]] = {}
+    for cid in sinks:
+        for entry in indexes.get(cid, ()):
+            by_chunk.setdefault(entry.chunk_pos, []).append((entry.offset, entry.time, cid))
+    unpack = _U32.unpack_from
+    done = 0
+    for pos in sorted(by_chunk):
+        chunk = chunks[pos]
+        bio.seek(chunk.datapos)
+        packed = bio.read(chunk.datasize)
+        if len(packed) != chunk.datasize:
+            raise ValueError(f"chunk at byte {pos} is cut short")
+        data = chunk.decompressor(packed)
+        for off, t, cid in sorted(by_chunk[pos]):
+            hlen = unpack(data, off)[0]
+            if data.find(_MSGDATA_OP, off + 4, off + 4 + hlen) < 0:
+                for s in sinks.values():
+                    s.stamps.clear()
+                    s.raws.clear()
+                return False
+            start = off + 8 + hlen
+            end = start + unpack(data, off + 4 + hlen)[0]
+            if end > len(data):
+                raise ValueError(f"a message in the chunk at byte {pos} runs past its end")
+            s = sinks[cid]
+            s.stamps.append(t)
+            s.raws.append(data[start:end])
+        done += len(by_chunk[pos])
+        if progress is not None:
+            progress(done, total)
+    if progress is not None:
+        progress(done, total)
+    return True
 
 
 def _listing(bag: _Bag) -> str:
@@ -564,21 +698,14 @@ def _read(
 
     conns = [c for c in bag.reader.connections if c.id in conn_key]
     total = int(sum(c.msgcount for c in conns))
-    done = 0
+    sinks = {c.id: streams[conn_key[c.id]] for c in conns}
     try:
-        for conn, ts, raw in bag.reader.messages(connections=conns):
-            s = streams[conn_key[conn.id]]
-            s.stamps.append(ts)
-            s.raws.append(raw)
-            done += 1
-            if progress is not None and done % 8192 == 0:
-                progress(done, total)
+        if bag.ros_version != 1 or not _read_ros1_chunks(bag.reader, sinks, total, progress):
+            _read_generic(bag.reader, sinks, total, progress)
     except ToolUseError:
         raise
     except Exception as exc:
         raise _fail(bag.path, exc) from exc
-    if progress is not None:
-        progress(done, total)
     for s in streams.values():
         if not s.raws and not s.optional:
             raise BagError(
@@ -726,10 +853,6 @@ def _gripper_command(s: _Stream, ros_version: int
     return np.asarray(times, dtype=np.int64), np.asarray(values, dtype=np.float64)
 
 
-def _stamp_ns(stamp: Any) -> int:
-    return int(stamp.sec) * _NS + int(stamp.nanosec)
-
-
 def _markers(
     s: _Stream,
     bag: _Bag,
@@ -744,9 +867,14 @@ def _markers(
     times: list[int] = []
     rows: list[list[float]] = []
     frames: set[str] = set()
-    msgs = _deserialize_all(s, bag.ros_version)
+    msgs = []
+    for i, raw in enumerate(s.raws):
+        try:
+            msgs.append(_decode_alvar(raw, bag.cdr))
+        except (struct.error, ValueError, UnicodeDecodeError) as exc:
+            raise _fail_msg(s.topic, i, exc) from exc
     if marker_id is None:
-        ids = {int(m.id) for msg in msgs for m in msg.markers}
+        ids = {m[0] for msg in msgs for m in msg[2]}
         if len(ids) != 1:
             raise BagError(
                 f"{s.topic} shows marker ids {sorted(ids)}; pass the action point's marker "
@@ -754,23 +882,17 @@ def _markers(
                 f"{s.topic} has no marker detections; pass the action point instead"
             )
         marker_id = ids.pop()
-    for recv, msg in zip(s.stamps, msgs, strict=True):
-        for m in msg.markers:
-            seen.add(int(m.id))
-            if int(m.id) != marker_id:
+    for recv, (msg_stamp, msg_frame, markers) in zip(s.stamps, msgs, strict=True):
+        for mid, m_stamp, m_frame, p_stamp, p_frame, pose in markers:
+            seen.add(mid)
+            if mid != marker_id:
                 continue
             t = recv
             if time_source == "header":
-                for stamp in (m.header.stamp, m.pose.header.stamp, msg.header.stamp):
-                    if _stamp_ns(stamp):
-                        t = _stamp_ns(stamp)
-                        break
-            p, q = m.pose.pose.position, m.pose.pose.orientation
+                t = next((x for x in (m_stamp, p_stamp, msg_stamp) if x), recv)
             times.append(t)
-            rows.append([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
-            frames.add(
-                (m.pose.header.frame_id or m.header.frame_id or msg.header.frame_id).lstrip("/")
-            )
+            rows.append(list(pose))
+            frames.add((p_frame or m_frame or msg_frame).lstrip("/"))
     if not rows:
         raise BagError(
             f"marker {marker_id} never appears on {s.topic} (ids seen: {sorted(seen)}); "
