@@ -42,7 +42,7 @@ def _demos() -> dict[str, Any]:
     from tooluse.synthetic import synthetic_demo
 
     slow = synthetic_demo("glue-pen", speed=10.0 / 60.0, rate=100.0)
-    busy = synthetic_demo("glue-pen", press_cycles=8, move_time=4.0, rate=100.0)
+    busy = synthetic_demo("glue-pen", press_cycles=8, move_time=4.4, rate=100.0)
     return {"slow teacher (4 segments)": slow.demo, "8 presses (25 segments)": busy.demo}
 
 

@@ -16,7 +16,6 @@ the demonstrated path: it is what a planner gives between the two poses.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse.frames import FloatArray, Pose
 
@@ -44,9 +43,15 @@ def straight_line(
     pos = start.position + s[:, None] * delta
     vel = sdot[:, None] * delta
     r0 = start.rotation
-    rel = (r0.inv() * goal.rotation).as_rotvec()
-    keys = Rotation.from_quat(np.stack([start.quaternion, goal.quaternion]))
-    quat = Slerp([0.0, 1.0], keys)(s).as_quat()
+    rel = (r0.inv() * goal.rotation).as_rotvec()  # shortest rotation, angle in [0, pi]
+    angle = float(np.linalg.norm(rel))
+    axis = rel / angle if angle > 0 else np.zeros(3)
+    half = 0.5 * angle * s
+    # slerp: q(s) = q0 * exp(s * rel / 2), as one matrix product with q0's left product
+    dq = np.column_stack([np.sin(half)[:, None] * axis[None, :], np.cos(half)])
+    x, y, z, w = (float(v) for v in start.quaternion)
+    left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
+    quat = dq @ left.T
     # rotation about a fixed axis: omega_world = R0 (axis * angle) * ds/dt
     omega = sdot[:, None] * r0.apply(rel)[None, :]
     return pos, quat, vel, omega
