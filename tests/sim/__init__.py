@@ -8,6 +8,7 @@ the tool arm, a tip site and a spring button on a slide joint, with the names th
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import mujoco
@@ -78,3 +79,48 @@ def standin_add_tool(
     )
     button.add_site(name=f"{prefix}button", pos=[0.0, 0.0, 0.0], size=[0.003, 0.003, 0.003])
     return {"body": f"{prefix}body", "tip": f"{prefix}tip", "button": f"{prefix}button"}
+
+
+def keyframe_plan(
+    neutral: dict[str, Pose],
+    keys: dict[str, list[tuple[float, Pose, float]]],
+    steps: tuple,
+    *,
+    tool: str = "glue-pen",
+    tool_arm: str = "right",
+    rate: float = 100.0,
+    method: str = "sequential-cartesian",
+):
+    """A Plan through minimum-jerk keyframes ``(t, pose, gripper)`` per arm.
+
+    An arm without keys holds its neutral pose (gripper from its first key or open).
+    """
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from tooluse.plan import ArmPlan, Plan
+
+    t_end = max(k[-1][0] for k in keys.values())
+    times = np.arange(0.0, t_end + 1e-9, 1.0 / rate)
+    n = len(times)
+    arms = {}
+    for arm in ("left", "right"):
+        ks = keys.get(arm) or [(0.0, neutral[arm], 1.0 if arm != tool_arm else 0.0)]
+        if ks[-1][0] < t_end:
+            ks = [*ks, (t_end, ks[-1][1], ks[-1][2])]
+        pos = np.tile(ks[0][1].position, (n, 1))
+        quat = np.tile(ks[0][1].quaternion, (n, 1))
+        grip = np.full(n, ks[0][2])
+        for (ta, pa, ga), (tb, pb, gb) in itertools.pairwise(ks):
+            m = (times >= ta) & (times <= tb)
+            s = (times[m] - ta) / (tb - ta)
+            s = s**3 * (10 - 15 * s + 6 * s * s)
+            pos[m] = pa.position + (pb.position - pa.position) * s[:, None]
+            slerp = Slerp([0.0, 1.0], Rotation.from_quat(np.stack([pa.quaternion, pb.quaternion])))
+            quat[m] = slerp(s).as_quat()
+            grip[m] = ga + (gb - ga) * s
+        arms[arm] = ArmPlan(pos, quat, np.zeros((n, 3)), np.zeros((n, 3)), grip)
+    return Plan(times, arms, steps, Pose.identity(), tool, tool_arm, method=method)
+
+
+def shifted(pose: Pose, offset) -> Pose:
+    return Pose(pose.position + np.asarray(offset, dtype=np.float64), pose.quaternion)

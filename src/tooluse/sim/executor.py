@@ -105,13 +105,7 @@ def check_reachable(
     out = []
     for t, arm, index, label, which in _key_poses(plan):
         pose = _pose_at(plan, arm, t)
-        result = iks[arm].solve(pose, seeds[arm])
-        if not result.converged and seeds[arm] is not None:
-            again = iks[arm].solve(pose, None)
-            if again.position_error + 0.05 * again.orientation_error < (
-                result.position_error + 0.05 * result.orientation_error
-            ):
-                result = again
+        result = iks[arm].solve_robust(pose, seeds[arm])
         if (
             result.position_error > opt.reach_position_tolerance
             or result.orientation_error > opt.reach_orientation_tolerance
@@ -281,6 +275,22 @@ def _quat_to_mat(quat_xyzw: FloatArray) -> FloatArray:
     return mat.reshape(3, 3)
 
 
+def _compensate_payload(scene: Scene, jacp: FloatArray) -> None:
+    """Payload gravity compensation: the tool arm's joints carry the held tool's weight.
+
+    Baxter's controller compensates a configured payload; here the torques
+    ``J(com)^T (-m g)`` of the tool's weight at its centre of mass (through the grip body)
+    are applied to the tool arm's joints, so the tool does not make the arm sag.
+    """
+    model, data, names = scene.model, scene.data, scene.names
+    body = names.tool_body
+    mass = float(model.body_subtreemass[body])
+    grip_body = int(model.site_bodyid[names.grip_site[scene.tool_arm]])
+    mujoco.mj_jac(model, data, jacp, None, data.subtree_com[body], grip_body)
+    dofs = names.arm_dof[scene.tool_arm]
+    data.qfrc_applied[dofs] = jacp[:, dofs].T @ (-mass * model.opt.gravity)
+
+
 def _step_at(steps: tuple[PlanStep, ...], t: float) -> int:
     for i, step in enumerate(steps):
         if step.t_start <= t < step.t_end:
@@ -363,6 +373,10 @@ def execute(
                np.asarray(plan.sample(arm, t_last)[0]) for arm in ARMS}
     final_m = {arm: _quat_to_mat(np.asarray(plan.sample(arm, t_last)[1])) for arm in ARMS}
 
+    weld_on = names.weld >= 0
+    jacp = np.zeros((3, model.nv))
+    if weld_on:
+        _compensate_payload(scene, jacp)
     reached = {arm: False for arm in ARMS}
     joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
     recorder = _Recorder(scene, n_max)
@@ -427,6 +441,9 @@ def execute(
         if weld_on and targets[scene.tool_arm][2][k] > 0.5:
             data.eq_active[names.weld] = 0  # the tool arm let go of the tool
             weld_on = False
+            data.qfrc_applied[names.arm_dof[scene.tool_arm]] = 0.0
+        if weld_on:
+            _compensate_payload(scene, jacp)
         for _ in range(n_sub):
             mujoco.mj_step(model, data)
 

@@ -171,6 +171,29 @@ class ArmIK:
                 break
         return IKResult(best_q, best[0], best[1], it)
 
+    def solve_robust(
+        self, target: Pose, seed: FloatArray | None = None, restarts: int = 6
+    ) -> IKResult:
+        """:meth:`solve` from ``seed``, then from neutral and from ``restarts`` fixed
+        perturbations of neutral (deterministic) until one converges; the best result."""
+        best = self.solve(target, seed)
+        if best.converged:
+            return best
+        lo, hi = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
+        seeds = [NEUTRAL_Q[self.arm]] if seed is not None else []
+        rng = np.random.default_rng(12345)  # fixed: the same restarts every time
+        seeds += [
+            np.clip(NEUTRAL_Q[self.arm] + rng.uniform(-1.0, 1.0, 7) * 0.6 * (hi - lo) / 2, lo, hi)
+            for _ in range(restarts)
+        ]
+        for start in seeds:
+            result = self.solve(target, start)
+            if _score(result) < _score(best):
+                best = result
+            if best.converged:
+                break
+        return best
+
     def track(self, target: Pose, q: FloatArray, dt: float, iterations: int = 2) -> FloatArray:
         """A few warm-started IK iterations from ``q`` towards ``target`` within one tick.
 
@@ -215,6 +238,10 @@ class ArmIK:
         return self._errors(target)
 
 
+def _score(result: IKResult) -> float:
+    return result.position_error + 0.05 * result.orientation_error
+
+
 @functools.lru_cache(maxsize=2)
 def _shared_solver(arm: str) -> ArmIK:
     return ArmIK(arm)
@@ -230,7 +257,7 @@ def solve(
     errors, or use :func:`reachability`.
     """
     del scene
-    result = _shared_solver(check_arm("arm", arm)).solve(target, seed)
+    result = _shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
     return result.q, result.position_error, result.orientation_error
 
 
@@ -239,17 +266,11 @@ def reachability(
 ) -> tuple[float, float]:
     """Best reachable position (m) and orientation (rad) error of ``arm`` for ``target``.
 
-    Tries ``seed`` (or neutral) first, then neutral if the seed did not converge.
+    Tries ``seed`` (or neutral) first, then neutral and fixed restarts
+    (:meth:`ArmIK.solve_robust`).
     """
     del scene
-    solver = _shared_solver(check_arm("arm", arm))
-    result = solver.solve(target, seed)
-    if not result.converged and seed is not None:
-        again = solver.solve(target, None)
-        if again.position_error + 0.05 * again.orientation_error < (
-            result.position_error + 0.05 * result.orientation_error
-        ):
-            result = again
+    result = _shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
     return result.position_error, result.orientation_error
 
 

@@ -1,0 +1,145 @@
+"""The executor: follows plans, checks reachability first, records deterministic episodes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tooluse.errors import UnreachableError, ValidationError
+from tooluse.frames import Pose
+from tooluse.plan import PlanStep
+from tooluse.sim.episode import Episode
+from tooluse.sim.executor import ExecutorOptions, check_reachable, execute
+from tooluse.sim.scene import build_scene
+
+from . import STANDIN, keyframe_plan, shifted, standin_add_tool
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return build_scene("glue-pen", "right", tool_spec=STANDIN, tool_adder=standin_add_tool)
+
+
+def _neutral(scene) -> dict[str, Pose]:
+    return {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
+
+
+def _cartesian_plan(scene, offset=(0.06, 0.08, 0.08), interpolation="cartesian"):
+    n = _neutral(scene)
+    goal = shifted(n["right"], offset)
+    keys = {"right": [(0.0, n["right"], 0.0), (2.0, goal, 0.0), (2.5, goal, 0.0)]}
+    steps = (PlanStep("right", "motion", "mp0", 0.0, 2.0, 0.0, interpolation=interpolation),)
+    return keyframe_plan(n, keys, steps)
+
+
+def test_follows_a_cartesian_plan_within_a_few_mm(scene) -> None:
+    plan = _cartesian_plan(scene)
+    ep = execute(scene, plan)
+    assert not ep.timed_out
+    err = np.linalg.norm(ep.ee_positions["right"] - ep.target_positions["right"], axis=1)
+    assert err.max() < 3e-3
+    # it did move: the end is 12 cm from the start, at the goal
+    goal = plan.arms["right"].positions[-1]
+    assert np.linalg.norm(ep.ee_positions["right"][-1] - goal) < 1e-3
+    assert np.linalg.norm(ep.ee_positions["right"][0] - goal) > 0.1
+    # the other arm held still; the tool stayed in hand
+    left = ep.ee_positions["left"]
+    assert np.abs(left - left[0]).max() < 1e-3
+    assert ep.tool_slip.max() < 1e-3
+    np.testing.assert_allclose(np.diff(ep.times), 0.01, atol=1e-12)
+    assert ep.step_index[0] == 0 and ep.step_index[-1] == -1
+
+
+def test_joint_interpolation_reaches_the_goal_in_joint_space(scene) -> None:
+    plan = _cartesian_plan(scene, interpolation="joint")
+    ep = execute(scene, plan)
+    assert not ep.timed_out
+    goal = plan.arms["right"].positions[-1]
+    assert np.linalg.norm(ep.ee_positions["right"][-1] - goal) < 2e-3
+    # joint-space motion: every joint moves monotonically (min-jerk between two solutions)
+    q = ep.joint_positions["right"][: 201]
+    dq = np.diff(q, axis=0)
+    moving = np.abs(q[-1] - q[0]) > 0.02
+    for j in np.flatnonzero(moving):
+        sign = np.sign(q[-1, j] - q[0, j])
+        assert np.all(sign * dq[:, j] > -2e-3)
+
+
+def test_unreachable_plan_raises_before_any_motion(scene) -> None:
+    n = _neutral(scene)
+    far = shifted(n["left"], (0.9, 0.6, 0.0))
+    keys = {"left": [(0.0, n["left"], 1.0), (2.0, far, 1.0)]}
+    steps = (PlanStep("left", "motion", "mp1.before", 0.0, 2.0, 1.0),)
+    plan = keyframe_plan(n, keys, steps)
+    scene.reset()
+    q0 = scene.data.qpos.copy()
+    with pytest.raises(UnreachableError) as info:
+        execute(scene, plan)
+    message = str(info.value)
+    assert "left arm" in message and "mp1.before" in message and "mm" in message
+    assert "end pose of step 0" in message
+    np.testing.assert_array_equal(scene.data.qpos, q0)
+    assert scene.data.time == 0.0
+
+
+def test_check_reachable_returns_key_poses_with_errors(scene) -> None:
+    keys = check_reachable(scene, _cartesian_plan(scene))
+    assert [(k.arm, k.which) for k in keys] == [("right", "start"), ("right", "end")]
+    assert all(k.position_error < 1e-3 for k in keys)
+
+
+def test_same_plan_and_seed_give_identical_episodes(scene, tmp_path) -> None:
+    plan = _cartesian_plan(scene)
+    opt = ExecutorOptions(initial_joint_noise=0.002)
+    a = execute(scene, plan, seed=7, options=opt)
+    b = execute(scene, plan, seed=7, options=opt)
+    c = execute(scene, plan, seed=8, options=opt)
+    assert a.equals(b)
+    assert not a.equals(c)
+    path = a.to_parquet(tmp_path / "episode.parquet")
+    back = Episode.from_parquet(path)
+    assert back.equals(a)
+    assert back.collisions == a.collisions
+
+
+def test_short_time_budget_times_out(scene) -> None:
+    ep = execute(scene, _cartesian_plan(scene), timeout=1.0)
+    assert ep.timed_out
+    assert ep.times[-1] <= 1.0 + 1e-9
+
+
+def test_gripper_commands_move_the_fingers_and_opening_drops_the_tool(scene) -> None:
+    n = _neutral(scene)
+    keys = {
+        "left": [(0.0, n["left"], 1.0), (1.0, n["left"], 0.0), (1.5, n["left"], 0.0)],
+        "right": [(0.0, n["right"], 0.0), (0.8, n["right"], 0.0), (1.0, n["right"], 1.0),
+                  (1.5, n["right"], 1.0)],
+    }
+    steps = (PlanStep("left", "motion", "close", 0.0, 1.0, 0.0),)
+    ep = execute(scene, keyframe_plan(n, keys, steps))
+    assert ep.gripper_opening["left"][0] > 0.95 and ep.gripper_opening["left"][-1] < 0.1
+    assert ep.gripper_command["left"][-1] == 0.0
+    assert ep.tool_slip[50] < 1e-3 and ep.tool_slip[-1] > 0.01  # released: it falls
+    assert ep.metadata["tool_released"]
+
+
+def test_collisions_are_recorded_with_groups(scene) -> None:
+    ep = execute(scene, _cartesian_plan(scene))
+    holding = [c for c in ep.collisions if c.groups == {"right_gripper", "tool"}]
+    assert holding and holding[0].time == 0.0
+    # a plan that drives the tool into the workpiece is recorded as a tool-workpiece contact
+    n = _neutral(scene)
+    p = scene.action_point.position
+    down = Pose(np.array([p[0], p[1], p[2] + 0.05]), n["right"].quaternion)
+    keys = {"right": [(0.0, n["right"], 0.0), (2.0, down, 0.0)]}
+    plan = keyframe_plan(n, keys, (PlanStep("right", "motion", "mp0", 0.0, 2.0, 0.0),))
+    ep = execute(scene, plan)
+    hits = [c for c in ep.collisions if "workpiece" in c.groups or "table" in c.groups]
+    assert hits and all(c.depth >= 0 for c in hits)
+
+
+def test_plan_for_another_tool_is_rejected(scene) -> None:
+    plan = _cartesian_plan(scene)
+    other = type(plan)(plan.times, plan.arms, plan.steps, plan.action_point, "drill", "right")
+    with pytest.raises(ValidationError, match="build_scene"):
+        execute(scene, other)
