@@ -306,3 +306,33 @@ def test_bad_plan_arguments() -> None:
         model.plan(p, start_poses={"middle": p})
     with pytest.raises(ValidationError, match="method"):
         ToolUseModel.learn(s.demo, method="gmm")
+
+
+def test_quaternion_sign_flips_and_left_tool_arm() -> None:
+    from tooluse.demo import ArmRecording, Demonstration
+
+    s = synthetic_demo("drill", tool_arm="left")
+    d = s.demo
+    rng = np.random.default_rng(0)
+    arms = {}
+    for arm, rec in d.arms.items():
+        flips = np.where(rng.random(d.n_samples) < 0.3, -1.0, 1.0)[:, None]
+        arms[arm] = ArmRecording(rec.positions, rec.quaternions * flips, rec.gripper,
+                                 rec.gripper_command, rec.activation)
+    flipped = Demonstration(d.times, arms, d.action_point_positions,
+                            d.action_point_quaternions, d.tool, d.tool_arm)
+    model = ToolUseModel.learn(flipped)
+    assert model.tool_arm == "left" and model.segments[0].arm == "left"
+    dp, da = deviation(s, model, model.plan(d.action_point()))
+    assert dp <= 1e-3 and da <= 0.5
+
+
+def test_low_rate_demo_with_very_short_segments() -> None:
+    s = synthetic_demo("glue-pen", rate=12.0, dwell=0.05, press_time=0.2, move_time=0.15)
+    model = ToolUseModel.learn(s.demo)  # motions of 3-4 samples are resampled for the DMP
+    p2 = Pose.from_xyz_rpy((0.8, 0.0, -0.06), (0.0, 0.0, 0.4))
+    plan = model.plan(p2)
+    for step in plan.steps:
+        if step.kind == "motion":
+            goal = model.goal_for(step.segment_index, p2, model.start_poses)
+            assert pose_at(plan, step.arm, step.t_end).distance_to(goal)[0] < 1e-3
