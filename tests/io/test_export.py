@@ -184,3 +184,31 @@ def test_ros_reads_the_exported_bag(tmp_path: Path) -> None:
     assert {m["mode"] for _, m in right} == {1}
     assert right[0][1]["names"] == list(baxter.joint_names("right"))
     assert [t for t, _ in right] == [round(START * 1e9) + round(x * 1e9) for x in plan.times]
+
+
+def test_recording_to_baxter_commands(tmp_path: Path) -> None:
+    """The whole path: Baxter bag -> Demonstration -> model -> plan for a new P' -> CSV."""
+    synthetic = pytest.importorskip("tooluse.synthetic", reason="tooluse.synthetic not built")
+    model = pytest.importorskip("tooluse.model", reason="tooluse.model not built")
+    pytest.importorskip("tooluse.sim.ik", reason="tooluse.sim.ik not built")
+    from tooluse.io.export import export_demonstration
+    from tooluse.io.rosbag import read_bag
+
+    bag = export_demonstration(synthetic.synthetic_demo("glue-pen").demo, tmp_path / "rec.bag",
+                               marker_id=5)
+    demo = read_bag(bag, tool="glue-pen", tool_arm="right", marker_id=5)
+    new_p = Pose.from_xyz_rpy([0.72, -0.05, 0.0], [0.0, 0.0, 0.1])
+    plan = model.learn(demo).plan(new_p)
+    out = export_plan(plan, tmp_path / "plan.csv", rate=20.0)
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert data.shape[1] == 17 and np.all(np.isfinite(data))
+    assert data[-1, 0] == pytest.approx(plan.duration)
+    from tooluse.sim.ik import ArmIK
+
+    for arm, cols in (("left", slice(1, 8)), ("right", slice(9, 16))):
+        fk = ArmIK(arm)
+        for row in (0, len(data) // 2, len(data) - 1):
+            pos, quat, grip = plan.sample(arm, plan.times[0] + data[row, 0])
+            err = fk.fk(data[row, cols]).distance_to(Pose(pos, quat))
+            assert err[0] < 0.005 and err[1] < np.deg2rad(3)
+            assert data[row, cols.stop] == pytest.approx(100 * grip)
