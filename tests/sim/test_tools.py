@@ -81,13 +81,21 @@ def test_tool_in_use_puts_the_tip_above_p_pointing_down(tool: str) -> None:
         tip = s.action_from_tool @ s.tool_from_tip
         np.testing.assert_allclose(tip.position, [0, 0, s.hover_height], atol=1e-12)
         np.testing.assert_allclose(tip.rotation.apply([0, 0, 1]), [0, 0, -1], atol=1e-12)
-        # the button arm approaches along +x of P (from the robot) and the approach is
-        # APPROACH_DISTANCE before the press along that axis
+        # the button arm comes in from the robot (drill, tacker) or from its own side and
+        # above (glue pen); the approach point is APPROACH_DISTANCE back along that axis
+        side = -1.0 if arm == "right" else 1.0
+        c, sn = np.cos(np.deg2rad(30)), np.sin(np.deg2rad(30))
+        want = [0.0, side * c, -sn] if tool == "glue-pen" else [1.0, 0.0, 0.0]
         press = s.action_from_tool @ s.tool_from_press
         approach = s.action_from_tool @ s.tool_from_approach
-        np.testing.assert_allclose(press.rotation.apply([0, 0, 1]), [1, 0, 0], atol=1e-12)
+        axis = press.rotation.apply([0, 0, 1])
+        np.testing.assert_allclose(axis, want, atol=1e-12)
         np.testing.assert_allclose(press.position - approach.position,
-                                   [APPROACH_DISTANCE, 0, 0], atol=1e-12)
+                                   APPROACH_DISTANCE * axis, atol=1e-12)
+        # the fingers close along the button's axis
+        finger = press.rotation.apply([1, 0, 0])
+        button = s.action_from_tool.rotation.apply(s.press_direction)
+        assert abs(abs(float(finger @ button)) - 1.0) < 1e-9
 
 
 @pytest.mark.parametrize("tool", TOOLS)

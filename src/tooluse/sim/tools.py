@@ -142,6 +142,7 @@ def _glue_pen() -> ToolSpec:
     # tool frame: x along the barrel towards the nozzle, z out of the button side, origin on
     # the barrel axis where the holding gripper grasps it (near the rear end)
     r = 0.012
+    button_x = 0.100  # where the index finger rests, 10 cm ahead of the grasp
     parts = (
         GeomPart("barrel", "cylinder", (r, 0.0775), (0.0525, 0.0, 0.0), _Z_TO_X, 0.073, _BLUE),
         GeomPart("rear_cap", "cylinder", (0.008, 0.005), (-0.030, 0.0, 0.0), _Z_TO_X, 0.005,
@@ -152,7 +153,7 @@ def _glue_pen() -> ToolSpec:
                  _METAL),
     )
     button = ButtonSpec(
-        rest_position=(0.090, 0.0, r + 0.008 - 0.005),  # protrudes 8 mm above the barrel
+        rest_position=(button_x, 0.0, r + 0.008 - 0.005),  # protrudes 8 mm above the barrel
         normal=(0.0, 0.0, 1.0),
         tangent=(1.0, 0.0, 0.0),
         half_size=(0.008, 0.005, 0.005),
@@ -164,11 +165,19 @@ def _glue_pen() -> ToolSpec:
     # holding gripper: approach along the barrel (+x), fingers on the barrel's flanks (y)
     tool_from_grasp = _frame([(0, 1, 0), (0, 0, 1), (1, 0, 0)], (0.0, 0.0, 0.0))
     tip = _frame([(0, 0, -1), (0, 1, 0), (1, 0, 0)], (0.175, 0.0, 0.0))
-    # button arm: fingers close along the button axis (z), approach across the barrel (-y);
+    # button arm: fingers close along the button axis (z); the jaws come across the barrel
+    # from +y, tilted 30 deg towards the nozzle (from above when the pen points down);
     # grip site midway between the cap top (z = r + 8 mm) and the barrel's underside (-r),
     # so the open jaws clear both by the same margin
-    press = _frame([(0, 0, -1), (1, 0, 0), (0, -1, 0)], (0.090, 0.0, 0.5 * (0.008)))
-    return _finish("glue-pen", parts, button, "close", tool_from_grasp, tip, press,
+    tilt = np.deg2rad(30.0)
+    approach_axis = np.array([np.sin(tilt), np.cos(tilt), 0.0])
+    finger_axis = np.array([0.0, 0.0, -1.0])
+    press = _frame([finger_axis, np.cross(approach_axis, finger_axis), approach_axis],
+                   (button_x, 0.0, 0.5 * (0.008)))
+    # in use: pointing down (x = -z of P), the button facing the robot (z = -x of P), so
+    # the button arm comes in from its own side (along -y of P), clear of the tool arm
+    use = _frame([(0, 0, -1), (0, -1, 0), (-1, 0, 0)], (0.0, 0.0, 0.0))
+    return _finish("glue-pen", parts, button, "close", tool_from_grasp, tip, press, use,
                    hover=0.02, length=0.210, travel=0.006, threshold=0.004, release=0.0015)
 
 
@@ -202,7 +211,10 @@ def _drill() -> ToolSpec:
     # grip site at trigger height midway between the trigger face (x = 25 mm) and the
     # handle's back (x = -18 mm)
     press = _frame([(-1, 0, 0), (0, 0, -1), (0, -1, 0)], (0.5 * (0.025 - 0.018), 0.0, -0.050))
-    return _finish("drill", parts, button, "close", tool_from_grasp, tip, press,
+    # in use: pointing down (x = -z of P), handle towards the tool arm (z = +y of P): the
+    # button arm comes in from the robot (along +x of P) to the trigger
+    use = _frame([(0, 0, -1), (-1, 0, 0), (0, 1, 0)], (0.0, 0.0, 0.0))
+    return _finish("drill", parts, button, "close", tool_from_grasp, tip, press, use,
                    hover=0.02, length=0.300, travel=0.006, threshold=0.004, release=0.0015)
 
 
@@ -240,7 +252,10 @@ def _tacker() -> ToolSpec:
     travel = 0.006
     d_trigger = (hole_top - hole_bottom - travel - 0.002) / 2.0
     press = _frame([(0, 0, 1), (-1, 0, 0), (0, -1, 0)], (0.020, 0.0, hole_top - d_trigger))
-    return _finish("tacker", parts, button, "open", tool_from_grasp, tip, press,
+    # in use: upright (z = z of P), nose towards the button arm (x = +y of P): the button
+    # arm comes in from the robot (along +x of P) through the hand hole
+    use = _frame([(0, 1, 0), (-1, 0, 0), (0, 0, 1)], (0.0, 0.0, 0.0))
+    return _finish("tacker", parts, button, "open", tool_from_grasp, tip, press, use,
                    hover=0.01, length=0.190, travel=travel, threshold=0.004, release=0.0015)
 
 
@@ -252,6 +267,7 @@ def _finish(
     tool_from_grasp: Pose,
     tool_from_tip: Pose,
     tool_from_press: Pose,
+    action_from_tool_rot: Pose,
     *,
     hover: float,
     length: float,
@@ -261,14 +277,7 @@ def _finish(
 ) -> ToolSpec:
     back = Pose(np.array([0.0, 0.0, -APPROACH_DISTANCE]), np.array([0.0, 0.0, 0.0, 1.0]))
     tool_from_approach = tool_from_press @ back
-    # in use (right tool arm): tip ``hover`` above P, pointing along -z of P; the tool's y
-    # axis points back at the robot (-x of P), so the button arm approaches along +x
-    if name == "tacker":
-        # upright tacker: the tool's z axis is P's z, its y axis points back at the robot
-        action_from_tool_rot = _frame([(0, 1, 0), (-1, 0, 0), (0, 0, 1)], (0.0, 0.0, 0.0))
-    else:
-        # glue pen and drill point down: x_tool = -z, y_tool = -x, z_tool = +y (of P)
-        action_from_tool_rot = _frame([(0, 0, -1), (-1, 0, 0), (0, 1, 0)], (0.0, 0.0, 0.0))
+    # in use (right tool arm): tip ``hover`` above P, pointing along -z of P
     tip_in_action = action_from_tool_rot.apply(tool_from_tip.position.copy())
     action_from_tool = Pose(
         np.array([0.0, 0.0, hover]) - tip_in_action, action_from_tool_rot.quaternion
