@@ -184,6 +184,19 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     )
 
 
+def split_model(m: LinearModel, columns: slice) -> LinearModel:
+    """The model of a subset of the dimensions (fits are independent per dimension)."""
+    return LinearModel(
+        weights=np.ascontiguousarray(m.weights[:, columns]),
+        start=m.start[columns].copy(),
+        goal=m.goal[columns].copy(),
+        start_velocity=m.start_velocity[columns].copy(),
+        goal_velocity=m.goal_velocity[columns].copy(),
+        duration=m.duration,
+        dt=m.dt,
+    )
+
+
 def rollout(
     p: LinearParams,
     weights: FloatArray,

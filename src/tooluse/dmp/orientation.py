@@ -78,18 +78,40 @@ def right_jacobian(e: FloatArray) -> FloatArray:
 def angular_kinematics(
     e: FloatArray, ed: FloatArray, edd: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Spatial angular velocity and acceleration of ``R = Exp(-e) R_ref`` (batched)."""
-    theta = np.linalg.norm(e, axis=-1)
+    """Spatial angular velocity and acceleration of ``R = Exp(-e) R_ref`` (batched).
+
+    ``omega = -J_r(e) ed`` and ``domega = -(J_r(e) edd + (dJ_r/dt) ed)``; the time
+    derivative of ``J_r`` is analytic (``a'``, ``b'``). Computed on component rows, which is
+    several times faster than row-wise ``(N, 3)`` operations for N ~ 1000.
+    """
+    if e.ndim == 1:
+        w, wd = angular_kinematics(e[None], ed[None], edd[None])
+        return w[0], wd[0]
+    ex, ey, ez = np.ascontiguousarray(e.T)
+    vx, vy, vz = np.ascontiguousarray(ed.T)
+    ax_, ay_, az_ = np.ascontiguousarray(edd.T)
+    theta = np.sqrt(ex * ex + ey * ey + ez * ez)
     a, b, da, db = _coefficients(theta)
-    a, b, da, db = a[..., None], b[..., None], da[..., None], db[..., None]
-    exd = _cross(e, ed)
-    e_exd = _cross(e, exd)
-    omega = -(ed - a * exd + b * e_exd)
-    exdd = _cross(e, edd)
-    j_edd = edd - a * exdd + b * _cross(e, exdd)
-    edot = np.sum(e * ed, axis=-1)[..., None]
-    dj_ed = (db * e_exd - da * exd) * edot + b * _cross(ed, exd)
-    return np.asarray(omega), np.asarray(-(j_edd + dj_ed))
+    # e x ed, e x (e x ed)
+    cx, cy, cz = ey * vz - ez * vy, ez * vx - ex * vz, ex * vy - ey * vx
+    ccx, ccy, ccz = ey * cz - ez * cy, ez * cx - ex * cz, ex * cy - ey * cx
+    omega = np.stack([a * cx - b * ccx - vx, a * cy - b * ccy - vy, a * cz - b * ccz - vz], axis=1)
+    # J_r(e) edd
+    dx, dy, dz = ey * az_ - ez * ay_, ez * ax_ - ex * az_, ex * ay_ - ey * ax_
+    ddx, ddy, ddz = ey * dz - ez * dy, ez * dx - ex * dz, ex * dy - ey * dx
+    # (dJ_r/dt) ed = (b'/t (e.ed)) e x (e x ed) - (a'/t (e.ed)) e x ed + b ed x (e x ed)
+    edot = ex * vx + ey * vy + ez * vz
+    pa, pb = da * edot, db * edot
+    fx, fy, fz = vy * cz - vz * cy, vz * cx - vx * cz, vx * cy - vy * cx
+    omega_dot = np.stack(
+        [
+            -(ax_ - a * dx + b * ddx + pb * ccx - pa * cx + b * fx),
+            -(ay_ - a * dy + b * ddy + pb * ccy - pa * cy + b * fy),
+            -(az_ - a * dz + b * ddz + pb * ccz - pa * cz + b * fz),
+        ],
+        axis=1,
+    )
+    return omega, omega_dot
 
 
 def _qmul(q: FloatArray, r: FloatArray) -> FloatArray:
@@ -108,13 +130,25 @@ def _qmul(q: FloatArray, r: FloatArray) -> FloatArray:
 
 
 def quat_exp(rotvec: FloatArray) -> FloatArray:
-    """Unit quaternion (xyzw) of rotation vectors ``(..., 3)``."""
-    theta = np.linalg.norm(rotvec, axis=-1)
+    """Unit quaternion (xyzw) of rotation vectors ``(..., 3)`` (continuous in the vector)."""
+    theta = np.sqrt(np.sum(rotvec * rotvec, axis=-1))
     half = 0.5 * theta
     small = theta < 1e-6
     k = np.where(small, 0.5 - theta * theta / 48.0, np.sin(half) / np.where(small, 1.0, theta))
-    q = np.concatenate([rotvec * k[..., None], np.cos(half)[..., None]], axis=-1)
-    return np.asarray(q / np.linalg.norm(q, axis=-1, keepdims=True))
+    return np.concatenate([rotvec * k[..., None], np.cos(half)[..., None]], axis=-1)
+
+
+def _right_product_matrix(r: FloatArray) -> FloatArray:
+    """``M`` with ``q (x) r == q @ M`` for xyzw quaternions (row vectors)."""
+    x, y, z, w = (float(v) for v in r)
+    return np.array(
+        [
+            [w, -z, y, -x],
+            [z, w, -x, -y],
+            [-y, x, w, -z],
+            [x, y, z, w],
+        ]
+    )
 
 
 def quat_log(q: FloatArray) -> FloatArray:
@@ -140,8 +174,8 @@ def chart(reference: FloatArray, q: FloatArray) -> FloatArray:
 
 
 def unchart(reference: FloatArray, e: FloatArray) -> FloatArray:
-    """``R = Exp(-e) R_ref`` as quaternions (inverse of :func:`chart`)."""
-    return np.asarray(_qmul(quat_exp(-e), reference))
+    """``R = Exp(-e) R_ref`` as quaternions (inverse of :func:`chart`), sign-continuous."""
+    return np.asarray(quat_exp(-e) @ _right_product_matrix(reference))
 
 
 def unchart_one(reference: FloatArray, e: FloatArray, sign: float = 1.0) -> FloatArray:
@@ -205,6 +239,31 @@ class OrientationState(NamedTuple):
     def goal(self) -> FloatArray:
         """The filtered goal orientation (xyzw) the system is currently pulled to."""
         return unchart_one(self.reference, self.core.goal, self.sign)
+
+
+def log_chart_of_demo(quaternions_xyzw: ArrayLike, n: int) -> tuple[FloatArray, FloatArray]:
+    """Validated, sign-continuous quaternions ``(n, 4)`` and their chart ``e`` at the last one.
+
+    Raises if the demo passes through the far side of its final orientation, where the
+    chart is singular.
+    """
+    q = make_quaternions_continuous(check_unit_quaternions("quaternions", quaternions_xyzw, n))
+    e = chart(q[-1], q)
+    angles = np.linalg.norm(e, axis=1)
+    jumps = np.linalg.norm(np.diff(e, axis=0), axis=1) > 0.5 * math.pi
+    worst = int(np.argmax(angles))
+    if angles[worst] > MAX_ANGLE_FROM_GOAL or np.any(jumps):
+        if np.any(jumps):
+            worst = int(np.argmax(jumps)) + 1
+        raise ValidationError(
+            f"quaternions: at index {worst} the demo is "
+            f"{np.degrees(angles[worst]):.1f} deg away from its final orientation and "
+            "passes through the far side (180 deg); the orientation DMP needs every "
+            "sample less than 180 deg from the goal: split the demonstration into "
+            "shorter segments"
+        )
+    e[-1] = 0.0
+    return q, e
 
 
 def check_unit_quaternions(name: str, quaternions: ArrayLike, n: int | None = None) -> FloatArray:
@@ -278,28 +337,14 @@ class OrientationDMP:
         Sign flips (``q`` and ``-q`` are one rotation) are removed before learning.
         """
         t = check_times(times)
-        q = make_quaternions_continuous(
-            check_unit_quaternions("quaternions", quaternions_xyzw, len(t))
-        )
-        e = chart(q[-1], q)
-        angles = np.linalg.norm(e, axis=1)
-        jumps = np.linalg.norm(np.diff(e, axis=0), axis=1)
-        worst = int(np.argmax(angles))
-        if angles[worst] > MAX_ANGLE_FROM_GOAL or np.any(jumps > 0.5 * math.pi):
-            if np.any(jumps > 0.5 * math.pi):
-                worst = int(np.argmax(jumps > 0.5 * math.pi)) + 1
-            raise ValidationError(
-                f"quaternions: at index {worst} the demo is "
-                f"{np.degrees(angles[worst]):.1f} deg away from its final orientation and "
-                "passes through the far side (180 deg); the orientation DMP needs every "
-                "sample less than 180 deg from the goal: split the demonstration into "
-                "shorter segments"
-            )
-        e[-1] = 0.0
-        self._m = _linear.fit(self._p, t, e)
+        q, e = log_chart_of_demo(quaternions_xyzw, len(t))
+        self._set_model(_linear.fit(self._p, t, e), q)
+        return self
+
+    def _set_model(self, model: _linear.LinearModel, q: FloatArray) -> None:
+        self._m = model
         self._start = q[0].copy()
         self._goal = q[-1].copy()
-        return self
 
     def _resolve(
         self,
@@ -345,7 +390,7 @@ class OrientationDMP:
         t, e, ed, edd = _linear.rollout(
             self._p, self.model_.weights, e0, np.zeros(3), tau, h, v0, vg
         )
-        q = make_quaternions_continuous(unchart(qg, e))
+        q = unchart(qg, e)  # continuous: Exp is continuous in e
         if float(q[0] @ q0) < 0.0:
             q = -q
         omega, omega_dot = angular_kinematics(e, ed, edd)

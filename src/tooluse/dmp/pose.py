@@ -14,13 +14,13 @@ from tooluse.dmp.orientation import (
     OrientationDMP,
     angular_kinematics,
     chart,
-    check_unit_quaternions,
+    log_chart_of_demo,
     unchart,
     unchart_one,
 )
 from tooluse.dmp.position import PositionDMP, check_positions
 from tooluse.errors import FileFormatError, ValidationError
-from tooluse.frames import Pose, make_quaternions_continuous
+from tooluse.frames import Pose
 
 
 @dataclass(frozen=True)
@@ -141,9 +141,11 @@ class PoseDMP:
         x = check_positions("positions", positions, len(t))
         if x.shape[1] != 3:
             raise ValidationError(f"positions must have shape (N, 3) for a pose, got {x.shape}")
-        check_unit_quaternions("quaternions", quaternions, len(t))
-        self.position.fit(t, x)
-        self.orientation.fit(t, quaternions)
+        q, e = log_chart_of_demo(quaternions, len(t))
+        # one 6-D fit (position and log chart share the phase and the operator)
+        joint = _linear.fit(self.position._p, t, np.hstack([x, e]))
+        self.position._m = _linear.split_model(joint, slice(0, 3))
+        self.orientation._set_model(_linear.split_model(joint, slice(3, 6)), q)
         return self
 
     def _joint_weights(self) -> FloatArray:
@@ -220,7 +222,7 @@ class PoseDMP:
         t, z, zd, zdd = _linear.rollout(
             self.position._p, self._joint_weights(), z0, zg, tau, h, v0, vg
         )
-        q = make_quaternions_continuous(unchart(qg, z[:, 3:]))
+        q = unchart(qg, z[:, 3:])  # continuous: Exp is continuous in e
         if float(q[0] @ q0) < 0.0:
             q = -q
         omega, omega_dot = angular_kinematics(z[:, 3:], zd[:, 3:], zdd[:, 3:])
