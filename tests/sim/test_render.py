@@ -55,3 +55,18 @@ def test_episode_video_is_written(scene, tmp_path) -> None:
     assert mp4.stat().st_size > 1000
     with pytest.raises(ValidationError, match=r"\.mp4 or \.gif"):
         render_episode(scene, ep, tmp_path / "ep.avi")
+
+
+def test_cli_render_writes_a_png(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from tooluse.cli.sim import sim_app
+
+    out = tmp_path / "frame.png"
+    result = CliRunner().invoke(
+        sim_app, ["render", "-o", str(out), "--width", "160", "--height", "120"]
+    )
+    assert result.exit_code == 0, result.output
+    assert iio.imread(out).shape == (120, 160, 3)
+    bad = CliRunner().invoke(sim_app, ["render", "-o", str(tmp_path / "f.jpg")])
+    assert bad.exit_code != 0
