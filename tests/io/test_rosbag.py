@@ -158,6 +158,11 @@ def test_marker_choice(tmp_path: Path) -> None:
         read_bag(path, tool="glue-pen", tool_arm="right")
     with pytest.raises(BagError, match="marker 99 never appears"):
         read_bag(path, tool="glue-pen", tool_arm="right", marker_id=99)
+    with pytest.raises(ValidationError, match="tool must be one of"):
+        read_bag(path, tool="hammer", tool_arm="right", marker_id=99)
+    with pytest.raises(ValidationError, match="time_source"):
+        read_bag(path, tool="glue-pen", tool_arm="right", marker_id=7,
+                 time_source="wall")  # type: ignore[arg-type]
     other = read_bag(path, tool="glue-pen", tool_arm="right", marker_id=3)
     assert other.metadata["marker_id"] == 3
 
@@ -289,22 +294,31 @@ def test_not_a_bag(tmp_path: Path) -> None:
         _read(folder)
 
 
-def test_topic_without_messages(tmp_path: Path) -> None:
-    from rosbags.rosbag1 import Writer
-
-    good = tmp_path / "good.bag"
-    write_synthetic_bag(good, "ros1")
-    path = tmp_path / "silent.bag"
-    from rosbags.rosbag1 import Reader
+def _copy_without(good: Path, path: Path, dropped: str) -> None:
+    """Copy a ROS 1 bag, keeping the connection of ``dropped`` but none of its messages."""
+    from rosbags.rosbag1 import Reader, Writer
 
     with Reader(good) as r, Writer(path) as w:
         conns = {c.topic: w.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
                                            md5sum=c.digest) for c in r.connections}
         for conn, ts, raw in r.messages():
-            if "left_lower_button" not in conn.topic:
+            if dropped not in conn.topic:
                 w.write(conns[conn.topic], ts, raw)
-    with pytest.raises(BagError, match=r"left_lower_button/state .* has no messages"):
+
+
+def test_topic_without_messages(tmp_path: Path) -> None:
+    good = tmp_path / "good.bag"
+    write_synthetic_bag(good, "ros1")
+    path = tmp_path / "silent.bag"
+    _copy_without(good, path, "left_gripper/state")
+    with pytest.raises(BagError, match=r"left_gripper/state .* has no messages"):
         _read(path)
+    # a button that never published was never pressed: that arm stays inactive
+    _copy_without(good, tmp_path / "nobutton.bag", "left_lower_button")
+    demo = _read(tmp_path / "nobutton.bag")
+    assert not demo.arms["left"].activation.any()
+    assert demo.arms["right"].activation.any()
+    assert demo.metadata["silent_button_topics"] == ["/robot/digital_io/left_lower_button/state"]
 
 
 def test_never_activated_names_the_bag(tmp_path: Path) -> None:

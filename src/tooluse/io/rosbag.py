@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from tooluse._schema import ARMS, check_arm
+from tooluse._schema import ARMS, TOOLS, check_arm
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import BagError, DemonstrationError, ToolUseError, ValidationError
 from tooluse.frames import Pose
@@ -446,7 +446,8 @@ def _hold(src_t: NDArray[np.int64], values: NDArray[Any], base_t: NDArray[np.int
 
 def _toggles(press_times: Iterable[NDArray[np.int64]], base_t: NDArray[np.int64]
              ) -> NDArray[np.bool_]:
-    edges = np.sort(np.concatenate([np.asarray(t, dtype=np.int64) for t in press_times]))
+    edges = np.sort(np.concatenate([np.zeros(0, dtype=np.int64)]
+                                   + [np.asarray(t, dtype=np.int64) for t in press_times]))
     count = np.searchsorted(edges, base_t, side="right")
     return (count % 2) == 1
 
@@ -617,6 +618,8 @@ def read_bag(
             empty, truncated or corrupt bag, unknown marker id or camera frame.
     """
     check_arm("tool_arm", tool_arm)
+    if tool not in TOOLS:
+        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
     if time_source not in ("header", "receive"):
         raise ValidationError(f"time_source must be 'header' or 'receive', got {time_source!r}")
     tm = topics or TopicMap()
@@ -706,8 +709,10 @@ def _read(
         raise
     except Exception as exc:
         raise _fail(bag.path, exc) from exc
-    for s in streams.values():
-        if not s.raws and not s.optional:
+    silent_buttons = sorted({s.topic for k, s in streams.items()
+                             if k.startswith("btn/") and not s.raws})
+    for key, s in streams.items():
+        if not s.raws and not s.optional and not key.startswith("btn/"):
             raise BagError(
                 f"topic {s.topic} in {str(bag.path)!r} has no messages; record the "
                 "demonstration again, or map another topic with --topic-map"
@@ -761,6 +766,8 @@ def _read(
         presses = []
         for k in range(len(tm.activation_buttons[arm])):
             bs = streams[f"btn/{arm}/{k}"]
+            if not bs.raws:
+                continue  # a button that never published was never pressed
             pressed = _decode_button(bs.topic, bs.raws, cdr)
             presses.append(_press_edges(np.asarray(bs.stamps, dtype=np.int64), pressed))
         arms[arm] = ArmRecording(
@@ -796,6 +803,7 @@ def _read(
         "receive_time_topics": sorted(set(fallback)),
         "t0_ns": int(base_t[0]),
         "dropped_duplicate_stamps": int(dropped),
+        "silent_button_topics": silent_buttons,
         "topics": tm.to_dict(),
         "message_counts": {s.topic: len(s.raws) for s in streams.values() if s.raws},
     })
