@@ -1,0 +1,130 @@
+"""Simulation speed: physics, per-tick IK and full episodes on the dual-arm Baxter scene.
+
+Targets (single-threaded): physics + control + IK at >= 5x real time, and one ~20 s
+episode in <= 4 s wall. The peer for IK is the straightforward use of mink on the whole
+scene model (both arms, fingers, tool free joint and button in one QP) against our
+per-arm 7-variable problems.
+
+    .venv/bin/python benchmarks/sim.py
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import mink  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from _common import fmt_time, print_table, time_call  # noqa: E402
+
+from tooluse.frames import Pose  # noqa: E402
+from tooluse.sim.executor import execute  # noqa: E402
+from tooluse.sim.ik import ArmIK  # noqa: E402
+from tooluse.sim.robot import GRIP_SITE  # noqa: E402
+from tooluse.sim.scene import build_scene  # noqa: E402
+
+
+def _teacher_plan(scene, tool: str):  # type: ignore[no-untyped-def]
+    from tooluse.sim import teacher
+
+    neutral = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
+    return teacher.teaching_script(tool, scene.action_point, neutral, tool_arm=scene.tool_arm,
+                                   seed=0).plan
+
+
+def _physics_rate(scene, seconds: float = 2.0) -> float:
+    scene.reset()
+    n = round(seconds / scene.model.opt.timestep)
+    t0 = time.process_time()
+    for _ in range(n):
+        mujoco.mj_step(scene.model, scene.data)
+    return n / (time.process_time() - t0)
+
+
+def _full_model_track(scene, target: Pose):  # type: ignore[no-untyped-def]
+    """The peer: mink on the whole scene model, both arms' frame tasks in one QP."""
+    model = scene.model
+    config = mink.Configuration(model)
+    config.update(scene.data.qpos.copy())
+    tasks = []
+    for arm in ("left", "right"):
+        task = mink.FrameTask(GRIP_SITE[arm], "site", position_cost=1.0, orientation_cost=0.5)
+        task.set_target(config.get_transform_frame_to_world(GRIP_SITE[arm], "site"))
+        tasks.append(task)
+    q = target.quaternion
+    tasks[1].set_target(mink.SE3(np.concatenate([[q[3], q[0], q[1], q[2]], target.position])))
+    posture = mink.PostureTask(model, cost=1e-2)
+    posture.set_target(config.q.copy())
+    limits = [mink.ConfigurationLimit(model)]
+
+    def tick() -> None:
+        v = mink.solve_ik(config, [*tasks, posture], 0.01, solver="daqp", damping=1e-6,
+                          limits=limits)
+        config.integrate_inplace(v, 0.01)
+
+    return tick
+
+
+def main() -> None:
+    tool = "drill"
+    scene = build_scene(tool, "right")
+    plan = _teacher_plan(scene, tool)
+
+    # 1. components
+    phys = _physics_rate(scene)
+    ik = {arm: ArmIK(arm) for arm in ("left", "right")}
+    q = scene.neutral_q["right"].copy()
+    target = Pose(scene.neutral_pose("right").position + [0.02, 0.03, 0.02],
+                  scene.neutral_pose("right").quaternion)
+    ours_med, ours_best = time_call(lambda: ik["right"].track(target, q, 0.01, 1))
+    scene.reset()
+    peer_med, peer_best = time_call(_full_model_track(scene, target))
+    print_table(
+        "components (single-threaded)",
+        ["what", "median", "best", "note"],
+        [
+            ["physics step (dual arm + drill)", fmt_time(1 / phys), fmt_time(1 / phys),
+             f"{phys:,.0f} steps/s = {phys * scene.model.opt.timestep:.1f}x real time"],
+            ["IK tick, one arm (ours: 7-var QP)", fmt_time(ours_med), fmt_time(ours_best), ""],
+            ["IK tick, whole model (peer)", fmt_time(peer_med), fmt_time(peer_best),
+             f"ours is {peer_best / ours_best:.1f}x faster per iteration"],
+        ],
+    )
+
+    # 2. full episodes (physics + control + IK + recording)
+    walls, cpus = [], []
+    episode = None
+    for _ in range(3):
+        w0, c0 = time.perf_counter(), time.process_time()
+        episode = execute(scene, plan, seed=0)
+        cpus.append(time.process_time() - c0)
+        walls.append(time.perf_counter() - w0)
+    assert episode is not None
+    sim_time = episode.duration
+    best_cpu, med_wall = min(cpus), statistics.median(walls)
+    print_table(
+        f"full {tool} episode from the teacher's plan ({sim_time:.1f} s simulated, "
+        f"{len(episode)} ticks)",
+        ["measure", "value", "target"],
+        [
+            ["wall time (median of 3)", fmt_time(med_wall), "<= 4 s"],
+            ["CPU time (best of 3)", fmt_time(best_cpu), ""],
+            ["real-time factor (CPU)", f"{sim_time / best_cpu:.1f}x", ">= 5x"],
+            ["real-time factor (wall, median)", f"{sim_time / med_wall:.1f}x", ""],
+            ["timed out", str(episode.timed_out), ""],
+        ],
+    )
+    print(f"episode: {sim_time:.1f} s simulated in {med_wall:.2f} s wall "
+          f"({sim_time / med_wall:.1f}x real time), CPU {best_cpu:.2f} s "
+          f"({sim_time / best_cpu:.1f}x)")
+
+
+if __name__ == "__main__":
+    main()
