@@ -19,16 +19,16 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import mink  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from _common import fmt_time, print_table, time_call  # noqa: E402
+import mink
+import mujoco
+import numpy as np
 
-from tooluse.frames import Pose  # noqa: E402
-from tooluse.sim.executor import execute  # noqa: E402
-from tooluse.sim.ik import ArmIK  # noqa: E402
-from tooluse.sim.robot import GRIP_SITE  # noqa: E402
-from tooluse.sim.scene import build_scene  # noqa: E402
+from _common import fmt_time, print_table, time_call
+from tooluse.frames import Pose
+from tooluse.sim.executor import execute
+from tooluse.sim.ik import ArmIK
+from tooluse.sim.robot import GRIP_SITE
+from tooluse.sim.scene import build_scene
 
 
 def _teacher_plan(scene, tool: str):  # type: ignore[no-untyped-def]
@@ -59,7 +59,7 @@ def _full_model_track(scene, target: Pose):  # type: ignore[no-untyped-def]
         task.set_target(config.get_transform_frame_to_world(GRIP_SITE[arm], "site"))
         tasks.append(task)
     q = target.quaternion
-    tasks[1].set_target(mink.SE3(np.concatenate([[q[3], q[0], q[1], q[2]], target.position])))
+    tasks[1].set_target(mink.SE3(np.array([q[3], q[0], q[1], q[2], *target.position])))
     posture = mink.PostureTask(model, cost=1e-2)
     posture.set_target(config.q.copy())
     limits = [mink.ConfigurationLimit(model)]
@@ -81,7 +81,7 @@ def main() -> None:
     phys = _physics_rate(scene)
     ik = {arm: ArmIK(arm) for arm in ("left", "right")}
     q = scene.neutral_q["right"].copy()
-    target = Pose(scene.neutral_pose("right").position + [0.02, 0.03, 0.02],
+    target = Pose(scene.neutral_pose("right").position + np.array([0.02, 0.03, 0.02]),
                   scene.neutral_pose("right").quaternion)
     ours_med, ours_best = time_call(lambda: ik["right"].track(target, q, 0.01, 1))
     scene.reset()
