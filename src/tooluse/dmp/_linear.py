@@ -133,11 +133,19 @@ def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
     cols = phase(grid, 1.0, p.alpha)[:, None] * _basis.grid_matrix(p.basis, p.n_basis, n)
     zero = np.zeros(p.n_basis)
     m, md = simulate(disc, cols, zero, zero)
+    # one heavily weighted extra row pins the end of the rollout to the goal, so that a
+    # noisy last stretch cannot leave the DMP short of (or past) the goal it was given
+    m = np.vstack([m, end_weight(n) * m[-1:]])
     pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
     end_velocity = np.ascontiguousarray(md[-1])
     pinv.setflags(write=False)
     end_velocity.setflags(write=False)
     return pinv, end_velocity
+
+
+def end_weight(n: int) -> float:
+    """Weight of the end-position row in the fit: outweighs all ``n`` samples together."""
+    return 100.0 * math.sqrt(n)
 
 
 def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
@@ -171,7 +179,8 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     u_fixed = _input(p, grid, s, np.zeros_like(target), start, goal, zero, tau)
     x_fixed, xd_fixed = simulate(disc, u_fixed, start, xd0)
     pinv, end_velocity = _fit_operator(p, n_fit)
-    weights = pinv @ (target - x_fixed)
+    residual = target - x_fixed
+    weights = pinv @ np.vstack([residual, end_weight(n_fit) * residual[-1:]])
     goal_velocity = xd_fixed[-1] + (end_velocity @ weights) / tau
     return LinearModel(
         weights=np.ascontiguousarray(weights),
