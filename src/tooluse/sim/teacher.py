@@ -1,0 +1,440 @@
+"""A scripted kinesthetic teacher: demonstrates each tool as a person would on Baxter.
+
+The teacher moves one arm at a time in zero-gravity mode and toggles that arm's
+activation S_i with the cuff button: on when the arm starts to move, off when it has come
+to rest, with short idle gaps between the arms. The script (paper Figs. 11-13):
+
+* **MP1, tool arm:** from neutral up and over to a via point above the use pose, then down
+  until the tip is ``hover_height`` above P (glue pen and drill pointing down, the tacker's
+  nose just above P);
+* **MP2, button arm:** ``before``: neutral -> a via point above the approach point ->
+  approach via point (on the button's pressing side, :attr:`ToolSpec.tool_from_approach`)
+  -> press pose (:attr:`ToolSpec.tool_from_press`); ``during``: the gripper presses (glue
+  pen, drill: close the open gripper; tacker: open the closed gripper), holds, and lets
+  go; ``after``: back out to the approach point, up, and to neutral;
+* **MP3, tool arm:** back up through the via point to neutral.
+
+Timing is human-like: every piece is a minimum-jerk motion whose duration comes from its
+length and a seeded speed (varied piece by piece), plus dwell times at via points and
+seeded idle gaps; a seeded physiological tremor (band-limited 6-12 Hz noise, 0.3 mm RMS)
+is added to the active arm's hand position. :func:`teaching_script` builds all of this as a
+:class:`~tooluse.plan.Plan` (both arms on one 100 Hz time base) plus the activation
+signals; :func:`teach` runs the plan through the executor on the simulated Baxter and
+turns the recorded :class:`~tooluse.sim.episode.Episode` into a
+:class:`~tooluse.demo.Demonstration` holding exactly what Baxter records: both grip-site
+poses, measured gripper openings and the gripper commands, S1/S2, the joint states and the
+marker pose P.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.signal import butter, sosfiltfilt
+from scipy.spatial.transform import Rotation
+
+from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse.demo import ArmRecording, Demonstration
+from tooluse.errors import ValidationError
+from tooluse.frames import FloatArray, Pose
+from tooluse.plan import ArmPlan, Plan, PlanStep
+from tooluse.sim.tools import ToolSpec, tool_spec
+
+RATE = 100.0  #: Hz, the script's and the recording's sample rate
+#: m, height of the tool arm's via point above the use pose (MP1 and MP3)
+LIFT = 0.10
+TREMOR_RMS = 0.0003  #: m, per axis, physiological tremor of the teacher's hand
+TREMOR_BAND = (6.0, 12.0)  #: Hz
+#: seeded ranges (low, high) of the teacher's behaviour
+SPEED_RANGE = (0.12, 0.20)  #: m/s, mean speed of a free motion piece
+SLOW_SPEED_RANGE = (0.04, 0.07)  #: m/s, the last few cm into the use or press pose
+TURN_RATE_RANGE = (0.7, 1.1)  #: rad/s, mean turning rate of the hand
+DWELL_RANGE = (0.15, 0.35)  #: s, pause at a via point or at the end of a motion
+IDLE_RANGE = (0.4, 0.8)  #: s, both arms idle (start, between MPs, end)
+CUFF_DELAY_RANGE = (0.15, 0.30)  #: s, cuff press -> hand starts moving (and stop -> cuff)
+GRIPPER_HOLD_RANGE = (0.8, 1.2)  #: s, gripper pressing the button
+MIN_PIECE = 0.5  #: s, shortest motion piece
+
+
+@dataclass(frozen=True)
+class TeachingScript:
+    """The teacher's plan and the cuff-button activations on its time base."""
+
+    plan: Plan
+    activation: Mapping[str, NDArray[np.bool_]]  #: arm -> (M,) S_i on plan.times
+    key_poses: Mapping[str, Pose] = field(default_factory=dict)  #: name -> grip-site pose
+
+    def activation_at(self, arm: str, times: FloatArray) -> NDArray[np.bool_]:
+        """S_i at arbitrary times (the last plan sample at or before each time; False after)."""
+        t = np.asarray(times, dtype=np.float64)
+        idx = np.searchsorted(self.plan.times, t + 1e-9, side="right") - 1
+        act = np.asarray(self.activation[check_arm("arm", arm)])
+        out = np.where((idx >= 0) & (idx < len(act)), act[np.clip(idx, 0, len(act) - 1)], False)
+        return out & (t <= self.plan.times[-1] + 1e-9)
+
+
+def _min_jerk(s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Minimum-jerk profile and its derivative for s in [0, 1]."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s**2), 30 * s**2 * (1 - s) ** 2
+
+
+class _Track:
+    """One arm's pose and gripper samples, built piece by piece on the 100 Hz grid."""
+
+    def __init__(self, start: Pose, gripper: float) -> None:
+        self.pos: list[FloatArray] = [start.position.copy()]
+        self.quat: list[FloatArray] = [start.quaternion.copy()]
+        self.vel: list[FloatArray] = [np.zeros(3)]
+        self.omega: list[FloatArray] = [np.zeros(3)]
+        self.grip: list[float] = [gripper]
+
+    @property
+    def pose(self) -> Pose:
+        return Pose(self.pos[-1], self.quat[-1])
+
+    def hold(self, n: int) -> None:
+        for _ in range(n):
+            self.pos.append(self.pos[-1].copy())
+            self.quat.append(self.quat[-1].copy())
+            self.vel.append(np.zeros(3))
+            self.omega.append(np.zeros(3))
+            self.grip.append(self.grip[-1])
+
+    def move(self, goal: Pose, duration: float) -> None:
+        n = max(1, round(duration * RATE))
+        p0, q0 = self.pos[-1], Rotation.from_quat(self.quat[-1].copy())
+        dp = goal.position - p0
+        rotvec = (goal.rotation * q0.inv()).as_rotvec()
+        s, ds = _min_jerk(np.arange(1, n + 1) / n)
+        T = n / RATE
+        for k in range(n):
+            self.pos.append(p0 + s[k] * dp)
+            self.quat.append((Rotation.from_rotvec(s[k] * rotvec) * q0).as_quat())
+            self.vel.append(ds[k] / T * dp)
+            self.omega.append(ds[k] / T * rotvec)
+            self.grip.append(self.grip[-1])
+        self.quat[-1] = goal.quaternion.copy()
+        self.pos[-1] = goal.position.copy()
+
+    def set_gripper(self, value: float) -> None:
+        self.grip[-1] = float(value)
+
+    def __len__(self) -> int:
+        return len(self.pos)
+
+
+class _Teacher:
+    """Seeded human timing."""
+
+    def __init__(self, rng: np.random.Generator, speed: float) -> None:
+        self.rng = rng
+        self.speed = speed
+
+    def uniform(self, bounds: tuple[float, float]) -> float:
+        return float(self.rng.uniform(*bounds))
+
+    def samples(self, bounds: tuple[float, float]) -> int:
+        return max(1, round(self.uniform(bounds) / self.speed * RATE))
+
+    def duration(self, a: Pose, b: Pose, slow: bool = False) -> float:
+        dist, angle = a.distance_to(b)
+        v = self.uniform(SLOW_SPEED_RANGE if slow else SPEED_RANGE)
+        w = self.uniform(TURN_RATE_RANGE)
+        # min-jerk peak speed is 1.875x its mean: the mean speed sets the duration
+        return max(MIN_PIECE, dist / v, angle / w) / self.speed
+
+
+def _tremor(rng: np.random.Generator, n: int) -> FloatArray:
+    """(n, 3) band-limited noise with TREMOR_RMS per axis."""
+    if n < 16:
+        return np.zeros((n, 3))
+    sos = butter(2, TREMOR_BAND, btype="bandpass", fs=RATE, output="sos")
+    raw = sosfiltfilt(sos, rng.standard_normal((n + 64, 3)), axis=0)[32:32 + n]
+    std = raw.std(axis=0)
+    return np.asarray(raw / np.where(std > 0, std, 1.0) * TREMOR_RMS)
+
+
+def use_poses(
+    tool: str, action_point: Pose, tool_arm: str = "right"
+) -> dict[str, Pose]:
+    """The script's key grip-site poses for ``action_point`` (base frame).
+
+    ``tool_use``/``tool_above``: the tool arm in use and at the via point above;
+    ``press``/``approach``: the button arm at the press and at the approach via point;
+    ``retreat``: the button arm's via point above the approach point (on the way in and out).
+    """
+    spec = tool_spec(tool, tool_arm)
+    world_from_tool = action_point @ spec.action_from_tool
+    use = world_from_tool @ spec.grip_from_tool.inverse()
+    up = action_point.rotation.apply([0.0, 0.0, LIFT])
+    approach = world_from_tool @ spec.tool_from_approach
+    return {
+        "tool_use": use,
+        "tool_above": Pose(use.position + up, use.quaternion),
+        "press": world_from_tool @ spec.tool_from_press,
+        "approach": approach,
+        "retreat": Pose(approach.position + up, approach.quaternion),
+    }
+
+
+def teaching_script(
+    tool: str,
+    action_point: Pose,
+    neutral: Mapping[str, Pose],
+    *,
+    tool_arm: str = "right",
+    seed: int | np.random.Generator = 0,
+    speed: float = 1.0,
+) -> TeachingScript:
+    """The teacher's demonstration as a plan (poses of both arms, 100 Hz) and S1/S2.
+
+    ``neutral`` gives each arm's grip-site pose at rest (``Scene.neutral_pose``).
+    """
+    if tool not in TOOLS:
+        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+    check_arm("tool_arm", tool_arm)
+    if not (np.isfinite(speed) and 0.2 <= speed <= 5.0):
+        raise ValidationError(f"speed must be between 0.2 and 5 (1 = normal), got {speed!r}")
+    for arm in ARMS:
+        if arm not in neutral:
+            raise ValidationError(f"neutral is missing the {arm!r} arm's pose")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    teacher = _Teacher(rng, float(speed))
+    spec: ToolSpec = tool_spec(tool, tool_arm)
+    button_arm = other_arm(tool_arm)
+    keys = use_poses(tool, action_point, tool_arm)
+    rest_open = 1.0 if spec.press_mode == "close" else 0.0
+    tracks = {tool_arm: _Track(neutral[tool_arm], 0.0), button_arm: _Track(neutral[button_arm],
+                                                                           rest_open)}
+    activation: dict[str, list[tuple[int, int]]] = {arm: [] for arm in ARMS}
+    steps: list[PlanStep] = []
+    tremor_spans: list[tuple[str, int, int]] = []
+
+    def now() -> int:
+        return len(tracks[tool_arm]) - 1
+
+    def idle(n: int) -> None:
+        for tr in tracks.values():
+            tr.hold(n)
+
+    def step(arm: str, kind: str, label: str, i0: int, i1: int, segment: int) -> None:
+        steps.append(PlanStep(arm=arm, kind=kind,  # type: ignore[arg-type]
+                              label=label, t_start=i0 / RATE, t_end=i1 / RATE,
+                              gripper_command=tracks[arm].grip[i1], segment_index=segment,
+                              frame="base"))
+
+    def moving(arm: str, label: str, segment: int, pieces: list[tuple[Pose, bool]]) -> None:
+        """Move ``arm`` through ``pieces`` (goal, slow?) with dwells; the other arm holds.
+
+        Each piece is one plan step (``label/1``, ``label/2``, ...), so the executor's
+        reachability check visits every via point.
+        """
+        for k, (goal, slow) in enumerate(pieces):
+            tr = tracks[arm]
+            n0 = len(tr)
+            tr.move(goal, teacher.duration(tr.pose, goal, slow))
+            tracks[other_arm(arm)].hold(len(tr) - n0)
+            step(arm, "motion", f"{label}/{k + 1}", n0 - 1, len(tr) - 1, segment)
+            if k < len(pieces) - 1:
+                idle(teacher.samples(DWELL_RANGE))
+
+    idle(teacher.samples(IDLE_RANGE))
+    # MP1: the tool arm brings the tool over P
+    on = now()
+    idle(teacher.samples(CUFF_DELAY_RANGE))
+    moving(tool_arm, "mp0", 0, [(keys["tool_above"], False), (keys["tool_use"], True)])
+    idle(teacher.samples(DWELL_RANGE))
+    activation[tool_arm].append((on, now()))
+    tremor_spans.append((tool_arm, on, now()))
+    idle(teacher.samples(IDLE_RANGE))
+
+    # MP2: the button arm presses the button
+    on = now()
+    idle(teacher.samples(CUFF_DELAY_RANGE))
+    moving(button_arm, "mp1.before", 1, [(keys["retreat"], False), (keys["approach"], False),
+                                          (keys["press"], True)])
+    idle(teacher.samples(DWELL_RANGE))
+    i0 = now()
+    tracks[button_arm].set_gripper(1.0 - rest_open)  # press: close (or open for the tacker)
+    idle(teacher.samples(GRIPPER_HOLD_RANGE))
+    tracks[button_arm].set_gripper(rest_open)  # let go
+    step(button_arm, "hold", "mp1.during", i0, now(), 2)
+    idle(teacher.samples(DWELL_RANGE))
+    moving(button_arm, "mp1.after", 3, [(keys["approach"], True), (keys["retreat"], False),
+                                         (neutral[button_arm], False)])
+    idle(teacher.samples(DWELL_RANGE))
+    activation[button_arm].append((on, now()))
+    tremor_spans.append((button_arm, on, now()))
+    idle(teacher.samples(IDLE_RANGE))
+
+    # MP3: the tool arm returns to neutral
+    on = now()
+    idle(teacher.samples(CUFF_DELAY_RANGE))
+    moving(tool_arm, "mp2", 4, [(keys["tool_above"], False), (neutral[tool_arm], False)])
+    idle(teacher.samples(DWELL_RANGE))
+    activation[tool_arm].append((on, now()))
+    tremor_spans.append((tool_arm, on, now()))
+    idle(teacher.samples(IDLE_RANGE))
+
+    m = len(tracks[tool_arm])
+    times = np.arange(m) / RATE
+    arms: dict[str, ArmPlan] = {}
+    for arm in ARMS:
+        tr = tracks[arm]
+        pos = np.asarray(tr.pos)
+        vel = np.asarray(tr.vel)
+        for span_arm, a, b in tremor_spans:
+            if span_arm != arm:
+                continue
+            window = np.sin(np.linspace(0.0, np.pi, b - a + 1)) ** 2
+            shake = _tremor(rng, b - a + 1) * window[:, None]
+            pos[a:b + 1] += shake
+            vel[a:b + 1] += np.gradient(shake, 1.0 / RATE, axis=0)
+        arms[arm] = ArmPlan(
+            positions=pos,
+            quaternions=np.asarray(tr.quat),
+            linear_velocities=vel,
+            angular_velocities=np.asarray(tr.omega),
+            gripper_command=np.asarray(tr.grip),
+        )
+    act = {arm: np.zeros(m, dtype=bool) for arm in ARMS}
+    for arm, spans in activation.items():
+        for a, b in spans:
+            act[arm][a:b + 1] = True
+    plan = Plan(
+        times=times,
+        arms=arms,
+        steps=tuple(steps),
+        action_point=action_point,
+        tool=tool,
+        tool_arm=tool_arm,
+        method="teacher",
+        metadata={"source": "tooluse.sim.teacher", "speed": float(speed)},
+    )
+    return TeachingScript(plan=plan, activation=act, key_poses=keys)
+
+
+def seen_action_point(tool: str, tool_arm: str = "right") -> Pose:
+    """The demonstration's action point: on the workpiece in front of the tool arm.
+
+    0.75 m ahead and 8 cm to the tool arm's side of the robot's mid-plane, on a 3 cm
+    workpiece on the table (marker facing up): both arms reach their key poses for every
+    tool there.
+    """
+    from tooluse.sim.scene import SceneOptions
+
+    if tool not in TOOLS:
+        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+    side = -1.0 if check_arm("tool_arm", tool_arm) == "right" else 1.0
+    z = SceneOptions().table_top_z + 0.03
+    return Pose(np.array([0.75, 0.08 * side, z]), np.array([0.0, 0.0, 0.0, 1.0]))
+
+
+@dataclass(frozen=True)
+class TeachingResult:
+    """Everything one teaching run produced."""
+
+    demonstration: Demonstration
+    episode: Any  #: tooluse.sim.episode.Episode
+    outcome: Any  #: tooluse.sim.monitor.Outcome
+    script: TeachingScript
+
+
+def episode_to_demonstration(
+    episode: Any, script: TeachingScript, metadata: Mapping[str, Any] | None = None
+) -> Demonstration:
+    """What Baxter records during the executed demonstration (100 Hz)."""
+    from tooluse.sim.robot import ARM_JOINTS
+
+    times = np.asarray(episode.times, dtype=np.float64)
+    arms = {}
+    for arm in ARMS:
+        arms[arm] = ArmRecording(
+            positions=np.asarray(episode.ee_positions[arm]),
+            quaternions=np.asarray(episode.ee_quaternions[arm]),
+            gripper=np.asarray(episode.gripper_opening[arm]),
+            gripper_command=np.asarray(episode.gripper_command[arm]),
+            activation=script.activation_at(arm, times),
+        )
+    ap: Pose = episode.action_point
+    return Demonstration(
+        times=times,
+        arms=arms,
+        action_point_positions=ap.position.copy(),
+        action_point_quaternions=ap.quaternion.copy(),
+        tool=episode.tool,
+        tool_arm=episode.tool_arm,
+        source="tooluse.sim.teacher",
+        joint_names=tuple(ARM_JOINTS["left"]) + tuple(ARM_JOINTS["right"]),
+        joint_positions=np.hstack(
+            [np.asarray(episode.joint_positions["left"]),
+             np.asarray(episode.joint_positions["right"])]
+        ),
+        metadata=dict(metadata or {}),
+    )
+
+
+def teach_run(
+    tool: str,
+    action_point: Pose,
+    *,
+    tool_arm: str = "right",
+    seed: int = 0,
+    speed: float = 1.0,
+) -> TeachingResult:
+    """Demonstrate ``tool`` at ``action_point`` on the simulated Baxter (see :func:`teach`)."""
+    from tooluse.sim.executor import execute
+    from tooluse.sim.monitor import evaluate
+    from tooluse.sim.scene import build_scene
+
+    scene = build_scene(tool, tool_arm, action_point)
+    neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
+    script = teaching_script(tool, action_point, neutral, tool_arm=tool_arm, seed=seed,
+                             speed=speed)
+    episode = execute(scene, script.plan, seed=seed)
+    outcome = evaluate(episode, scene.tool_spec)
+    meta = {
+        "teacher_seed": int(seed),
+        "teacher_speed": float(speed),
+        "teacher_steps": [s.to_dict() for s in script.plan.steps],
+        "monitor": outcome.to_dict(),
+    }
+    demo = episode_to_demonstration(episode, script, meta)
+    return TeachingResult(demo, episode, outcome, script)
+
+
+def teach(
+    tool: str,
+    action_point: Pose,
+    *,
+    tool_arm: str = "right",
+    seed: int = 0,
+    speed: float = 1.0,
+) -> Demonstration:
+    """A scripted kinesthetic demonstration of ``tool`` at ``action_point`` (100 Hz).
+
+    The script runs through the executor on the simulated Baxter, so the recording is what
+    the real robot would record. The monitor's verdict on the run is kept in
+    ``demonstration.metadata["monitor"]``.
+    """
+    return teach_run(tool, action_point, tool_arm=tool_arm, seed=seed, speed=speed).demonstration
+
+
+__all__ = [
+    "LIFT",
+    "RATE",
+    "TREMOR_RMS",
+    "TeachingResult",
+    "TeachingScript",
+    "episode_to_demonstration",
+    "seen_action_point",
+    "teach",
+    "teach_run",
+    "teaching_script",
+    "use_poses",
+]
