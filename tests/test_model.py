@@ -336,3 +336,20 @@ def test_low_rate_demo_with_very_short_segments() -> None:
         if step.kind == "motion":
             goal = model.goal_for(step.segment_index, p2, model.start_poses)
             assert pose_at(plan, step.arm, step.t_end).distance_to(goal)[0] < 1e-3
+
+
+@given(st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1))
+@settings(max_examples=40)
+def test_array_pose_helpers_match_pose(a: int, b: int) -> None:
+    from tooluse.model import _compose, _distance
+
+    ra, rb = np.random.default_rng(a), np.random.default_rng(b)
+    pa = Pose(ra.uniform(-1, 1, 3), Rotation.random(random_state=a).as_quat())
+    pb = Pose(rb.uniform(-1, 1, 3), Rotation.random(random_state=b).as_quat())
+    ref = pa @ pb
+    got = Pose(*_compose(pa.position, pa.quaternion, pb.position, pb.quaternion))
+    dp, da = got.distance_to(ref)
+    assert dp < 1e-12 and da < 1e-7
+    d_ref = pa.distance_to(pb)
+    d_got = _distance(pa.position, pa.quaternion, pb.position, pb.quaternion)
+    assert abs(d_ref[0] - d_got[0]) < 1e-12 and abs(d_ref[1] - d_got[1]) < 1e-6

@@ -130,11 +130,6 @@ class LearnedSegment:
         )
 
 
-def _frame_pose(frame: str, action_point: Pose) -> Pose:
-    """``base_from_frame`` for a segment frame."""
-    return action_point if frame == "action" else Pose.identity()
-
-
 def _grid(duration: float, dt: float) -> FloatArray:
     """Uniform times from 0 to exactly ``duration`` with a step no larger than ``dt``."""
     n = max(1, math.ceil(duration / dt - 1e-9))
@@ -144,6 +139,35 @@ def _grid(duration: float, dt: float) -> FloatArray:
 _EYE3 = np.eye(3)
 _EYE4 = np.eye(4)
 _ZERO3 = np.zeros(3)
+
+
+def _qmul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton product of two xyzw quaternions."""
+    return np.asarray(_left_product(a) @ b)
+
+
+def _compose(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> tuple[
+    FloatArray, FloatArray
+]:
+    """``a @ b`` of two poses given as arrays (no scipy objects: this is the hot path)."""
+    u, w = qa[:3], qa[3]
+    t = 2.0 * np.cross(u, pb)
+    return pa + pb + w * t + np.cross(u, t), _qmul(qa, qb)
+
+
+def _distance(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> tuple[
+    float, float
+]:
+    """Position distance (m) and rotation angle (rad) between two poses."""
+    dot = min(1.0, abs(float(np.dot(qa, qb))))
+    return float(np.linalg.norm(pa - pb)), 2.0 * math.acos(dot)
+
+
+def _in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:
+    p, q = rec.positions[i], rec.quaternions[i]
+    if frame == "action":
+        p, q = _compose(ap_inv.position, ap_inv.quaternion, p, q)
+    return Pose(p, q)
 
 
 def _left_product(q: FloatArray) -> FloatArray:
@@ -255,12 +279,15 @@ class ToolUseModel:
         for s in seg.segments:
             rec = demo.arms[s.arm]
             sl = slice(s.start_index, s.end_index + 1)
-            first, last = rec.pose(s.start_index), rec.pose(s.end_index)
+            i0, i1 = s.start_index, s.end_index
+            home = start_poses[s.arm]
             if s.kind == "hold":
                 frame, reason = "action", "hold: the arm stays where the previous motion left it"
             else:
-                dg = start_poses[s.arm].distance_to(last)
-                d0 = start_poses[s.arm].distance_to(first)
+                dg = _distance(home.position, home.quaternion, rec.positions[i1],
+                               rec.quaternions[i1])
+                d0 = _distance(home.position, home.quaternion, rec.positions[i0],
+                               rec.quaternions[i0])
                 returns = dg[0] <= pos_tol and dg[1] <= ang_tol and not (
                     d0[0] <= pos_tol and d0[1] <= ang_tol
                 )
@@ -273,7 +300,6 @@ class ToolUseModel:
             for key in (s.label, s.index):
                 if key in overrides:
                     frame, reason = overrides[key], "set by the user"
-            to_frame = ap_inv if frame == "action" else Pose.identity()
             dmp = None
             start_f, goal_f = None, None
             if s.kind == "motion" and method == "dmp":
@@ -301,8 +327,8 @@ class ToolUseModel:
                 gripper_command=s.gripper_command,
                 frame=frame,
                 frame_reason=reason,
-                start=start_f if start_f is not None else to_frame @ first,
-                goal=goal_f if goal_f is not None else to_frame @ last,
+                start=start_f if start_f is not None else _in_frame(frame, ap_inv, rec, i0),
+                goal=goal_f if goal_f is not None else _in_frame(frame, ap_inv, rec, i1),
                 demo_t_start=s.t_start,
                 demo_t_end=s.t_end,
                 dmp=dmp,
@@ -331,7 +357,10 @@ class ToolUseModel:
         s = self.segments[index]
         if s.frame == "start":
             return start_poses[s.arm]
-        return _frame_pose(s.frame, action_point) @ s.goal
+        if s.frame == "base":
+            return s.goal
+        return Pose(*_compose(action_point.position, action_point.quaternion, s.goal.position,
+                              s.goal.quaternion))
 
     def plan(
         self,
@@ -398,13 +427,18 @@ class ToolUseModel:
                 interp = "cartesian"
             else:
                 duration = s.duration * scale
-                goal = self.goal_for(s.index, action_point, starts)
+                in_action = s.plan_frame == "action"
+                use_dmp = how == "dmp" and duration > 0
+                goal = s.goal if use_dmp and in_action else self.goal_for(
+                    s.index, action_point, starts
+                )
                 t = _grid(duration, dt) if duration > 0 else np.zeros(1)
-                if how == "dmp" and duration > 0:
+                if use_dmp:
                     assert s.dmp is not None
-                    in_action = s.plan_frame == "action"
                     traj = s.dmp.rollout(
-                        start=ap_inv @ here if in_action else here,
+                        start=Pose(*_compose(ap_inv.position, ap_inv.quaternion,
+                                             here.position, here.quaternion))
+                        if in_action else here,
                         goal=s.goal if in_action else goal,
                         duration=duration, dt=dt,
                     )
