@@ -346,3 +346,22 @@ def test_any_number_of_dimensions() -> None:
         traj = PositionDMP().fit(t, x).rollout()
         assert traj.positions.shape == (100, d)
         assert np.sqrt(np.mean((traj.positions - x) ** 2)) < 1e-5
+
+
+def test_noisy_demo_still_ends_exactly_at_the_goal() -> None:
+    t, x = smooth_demo(13, 3, 200, 2.0)
+    noisy = x + np.random.default_rng(2).normal(scale=2e-4, size=x.shape)
+    dmp = PositionDMP().fit(t, noisy)
+    goal = dmp.goal_ + np.array([0.0, 0.12, 0.0])
+    traj = dmp.rollout(goal=goal, duration=3.0)
+    assert np.max(np.abs(traj.positions[-1] - goal)) < 1e-4 * float(
+        np.ptp(traj.positions, axis=0).max()
+    )
+
+
+def test_stepping_past_the_duration_settles_at_the_goal(dmp3: PositionDMP) -> None:
+    state = dmp3.start_state()
+    for _ in range(round(3 * dmp3.duration_ / 0.002)):
+        state = dmp3.step(state, 0.002)
+    np.testing.assert_allclose(state.position, dmp3.goal_, atol=1e-9)
+    np.testing.assert_allclose(state.velocity, 0.0, atol=1e-8)
