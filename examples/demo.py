@@ -42,7 +42,7 @@ def main() -> None:
         args.results,
         master_seed=args.seed,
         workers=args.workers or None,
-        configs=["c04", "c05", "c06"] if args.quick else None,
+        configs=["c08", "c09", "c10"] if args.quick else None,
         video=not args.quick,
         console=console,
     )

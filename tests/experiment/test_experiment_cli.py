@@ -24,7 +24,7 @@ def make_app() -> typer.Typer:
 def test_cli_paper_reduced(tmp_path: Path) -> None:
     result = CliRunner().invoke(
         make_app(),
-        ["experiment", "--results", str(tmp_path), "--tools", "drill", "--configs", "c05",
+        ["experiment", "--results", str(tmp_path), "--tools", "drill", "--configs", "c09",
          "--trial", "synthetic", "--workers", "1", "--no-progress"],
     )
     assert result.exit_code == 0, result.output

@@ -21,7 +21,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 def test_reduced_paper_protocol_synthetic(tmp_path: Path) -> None:
     result = run_protocol(
-        "paper", tmp_path, tools=["glue-pen"], configs=["c04", "c05", "c06"],
+        "paper", tmp_path, tools=["glue-pen"], configs=["c08", "c09", "c10"],
         trial="synthetic", workers=1, progress=False,
     )
     rows = result.rows
@@ -49,7 +49,7 @@ def test_reduced_paper_protocol_synthetic(tmp_path: Path) -> None:
     assert t["paper_baseline"] == PAPER_TABLE_I["glue-pen"]["baseline"]
     assert summary["tools"]["glue-pen"]["mcnemar_dmp_vs_baseline"]["n_pairs"] == 3
     # rerun: nothing new is run, the same table comes out
-    again = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c04", "c05", "c06"],
+    again = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c08", "c09", "c10"],
                          trial="synthetic", workers=1, progress=False)
     assert table_i_markdown(again.rows) == md
 

@@ -40,8 +40,10 @@ def test_paper_grid_is_3_by_4_with_the_seen_point_inside() -> None:
     ys = sorted({round(float(c.pose.position[1]), 6) for c in configs})
     assert len(xs) == 3 and len(ys) == 4
     assert np.allclose(np.diff(xs), 0.1) and np.allclose(np.diff(ys), 0.1)
-    # the seen point is not on the boundary of the grid in x
-    assert xs[0] < SEEN.position[0] < xs[-1]
+    # the seen point is inside the grid laterally, on its far row (reach, see docs)
+    assert ys[0] < SEEN.position[1] < ys[-1]
+    assert np.isclose(xs[-1], SEEN.position[0])
+    assert seen[0].config_id == "c09"
     assert all(np.isclose(c.pose.position[2], SEEN.position[2]) for c in configs)
 
 

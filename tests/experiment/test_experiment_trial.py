@@ -51,21 +51,44 @@ def test_moving_plan_follows_p0_then_p1(method: str) -> None:
 
 
 HAVE_SIM, MISSING = sim_available()
+PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
-def test_one_real_run_is_reproducible(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_reduced_paper_protocol_on_the_sim(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """1 tool x 3 configurations x 2 methods on the simulated Baxter: table, files, plots
+    agree; a rerun of one run in another process layout gives the identical row."""
+    import json
+
+    from tooluse.experiment import run_protocol
+    from tooluse.experiment.report import table_i
     from tooluse.experiment.runner import NONDETERMINISTIC_COLUMNS, run_experiment
-    from tooluse.experiment.scenarios import paper_protocol
+    from tooluse.experiment.scenarios import RunSpec
     from tooluse.experiment.trial import TrialSetup, sim_trial
 
-    specs = paper_protocol(("glue-pen",), ("dmp",), configs=["c05"])
-    setup = TrialSetup()
-    a = run_experiment(specs, tmp_path / "a", trial=sim_trial, setup=setup, workers=1,
-                       progress=False)
-    b = run_experiment(specs, tmp_path / "b", trial=sim_trial, setup=setup, workers=1,
-                       progress=False)
-    strip = [{k: v for k, v in r.items() if k not in NONDETERMINISTIC_COLUMNS} for r in a]
-    assert strip == [{k: v for k, v in r.items() if k not in NONDETERMINISTIC_COLUMNS}
-                     for r in b]
-    assert a[0]["trial"] == "sim"
+    result = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c08", "c09", "c10"],
+                          workers=2, progress=False, video=False)
+    out = tmp_path / "paper"
+    assert result.trial == "sim" and len(result.rows) == 6
+    assert {r["trial"] for r in result.rows} == {"sim"}
+    for name in ("summary.json", "table_i.md", "top_view.png", "timeline_glue-pen.png",
+                 "demos/glue-pen.parquet"):
+        assert (out / name).is_file(), name
+    assert (out / "timeline_glue-pen.png").read_bytes()[:8] == PNG
+    summary = json.loads((out / "summary.json").read_text())
+    row = table_i(result.rows)[0]
+    cell = summary["tools"]["glue-pen"]["methods"]["dmp"]
+    assert (cell["successes"], cell["trials"]) == row["ours_dmp"]
+    for r in result.rows:
+        stages = [r[f"stage_{s}"] for s in ("positioned", "pressed", "released", "neutral")]
+        # success needs every stage; a run can pass all stages and still fail (collision)
+        assert not r["success"] or all(stages)
+        assert r["success"] or r["failure_reason"]
+    # same seed, other worker layout (in-process): the same row, bit for bit
+    one = next(r for r in result.rows if r["region"] == "seen" and r["method"] == "dmp")
+    spec = RunSpec.from_row(one)
+    again = run_experiment([spec], tmp_path / "again", trial=sim_trial,
+                           setup=TrialSetup(demo_dir=str(out / "demos")), workers=1,
+                           progress=False)
+    keep = [k for k in one if k not in NONDETERMINISTIC_COLUMNS]
+    assert {k: again[0][k] for k in keep} == {k: one[k] for k in keep}

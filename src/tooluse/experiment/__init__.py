@@ -156,10 +156,10 @@ def run_protocol(
         setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed)
     accept = None
     if name == "sim" and protocol == "extended":
-        from tooluse.experiment.trial import tool_arm_reachable
+        from tooluse.experiment.trial import goals_reachable
 
         def accept(tool: str, pose: Any) -> bool:
-            return tool_arm_reachable(tool, tool_arm, pose, setup)
+            return goals_reachable(tool, tool_arm, pose, setup)
 
     specs = build_specs(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,

@@ -39,10 +39,12 @@ PAPER_BASELINE = "sequential-joint"
 PAPER_METHODS: tuple[str, str] = (PAPER_BASELINE, "dmp")
 
 #: Paper grid: 3 rows (x, forward) x 4 columns (y, lateral) with 0.10 m spacing. Offsets are
-#: from the seen action point, y given for a right tool arm (mirrored for a left one): one
-#: column outwards (away from the button arm), two towards the middle, so the button arm
-#: can still reach the tool. The seen configuration (0, 0) is inside the grid.
-GRID_DX: tuple[float, ...] = (-0.10, 0.0, 0.10)
+#: from the seen action point, y given for a right tool arm (mirrored for a left one). Chosen
+#: by reachability only (docs/experiment.md): every key pose of both arms (the goals both
+#: methods share) is reachable by IK at all 12 points for all three tools. Beyond the seen
+#: x (0.75 m) a row of four is not reachable, so the grid extends towards the robot; in y
+#: the seen point is inside (one column outwards, two towards the mid-plane).
+GRID_DX: tuple[float, ...] = (-0.20, -0.10, 0.0)
 GRID_DY_RIGHT_ARM: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20)
 #: Extended study: P sampled uniformly in the paper grid's rectangle widened by this margin
 #: (m) on every side, yaw of P uniform in +-YAW_RANGE about the seen yaw.

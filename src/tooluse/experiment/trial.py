@@ -390,34 +390,40 @@ def _failed(reason: str, message: str) -> TrialResult:
     )
 
 
-def tool_arm_reach(tool: str, tool_arm: str, pose: Any, setup: TrialSetup) -> tuple[float, float]:
-    """IK error (m, rad) of the tool arm for the pose the demonstration puts it in at P.
+def goal_reach(
+    tool: str, tool_arm: str, pose: Any, setup: TrialSetup
+) -> dict[str, tuple[float, float]]:
+    """IK error (m, rad) of each motion goal of the demonstration, replayed for P = ``pose``.
 
-    The pose is the goal of the tool arm's first motion (it positions the tool over P),
-    expressed for ``pose``: the same for every method, so a test on it is method-neutral.
+    The goals (where each primitive ends: the tool over P, the button arm at the button,
+    the arms back at neutral) are the same for every method, so a test on them is
+    method-neutral. Keys are the segments' labels.
     """
     ik = importlib.import_module("tooluse.sim.ik")
     probe = RunSpec(protocol="reach", tool=tool, method="sequential-cartesian", config_id="r",
                     position=(0.0, 0.0, 0.0), quaternion=(0.0, 0.0, 0.0, 1.0),
                     tool_arm=tool_arm)
     model = learn_model(probe, setup)
-    index = next(
-        (s.index for s in model.segments if s.arm == tool_arm and s.kind == "motion"), None
-    )
-    if index is None:
-        raise ValidationError(f"the {tool} model has no motion of the tool arm {tool_arm!r}")
-    target = model.goal_for(index, pose, dict(model.start_poses))
-    pos_err, rot_err = ik.reachability(None, tool_arm, target)
-    return float(pos_err), float(rot_err)
+    starts = dict(model.start_poses)
+    out: dict[str, tuple[float, float]] = {}
+    for seg in model.segments:
+        if seg.kind != "motion":
+            continue
+        pos_err, rot_err = ik.reachability(None, seg.arm, model.goal_for(seg.index, pose, starts))
+        out[seg.label] = (float(pos_err), float(rot_err))
+    return out
 
 
 #: Reach tolerances of the method-neutral test (the executor's key-pose limits).
 REACH_TOLERANCE = (5e-3, float(np.deg2rad(3.0)))
 
 
-def tool_arm_reachable(tool: str, tool_arm: str, pose: Any, setup: TrialSetup) -> bool:
-    pos_err, rot_err = tool_arm_reach(tool, tool_arm, pose, setup)
-    return pos_err <= REACH_TOLERANCE[0] and rot_err <= REACH_TOLERANCE[1]
+def goals_reachable(tool: str, tool_arm: str, pose: Any, setup: TrialSetup) -> bool:
+    """Whether every motion goal for P = ``pose`` is within :data:`REACH_TOLERANCE`."""
+    return all(
+        p <= REACH_TOLERANCE[0] and r <= REACH_TOLERANCE[1]
+        for p, r in goal_reach(tool, tool_arm, pose, setup).values()
+    )
 
 
 TRIALS: dict[str, TrialFn] = {"sim": sim_trial, "synthetic": synthetic_trial}
@@ -449,12 +455,12 @@ __all__ = [
     "TrialResult",
     "TrialSetup",
     "demo_path",
+    "goal_reach",
+    "goals_reachable",
     "run_seed_sequence",
     "run_sim",
     "sim_available",
     "sim_trial",
     "synthetic_trial",
     "teach_demonstration",
-    "tool_arm_reach",
-    "tool_arm_reachable",
 ]
