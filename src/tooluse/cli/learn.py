@@ -83,10 +83,10 @@ def learn(
     console = _console()
     console.print(_segment_table(seg, f"{d.tool}: {len(seg.primitives)} primitives"))
     for note in seg.notes:
-        console.print(f"note: {note}", highlight=False)
+        console.print(f"note: {note}", highlight=False, soft_wrap=True)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
-    console.print(f"frames: {frames}", highlight=False)
-    console.print(f"wrote {method} model to {output}", highlight=False)
+    console.print(f"frames: {frames}", highlight=False, soft_wrap=True)
+    console.print(f"wrote {method} model to {output}", highlight=False, soft_wrap=True)
 
 
 def plan(
@@ -114,8 +114,8 @@ def plan(
                    dt=dt, method=method)
     p.to_parquet(output)
     console = _console()
-    console.print(_plan_summary(p), highlight=False)
-    console.print(f"wrote plan to {output}", highlight=False)
+    console.print(_plan_summary(p), highlight=False, soft_wrap=True)
+    console.print(f"wrote plan to {output}", highlight=False, soft_wrap=True)
 
 
 def _plan_summary(p: Any) -> str:
@@ -173,23 +173,25 @@ def inspect(
         rate = (d.n_samples - 1) / d.duration
         console.print(
             f"demonstration: {d.tool}, tool arm {d.tool_arm}, {d.n_samples} samples, "
-            f"{d.duration:.2f} s (~{rate:.0f} Hz), source {d.source or '-'}", highlight=False)
+            f"{d.duration:.2f} s (~{rate:.0f} Hz), source {d.source or '-'}",
+            highlight=False, soft_wrap=True,
+        )
         ap = d.action_point()
         console.print(f"action point: {[round(float(v), 4) for v in ap.position]} "
                       f"quaternion {[round(float(v), 4) for v in ap.quaternion]}",
-                      highlight=False)
+                      highlight=False, soft_wrap=True)
         seg = segment(d)
         console.print(_segment_table(seg, "segments"))
         for note in seg.notes:
-            console.print(f"note: {note}", highlight=False)
+            console.print(f"note: {note}", highlight=False, soft_wrap=True)
     elif kind == "model":
         from tooluse.model import ToolUseModel
 
-        console.print(ToolUseModel.load(path).summary(), highlight=False)
+        console.print(ToolUseModel.load(path).summary(), highlight=False, soft_wrap=True)
     elif kind == "plan":
         from tooluse.plan import Plan
 
-        console.print(_plan_summary(Plan.from_parquet(path)), highlight=False)
+        console.print(_plan_summary(Plan.from_parquet(path)), highlight=False, soft_wrap=True)
     else:
         raise FileFormatError(
             f"{str(path)!r} holds a {kind!r} record; inspect reads demonstrations, models "
@@ -209,7 +211,7 @@ def plot_demo(
 
     seg = segment(d)
     write_demo_figure(d, seg, output)
-    _console().print(f"wrote {output}", highlight=False)
+    _console().print(f"wrote {output}", highlight=False, soft_wrap=True)
 
 
 def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
