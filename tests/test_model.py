@@ -353,3 +353,16 @@ def test_array_pose_helpers_match_pose(a: int, b: int) -> None:
     d_ref = pa.distance_to(pb)
     d_got = _distance(pa.position, pa.quaternion, pb.position, pb.quaternion)
     assert abs(d_ref[0] - d_got[0]) < 1e-12 and abs(d_ref[1] - d_got[1]) < 1e-6
+
+
+@pytest.mark.parametrize("tool", TOOLS)
+def test_tool_arm_returning_to_neutral(tool: str) -> None:
+    s = synthetic_demo(tool, tool_return=True)
+    model = ToolUseModel.learn(s.demo)
+    last = model.segments[-1]
+    assert last.arm == model.tool_arm and last.frame == "start"
+    dp, da = deviation(s, model, model.plan(s.demo.action_point()))
+    assert dp <= 1e-3 and da <= 0.5
+    plan = model.plan(Pose.from_xyz_rpy((0.78, 0.05, -0.06), (0.0, 0.0, 0.5)))
+    end = plan.arms[model.tool_arm].pose(len(plan.times) - 1)
+    assert end.distance_to(model.start_poses[model.tool_arm])[0] < 1e-3

@@ -51,11 +51,12 @@ def test_segments_exactly_where_generated(tool: str) -> None:
     st.floats(0.0, 0.8),
     st.booleans(),
     st.booleans(),
+    st.booleans(),
     st.integers(0, 2**16),
 )
 @settings(max_examples=25)
-def test_any_rate_jitter_and_edges(tool, rate, jitter, lead, trail, seed) -> None:
-    s = synthetic_demo(tool, rate=rate, jitter=jitter, seed=seed,
+def test_any_rate_jitter_and_edges(tool, rate, jitter, lead, trail, back, seed) -> None:
+    s = synthetic_demo(tool, rate=rate, jitter=jitter, seed=seed, tool_return=back,
                        lead_idle=0.5 if lead else 0.0, trail_idle=0.5 if trail else 0.0)
     seg = segment(s.demo)
     assert_matches(seg, s.segments)

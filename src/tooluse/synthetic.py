@@ -198,6 +198,7 @@ def synthetic_demo(
     dwell: float = 0.3,
     press_time: float = 0.6,
     press_cycles: int = 1,
+    tool_return: bool = False,
     speed: float = 1.0,
     seed: int | np.random.Generator | None = 0,
 ) -> SyntheticDemo:
@@ -219,6 +220,8 @@ def synthetic_demo(
         gap: idle time between MPs (s). move_time: duration of each motion (s).
         dwell: pause (s) inside an MP before and after each motion and press.
         press_time: how long the button is held (s). press_cycles: presses per MP.
+        tool_return: end with an MP of the tool arm bringing the tool back to neutral
+            (as the simulated teacher does).
         speed: divides every duration (a faster teacher).
         seed: seed or Generator for noise, jitter and chatter.
     """
@@ -297,6 +300,14 @@ def synthetic_demo(
     phases.append(("motion", "after", released, None, None))
     t_off = t + 2 * dw + mt
     mps.append((button_arm, t_on, t_off, phases))
+    if tool_return:  # the tool arm brings the tool back to its neutral pose
+        t = t_off + gap / speed
+        moves[tool_arm].append(
+            _Move(t + dw, t + dw + mt, tool_goal, rest[tool_arm],
+                  np.asarray(geo.return_bump, dtype=np.float64))
+        )
+        t_off = t + 2 * dw + mt
+        mps.append((tool_arm, t, t_off, [("motion", "full", 0.0, None, None)]))
     t_end = t_off + trail_idle / speed
 
     # ------------------------------------------------------------ sampling
@@ -376,7 +387,7 @@ def synthetic_demo(
         metadata={
             "generator": "tooluse.synthetic",
             "rate": rate, "jitter": jitter, "noise": noise, "chatter": chatter,
-            "press_cycles": press_cycles, "speed": speed,
+            "press_cycles": press_cycles, "tool_return": tool_return, "speed": speed,
         },
     )
     return SyntheticDemo(
