@@ -403,3 +403,13 @@ def test_each_press_toggles(states: list[bool]) -> None:
             count += 1
         prev = p
         assert active[k] == (count % 2 == 1)
+
+
+def test_parse_pose() -> None:
+    from tooluse.io.rosbag import parse_pose
+
+    pose = parse_pose("0.1, 0.2,0.3,0,0,0,1")
+    np.testing.assert_array_equal(pose.position, [0.1, 0.2, 0.3])
+    for bad in ("1,2,3", "a,b,c,d,e,f,g", "0,0,0,0,0,0,nan"):
+        with pytest.raises(ValidationError, match="x,y,z,qx,qy,qz,qw"):
+            parse_pose(bad)

@@ -9,6 +9,22 @@ Nothing here needs a ROS installation (``rosbags`` does the reading and writing)
 
 from __future__ import annotations
 
+from tooluse.io.export import (
+    JointSolver,
+    export_demonstration,
+    export_plan,
+    joint_trajectory,
+    sim_joint_solver,
+)
 from tooluse.io.rosbag import TopicMap, bag_topics, read_bag
 
-__all__ = ["TopicMap", "bag_topics", "read_bag"]
+__all__ = [
+    "JointSolver",
+    "TopicMap",
+    "bag_topics",
+    "export_demonstration",
+    "export_plan",
+    "joint_trajectory",
+    "read_bag",
+    "sim_joint_solver",
+]

@@ -949,8 +949,8 @@ def _markers(
     return held[:, :3], held[:, 3:], info
 
 
-def _finite_pose_text(text: str) -> Pose:
-    """Parse ``x,y,z,qx,qy,qz,qw`` (CLI form of a pose)."""
+def parse_pose(text: str) -> Pose:
+    """Parse ``x,y,z,qx,qy,qz,qw`` (the CLI form of a pose; quaternion xyzw)."""
     parts = [p for p in text.replace(" ", "").split(",") if p]
     try:
         vals = [float(p) for p in parts]
@@ -960,7 +960,5 @@ def _finite_pose_text(text: str) -> Pose:
         raise ValidationError(f"pose {text!r} must be 7 finite numbers x,y,z,qx,qy,qz,qw")
     return Pose(np.array(vals[:3]), np.array(vals[3:]))
 
-
-parse_pose = _finite_pose_text
 
 __all__ = ["ProgressCallback", "TimeSource", "TopicMap", "bag_topics", "parse_pose", "read_bag"]
