@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import Pose
@@ -143,3 +145,24 @@ def test_plan_for_another_tool_is_rejected(scene) -> None:
     other = type(plan)(plan.times, plan.arms, plan.steps, plan.action_point, "drill", "right")
     with pytest.raises(ValidationError, match="build_scene"):
         execute(scene, other)
+
+
+@given(st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_min_jerk_is_monotone_from_0_to_1(a: float, b: float) -> None:
+    from tooluse.sim.executor import _min_jerk
+
+    assert _min_jerk(0.0) == 0.0 and _min_jerk(1.0) == 1.0
+    lo, hi = sorted((a, b))
+    assert _min_jerk(lo) <= _min_jerk(hi) + 1e-15
+    assert _min_jerk(-1.0) == 0.0 and _min_jerk(2.0) == 1.0
+
+
+@given(st.integers(0, 2**31 - 1))
+def test_rotation_angle_matches_scipy(seed: int) -> None:
+    from scipy.spatial.transform import Rotation
+
+    from tooluse.sim.executor import _rotation_angle
+
+    a, b = Rotation.random(2, random_state=seed)
+    want = (a.inv() * b).magnitude()
+    assert _rotation_angle(a.as_matrix(), b.as_matrix()) == pytest.approx(want, abs=1e-6)

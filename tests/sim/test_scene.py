@@ -7,10 +7,13 @@ import importlib.util
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
 from tooluse.errors import ValidationError
 from tooluse.frames import Pose, yaw_pose
-from tooluse.sim.scene import SceneOptions, build_scene
+from tooluse.sim.scene import SceneOptions, build_scene, look_at_quaternion
 
 from . import STANDIN, standin_add_tool
 
@@ -142,3 +145,19 @@ def test_body_groups_cover_the_collision_groups() -> None:
     groups = {g for g in scene.body_groups if g is not None}
     assert groups == {"left_arm", "right_arm", "left_gripper", "right_gripper", "torso", "tool",
                       "table", "workpiece"}
+
+
+@given(
+    st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+    st.tuples(*[st.floats(-2.0, 2.0)] * 3),
+)
+def test_look_at_points_the_camera_at_the_target(eye, target) -> None:
+    eye, target = np.asarray(eye), np.asarray(target)
+    d = target - eye
+    assume(np.linalg.norm(d) > 0.1 and np.linalg.norm(d[:2]) > 0.05 * np.linalg.norm(d))
+    w, x, y, z = look_at_quaternion(eye, target)
+    rot = Rotation.from_quat([x, y, z, w]).as_matrix()
+    # a MuJoCo camera looks along its -z axis with y up
+    np.testing.assert_allclose(-rot[:, 2], d / np.linalg.norm(d), atol=1e-9)
+    assert rot[2, 1] > 0  # image up points upwards
+    assert abs(rot[2, 0]) < 1e-9  # no roll: image x stays horizontal

@@ -369,9 +369,9 @@ def execute(
             inside = (tick_times >= s.t_start) & (tick_times < s.t_end)
             joint_step[s.arm][inside] = i
     t_last = float(plan.times[-1])
-    final_p = {arm: targets[arm][0][-1] if t_last >= tick_times[-1] else
-               np.asarray(plan.sample(arm, t_last)[0]) for arm in ARMS}
-    final_m = {arm: _quat_to_mat(np.asarray(plan.sample(arm, t_last)[1])) for arm in ARMS}
+    final = {arm: plan.sample(arm, t_last) for arm in ARMS}
+    final_p = {arm: np.asarray(final[arm][0]) for arm in ARMS}
+    final_m = {arm: _quat_to_mat(np.asarray(final[arm][1])) for arm in ARMS}
 
     weld_on = names.weld >= 0
     jacp = np.zeros((3, model.nv))
@@ -399,8 +399,8 @@ def execute(
                 reached[arm] = False
                 continue
             unchanged = k > 0 and joint_step[arm][k - 1] < 0 and (
-                np.array_equal(targets[arm][0][k - 1], pos)
-                and np.array_equal(targets[arm][1][k - 1], quat)
+                float(np.max(np.abs(targets[arm][0][k - 1] - pos))) < 1e-12
+                and float(np.max(np.abs(targets[arm][1][k - 1] - quat))) < 1e-12
             )
             if unchanged and reached[arm]:
                 q_new[arm] = q_cmd[arm]
