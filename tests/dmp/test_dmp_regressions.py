@@ -365,3 +365,12 @@ def test_stepping_past_the_duration_settles_at_the_goal(dmp3: PositionDMP) -> No
         state = dmp3.step(state, 0.002)
     np.testing.assert_allclose(state.position, dmp3.goal_, atol=1e-9)
     np.testing.assert_allclose(state.velocity, 0.0, atol=1e-8)
+
+
+def test_package_docstring_example_runs() -> None:
+    import doctest
+
+    import tooluse.dmp
+
+    result = doctest.testmod(tooluse.dmp, verbose=False)
+    assert result.attempted > 0 and result.failed == 0

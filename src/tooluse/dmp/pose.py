@@ -282,6 +282,11 @@ class PoseDMP:
             obj.position = PositionDMP.from_dict(d["position"])
             obj.orientation = OrientationDMP.from_dict(d["orientation"])
             obj._joint = None
+            if obj.position._p != obj.orientation._p:
+                raise FileFormatError(
+                    "a PoseDMP's position and orientation parts have different params "
+                    f"({obj.position._p} vs {obj.orientation._p}); re-save the model"
+                )
         except KeyError as exc:
             raise FileFormatError(f"a PoseDMP dict lacks {exc}; re-save the model") from exc
         return obj
