@@ -122,23 +122,6 @@ def phase(t: FloatArray | float, tau: float, alpha: float) -> FloatArray:
     return np.asarray(np.exp(-alpha * np.asarray(t, dtype=np.float64) / tau))
 
 
-def hermite(grid_t: FloatArray, x: FloatArray, xd: FloatArray, query_t: FloatArray) -> FloatArray:
-    """Cubic Hermite interpolation of samples ``x``/``xd`` on a uniform ``grid_t`` at ``query_t``.
-
-    Works on any trailing shape (columns of a linear operator included).
-    """
-    h = float(grid_t[1] - grid_t[0])
-    idx = np.clip(((query_t - grid_t[0]) / h).astype(np.int64), 0, len(grid_t) - 2)
-    tt = (query_t - grid_t[idx]) / h
-    shape = (-1,) + (1,) * (x.ndim - 1)
-    tt = tt.reshape(shape)
-    h00 = 2 * tt**3 - 3 * tt**2 + 1
-    h10 = tt**3 - 2 * tt**2 + tt
-    h01 = -2 * tt**3 + 3 * tt**2
-    h11 = tt**3 - tt**2
-    return np.asarray(h00 * x[idx] + h10 * h * xd[idx] + h01 * x[idx + 1] + h11 * h * xd[idx + 1])
-
-
 def check_times(times: object, name: str = "times") -> FloatArray:
     """Validate demo timestamps: 1-D, finite, at least MIN_SAMPLES, strictly increasing."""
     t = np.asarray(times, dtype=np.float64)
