@@ -9,8 +9,8 @@ Frame rule (recorded per segment in ``LearnedSegment.frame`` / ``frame_reason``,
 overridable with ``learn(..., frames={"mp1.after": "action"})``):
 
 * a motion whose goal is within ``return_tolerance`` (default 3 cm and 10 deg) of its
-  arm's pose at the start of the demonstration, and whose own start is not, *returns the
-  arm to its starting (neutral) pose*: it is learned in the robot base frame and on replay
+  arm's demonstrated start pose (where the arm's first segment begins), and whose own
+  start is not, *returns the arm to its starting (neutral) pose*: it is learned in the robot base frame and on replay
   goes to the arm's start pose of the plan (``frame="start"``);
 * every other motion is learned in the action-point frame (``action_from_ee`` with the
   demonstrated P), so on replay for P' its goal is ``P' @ action_from_ee`` in full SE(3)
@@ -194,7 +194,7 @@ class ToolUseModel:
     method: str  #: the method it was learned for; "dmp" models can also replay baselines
     segments: tuple[LearnedSegment, ...]
     action_point: Pose  #: P of the demonstration
-    start_poses: Mapping[str, Pose]  #: each arm's pose at the start of the demonstration
+    start_poses: Mapping[str, Pose]  #: each arm's pose where its first segment starts
     initial_gripper: Mapping[str, float]  #: each arm's gripper command at the start
     dmp_params: Mapping[str, Any] = field(default_factory=dict)
     segmentation: Mapping[str, Any] = field(default_factory=dict)  #: options and notes
@@ -272,7 +272,11 @@ class ToolUseModel:
                 )
         ap = demo.action_point()
         ap_inv = ap.inverse()
-        start_poses = {a: demo.arms[a].pose(0) for a in ARMS}
+        # each arm's demonstrated start: where its first segment begins (an arm may settle
+        # or sag a little while the other one is taught), sample 0 for an arm never active
+        first_index = {a: next((x.start_index for x in seg.segments if x.arm == a), 0)
+                       for a in ARMS}
+        start_poses = {a: demo.arms[a].pose(first_index[a]) for a in ARMS}
         pos_tol, ang_tol = return_tolerance
         params = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
         learned: list[LearnedSegment] = []
