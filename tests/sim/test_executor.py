@@ -166,3 +166,25 @@ def test_rotation_angle_matches_scipy(seed: int) -> None:
     a, b = Rotation.random(2, random_state=seed)
     want = (a.inv() * b).magnitude()
     assert _rotation_angle(a.as_matrix(), b.as_matrix()) == pytest.approx(want, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_cli_teach_learn_run_end_to_end(tmp_path) -> None:
+    """``tooluse sim teach`` -> ``tooluse learn`` -> ``tooluse sim run`` on the real tools."""
+    from typer.testing import CliRunner
+
+    from tooluse.cli import app
+
+    runner = CliRunner()
+    demo, model, ep = tmp_path / "demo.parquet", tmp_path / "model.json", tmp_path / "ep.parquet"
+    result = runner.invoke(app, ["sim", "teach", "--tool", "tacker", "-o", str(demo)])
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(app, ["learn", str(demo), "-o", str(model)])
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(app, ["sim", "run", str(model), "--action-point", "0.72", "0.05",
+                                 "-0.14", "--yaw", "10", "--episode", str(ep)])
+    assert "positioned" in result.output and result.exit_code in (0, 1)
+    episode = Episode.from_parquet(ep)
+    assert episode.tool == "tacker" and len(episode) > 100
+    far = runner.invoke(app, ["sim", "run", str(model), "--action-point", "1.8", "0", "-0.14"])
+    assert far.exit_code == 1 and "unreachable" in far.output
