@@ -15,6 +15,8 @@ the demonstrated path: it is what a planner gives between the two poses.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from tooluse.frames import FloatArray, Pose
@@ -42,19 +44,30 @@ def straight_line(
     delta = goal.position - start.position
     pos = start.position + s[:, None] * delta
     vel = sdot[:, None] * delta
-    r0 = start.rotation
-    rel = (r0.inv() * goal.rotation).as_rotvec()  # shortest rotation, angle in [0, pi]
-    angle = float(np.linalg.norm(rel))
-    axis = rel / angle if angle > 0 else np.zeros(3)
-    half = 0.5 * angle * s
-    # slerp: q(s) = q0 * exp(s * rel / 2), as one matrix product with q0's left product
-    dq = np.column_stack([np.sin(half)[:, None] * axis[None, :], np.cos(half)])
     x, y, z, w = (float(v) for v in start.quaternion)
     left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
+    # relative rotation q0^-1 q1 (the transpose of q0's left product is q0^-1's), short way
+    rel_q = left.T @ goal.quaternion
+    if rel_q[3] < 0:
+        rel_q = -rel_q
+    sin_half = float(np.linalg.norm(rel_q[:3]))
+    angle = 2.0 * math.atan2(sin_half, float(rel_q[3]))
+    axis = rel_q[:3] / sin_half if sin_half > 0 else np.zeros(3)
+    half = 0.5 * angle * s
+    # slerp: q(s) = q0 * exp(s * angle * axis / 2), one matrix product with q0's left product
+    dq = np.column_stack([np.sin(half)[:, None] * axis[None, :], np.cos(half)])
     quat = dq @ left.T
-    # rotation about a fixed axis: omega_world = R0 (axis * angle) * ds/dt
-    omega = sdot[:, None] * r0.apply(rel)[None, :]
+    # rotation about a fixed axis: omega_world = R0 axis * angle * ds/dt
+    world_axis = _rotate(start.quaternion, axis)
+    omega = (sdot * angle)[:, None] * world_axis[None, :]
     return pos, quat, vel, omega
+
+
+def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """Rotate vector ``v`` by unit quaternion ``q`` (xyzw)."""
+    u, w = q[:3], q[3]
+    t = 2.0 * np.cross(u, v)
+    return np.asarray(v + w * t + np.cross(u, t))
 
 
 __all__ = ["min_jerk", "straight_line"]
