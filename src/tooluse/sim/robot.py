@@ -12,7 +12,7 @@ modified here with :class:`mujoco.MjSpec`:
 * robosuite's torque motors are replaced by joint position servos (:data:`ARM_KP`,
   :data:`ARM_KV`), the finger servos are kept;
 * arm and gripper bodies are gravity-compensated (as Baxter's own controller does);
-* the torso gets primitive collision geoms (a box column and a chest cylinder) instead of
+* the torso gets primitive collision geoms (a box column and a box chest) instead of
   its mesh, whose convex hull is much bigger than the torso.
 """
 
@@ -182,14 +182,6 @@ def build_robot_spec() -> mujoco.MjSpec:
     return spec
 
 
-def arm_for_joint(name: str) -> str:
-    """The arm a joint or body name belongs to (``"left"`` or ``"right"``)."""
-    for arm in ARMS:
-        if name.startswith(f"{arm}_"):
-            return arm
-    raise ValueError(f"{name!r} belongs to neither arm")
-
-
 def joint_qpos_indices(model: mujoco.MjModel, arm: str) -> np.ndarray:
     """qpos addresses of the 7 arm joints of ``arm``."""
     check_arm("arm", arm)
@@ -218,7 +210,6 @@ __all__ = [
     "GRIP_BODY",
     "GRIP_SITE",
     "NEUTRAL_Q",
-    "arm_for_joint",
     "build_robot_spec",
     "finger_positions",
     "joint_dof_indices",

@@ -29,6 +29,7 @@ from tooluse.frames import FloatArray, Pose
 from tooluse.sim.robot import (
     ARM_ACTUATORS,
     ARM_BODIES,
+    ARM_JOINTS,
     FINGER_ACTUATORS,
     FINGER_JOINTS,
     GRIP_BODY,
@@ -188,8 +189,7 @@ def _neutral_grip_poses() -> dict[str, Pose]:
     model = build_robot_spec().compile()
     data = mujoco.MjData(model)
     for arm in ARMS:
-        for joint, q in zip((f"{arm}_{j}" for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2")),
-                            NEUTRAL_Q[arm], strict=True):
+        for joint, q in zip(ARM_JOINTS[arm], NEUTRAL_Q[arm], strict=True):
             data.qpos[model.joint(joint).qposadr[0]] = q
     mujoco.mj_kinematics(model, data)
     out = {}
@@ -440,8 +440,6 @@ def build_scene(
 def _scene_names(model: mujoco.MjModel, with_tool: bool) -> SceneNames:
     def qadr(joint: str) -> int:
         return int(model.joint(joint).qposadr[0])
-
-    from tooluse.sim.robot import ARM_JOINTS
 
     kw: dict[str, Any] = {}
     if with_tool:
