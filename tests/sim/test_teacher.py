@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
 
+from tooluse.demo import Demonstration
 from tooluse.errors import ValidationError
 from tooluse.frames import Pose
 from tooluse.segment import runs, segment
@@ -169,9 +172,12 @@ def test_the_teachers_demonstration_passes_the_monitor(
 
 @pytest.mark.parametrize("tool", TOOLS)
 def test_the_demonstration_records_what_baxter_records(
-    taught: dict[str, TeachingResult], tool: str
+    taught: dict[str, TeachingResult], tool: str, tmp_path: Path
 ) -> None:
     demo, ep = taught[tool].demonstration, taught[tool].episode
+    back = Demonstration.from_parquet(demo.to_parquet(tmp_path / "demo.parquet"))
+    np.testing.assert_array_equal(back.arms["right"].positions, demo.arms["right"].positions)
+    assert back.metadata["monitor"]["success"] == demo.metadata["monitor"]["success"]
     assert demo.tool == tool and demo.tool_arm == "right"
     assert np.allclose(np.diff(demo.times), 1.0 / RATE)
     np.testing.assert_array_equal(demo.arms["left"].positions, ep.ee_positions["left"])
