@@ -39,6 +39,23 @@ class Config:
     resolution: tuple[int, int]
     refine_edges: bool = True
     noise_std: float | None = None  # None: clean render
+    tool: str | None = None  # held by the right arm
+    look: bool = False  # arms swung out of the view for the picture (see look_joints)
+
+
+#: Shoulder swing (rad) of the "look" pose: s0 turned outwards from neutral, so the arms
+#: (and a held tool) leave the head camera's view of the table; a suggestion, not Baxter's.
+LOOK_SWING = 0.6
+
+
+def look_joints() -> dict[str, float]:
+    """Joint positions of the look pose: neutral with each shoulder (s0) swung outwards."""
+    from tooluse.sim.robot import NEUTRAL_Q
+
+    return {
+        "right_s0": float(NEUTRAL_Q["right"][0]) - LOOK_SWING,
+        "left_s0": float(NEUTRAL_Q["left"][0]) + LOOK_SWING,
+    }
 
 
 CONFIGS = (
@@ -48,28 +65,40 @@ CONFIGS = (
     Config("7 cm, 640x480, noise 2", 0.07, (640, 480), True, 2.0),
     Config("6 cm, 1280x960, noise 2", 0.06, (1280, 960), True, 2.0),
     Config("8 cm, 1280x960, noise 2", 0.08, (1280, 960), True, 2.0),
+    Config("7 cm, 1280x960, noise 2, look pose", 0.07, (1280, 960), True, 2.0, None, True),
+    Config("7 cm, 1280x960, noise 2, drill held", 0.07, (1280, 960), True, 2.0, "drill"),
+    Config("7 cm, 1280x960, noise 2, drill held, look pose", 0.07, (1280, 960), True, 2.0,
+           "drill", True),
 )
 
 
+#: Heights of P (m, base frame): workpieces 3, 8 and 13 cm thick on the table at -0.18 m
+#: (-0.05 m is the experiment's seen P).
+HEIGHTS = (-0.15, -0.10, -0.05)
+
+
 def workspace_poses(quick: bool = False) -> list[Pose]:
-    """The grid of action points: 4 x 4 positions x 3 yaws (48), or 2 x 2 x 2 with quick."""
+    """The grid of action points: 4 x 4 positions x 3 yaws (48), or 2 x 2 x 2 with quick.
+
+    The height cycles through :data:`HEIGHTS` along the grid.
+    """
     n_xy, yaws = (2, (-30.0, 30.0)) if quick else (4, (-30.0, 0.0, 30.0))
-    z = -0.18 + 0.03  # the scene's default table top plus a 3 cm workpiece
     poses = []
     for x in np.linspace(0.55, 0.85, n_xy):
         for y in np.linspace(-0.45, 0.05, n_xy):
             for yaw in yaws:
+                z = HEIGHTS[len(poses) % len(HEIGHTS)]
                 poses.append(yaw_pose([x, y, z], np.radians(yaw)))
     return poses
 
 
-def _build(scene_kind: str, pose: Pose, marker_size: float) -> Any:
+def _build(scene_kind: str, pose: Pose, marker_size: float, tool: str | None = None) -> Any:
     from tooluse.perception.perceive import marker_scene_options
 
     if scene_kind == "baxter":
         from tooluse.sim.scene import build_scene
 
-        return build_scene(None, action_point=pose, options=marker_scene_options(
+        return build_scene(tool, action_point=pose, options=marker_scene_options(
             marker_size=marker_size))
     from tooluse.perception.testscene import marker_test_scene
 
@@ -90,17 +119,23 @@ def _percentiles(values: list[float]) -> dict[str, float]:
 def run(scene_kind: str = "baxter", quick: bool = False, seed: int = 0,
         configs: tuple[Config, ...] = CONFIGS) -> list[dict[str, Any]]:
     from tooluse.perception.camera import CameraRenderer
-    from tooluse.perception.perceive import perceive_action_point, true_action_point
+    from tooluse.perception.perceive import (
+        MarkerOccludedError,
+        perceive_action_point,
+        true_action_point,
+    )
 
     poses = workspace_poses(quick)
+    if scene_kind != "baxter":
+        configs = tuple(c for c in configs if c.tool is None and not c.look)
     rows: dict[str, dict[str, Any]] = {
         c.name: {"pos": [], "rot": [], "time": [], "reproj": [], "failures": []} for c in configs
     }
-    sizes = sorted({c.marker_size for c in configs})
-    for size in sizes:
-        group = [c for c in configs if c.marker_size == size]
+    keys = sorted({(c.marker_size, c.tool or "") for c in configs})
+    for size, tool in keys:
+        group = [c for c in configs if (c.marker_size, c.tool or "") == (size, tool)]
         for k, pose in enumerate(poses):
-            scene = _build(scene_kind, pose, size)
+            scene = _build(scene_kind, pose, size, tool or None)
             truth = true_action_point(scene)
             for config in group:
                 rng = np.random.default_rng([seed, k]) if config.noise_std is not None else None
@@ -113,11 +148,14 @@ def run(scene_kind: str = "baxter", quick: bool = False, seed: int = 0,
                             scene, 0, rng, marker_size=size, renderer=renderer,
                             noise_std=config.noise_std or 0.0,
                             refine_edges=config.refine_edges,
+                            joint_positions=look_joints() if config.look else None,
                         )
                         elapsed = time.perf_counter() - t0
                 except PerceptionError as exc:
-                    rows[config.name]["failures"].append(
-                        {"pose": pose.to_dict(), "error": str(exc)})
+                    rows[config.name]["failures"].append({
+                        "pose": pose.to_dict(), "error": str(exc),
+                        "occluded": isinstance(exc, MarkerOccludedError),
+                    })
                     continue
                 dp, da = found.distance_to(truth)
                 row = rows[config.name]
@@ -128,6 +166,8 @@ def run(scene_kind: str = "baxter", quick: bool = False, seed: int = 0,
     for config in configs:
         row = rows[config.name]
         n_ok = len(row["pos"])
+        occluded = sum(1 for f in row["failures"] if f["occluded"])
+        visible = len(poses) - occluded
         results.append({
             "config": config.name,
             "marker_size_m": config.marker_size,
@@ -136,6 +176,8 @@ def run(scene_kind: str = "baxter", quick: bool = False, seed: int = 0,
             "noise_std": config.noise_std or 0.0,
             "poses": len(poses),
             "detection_rate": n_ok / len(poses),
+            "occluded": occluded,
+            "detection_rate_visible": n_ok / visible if visible else float("nan"),
             "position_error_mm": _percentiles(row["pos"]),
             "orientation_error_deg": _percentiles(row["rot"]),
             "time_per_detection_ms": _percentiles(row["time"]),
@@ -145,13 +187,15 @@ def run(scene_kind: str = "baxter", quick: bool = False, seed: int = 0,
 
 
 def format_table(results: list[dict[str, Any]]) -> str:
-    head = (f"{'configuration':46s} {'det':>5s}  {'pos mm med/p95/max':>20s}  "
+    head = (f"{'configuration':46s} {'det':>5s} {'vis':>5s}  {'pos mm med/p95/max':>20s}  "
             f"{'rot deg med/p95/max':>20s}  {'ms med':>7s}")
     lines = [head, "-" * len(head)]
+    lines.insert(0, "det: detected / all poses; vis: detected / poses not hidden by the arm")
     for r in results:
         p, o, t = r["position_error_mm"], r["orientation_error_deg"], r["time_per_detection_ms"]
         lines.append(
-            f"{r['config']:46s} {100 * r['detection_rate']:4.0f}%  "
+            f"{r['config']:46s} {100 * r['detection_rate']:4.0f}% "
+            f"{100 * r['detection_rate_visible']:4.0f}%  "
             f"{p['median']:6.2f}/{p['p95']:6.2f}/{p['max']:6.2f}  "
             f"{o['median']:6.3f}/{o['p95']:6.3f}/{o['max']:6.3f}  {t['median']:7.0f}"
         )

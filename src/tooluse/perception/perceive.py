@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import tempfile
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -185,19 +186,21 @@ class MarkerOccludedError(MarkerNotFoundError):
 _VISIBLE_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
 
 
-def marker_occluders(scene: Any, camera: str = "head_camera") -> list[str]:
+def marker_occluders(scene: Any, camera: str = "head_camera", view: Any = None) -> list[str]:
     """Bodies that block the line of sight from ``camera`` to the marker's centre or corners.
 
     Rays (``mj_ray``, rendered geom groups 0-2 only) go from the camera to five points of
     the black square; a ray that hits another geom first names that geom's body. Empty
-    when the marker is in plain view (it may still be outside the image).
+    when the marker is in plain view (it may still be outside the image). ``view`` is the
+    ``MjData`` to test (default the scene's).
     """
     import mujoco
 
     from tooluse.perception.aruco import marker_object_points
     from tooluse.perception.camera import camera_id
 
-    model, data = scene.model, scene.data
+    model = scene.model
+    data = scene.data if view is None else view
     geometry = marker_geometry(scene)
     cid = camera_id(model, camera)
     origin = np.asarray(data.cam_xpos[cid], dtype=np.float64).copy()
@@ -232,6 +235,72 @@ def add_image_noise(
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
+def _body_pose(data: Any, body: int) -> Pose:
+    return Pose(np.asarray(data.xpos[body]).copy(), np.roll(np.asarray(data.xquat[body]), -1))
+
+
+def _welded_free_bodies(model: Any, data: Any) -> list[tuple[int, int, Pose]]:
+    """(free body, body it is welded to, anchor_from_free) for every active body weld."""
+    import mujoco
+
+    out = []
+    for i in range(model.neq):
+        if int(model.eq_type[i]) != int(mujoco.mjtEq.mjEQ_WELD) or not data.eq_active[i]:
+            continue
+        if int(model.eq_objtype[i]) != int(mujoco.mjtObj.mjOBJ_BODY):
+            continue
+        a, b = int(model.eq_obj1id[i]), int(model.eq_obj2id[i])
+        for free, anchor in ((b, a), (a, b)):
+            if model.body_jntnum[free] > 0 and int(
+                model.jnt_type[model.body_jntadr[free]]
+            ) == int(mujoco.mjtJoint.mjJNT_FREE):
+                rel = _body_pose(data, anchor).inverse() @ _body_pose(data, free)
+                out.append((free, anchor, rel))
+                break
+    return out
+
+
+def view_state(scene: Any, joint_positions: Mapping[str, float] | None = None) -> Any:
+    """A scratch ``MjData`` with the scene's state, optionally with some joints moved.
+
+    ``joint_positions`` maps hinge/slide joint names to positions (rad or m) used for the
+    picture only, e.g. arms swung out of the camera's view. The move is kinematic: free
+    bodies welded to the robot (a held tool) keep their pose relative to what holds them;
+    the scene's own ``data`` is never changed.
+    """
+    import mujoco
+
+    model = scene.model
+    view = mujoco.MjData(model)
+    view.qpos[:] = scene.data.qpos
+    view.mocap_pos[:] = scene.data.mocap_pos
+    view.mocap_quat[:] = scene.data.mocap_quat
+    view.eq_active[:] = scene.data.eq_active
+    mujoco.mj_kinematics(model, view)
+    if joint_positions:
+        held = _welded_free_bodies(model, view)
+        for name, value in joint_positions.items():
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+            if jid < 0 or int(model.jnt_type[jid]) not in (
+                int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+            ):
+                raise ValidationError(
+                    f"joint_positions names {name!r}, which is not a hinge or slide joint of "
+                    "the scene; pass joint names such as 'right_s0'"
+                )
+            view.qpos[model.jnt_qposadr[jid]] = float(value)
+        mujoco.mj_kinematics(model, view)
+        for free, anchor, rel in held:
+            pose = _body_pose(view, anchor) @ rel
+            adr = int(model.jnt_qposadr[model.body_jntadr[free]])
+            view.qpos[adr : adr + 3] = pose.position
+            x, y, z, w = pose.quaternion
+            view.qpos[adr + 3 : adr + 7] = [w, x, y, z]
+        mujoco.mj_kinematics(model, view)
+    mujoco.mj_camlight(model, view)
+    return view
+
+
 def perceive_action_point(
     scene: Any,
     marker_id: int = DEFAULT_MARKER_ID,
@@ -245,6 +314,7 @@ def perceive_action_point(
     dictionary: str = DEFAULT_DICTIONARY,
     refine_edges: bool = True,
     renderer: CameraRenderer | None = None,
+    joint_positions: Mapping[str, float] | None = None,
     return_image: bool = False,
 ) -> tuple[Pose, dict[str, Any]]:
     """Render ``camera`` in the scene's current state, detect the marker, return P and info.
@@ -254,6 +324,9 @@ def perceive_action_point(
     is the detected marker pose composed with the marker's mounting offset (see
     :func:`marker_geometry`), in the robot base frame. ``renderer`` reuses an open
     :class:`CameraRenderer` (faster in loops); otherwise one is opened and closed here.
+    ``joint_positions`` (joint name -> position) poses the robot for the picture only
+    (see :func:`view_state`): the arms at Baxter's neutral pose hide part of the table.
+    The scene's ``data`` is not changed.
 
     ``info`` holds plain values: ``reprojection_error_px``, ``alternative_error_px``,
     ``corners_px`` (4x2 list), ``marker_id``, ``marker_size_m``, ``camera``,
@@ -264,19 +337,17 @@ def perceive_action_point(
     Raises the :mod:`tooluse.perception.aruco` errors (all :class:`PerceptionError`) when
     the marker is missing, ambiguous or behind the camera.
     """
-    import mujoco
 
     geometry = marker_geometry(scene, marker_size)
-    mujoco.mj_kinematics(scene.model, scene.data)
-    mujoco.mj_camlight(scene.model, scene.data)
     t0 = time.perf_counter()
+    view = view_state(scene, joint_positions)
     own = renderer is None
     active = renderer if renderer is not None else CameraRenderer(
         scene.model, camera, width, height
     )
     try:
-        image = active.render(scene.data)
-        cam = active.camera_model(scene.data)
+        image = active.render(view)
+        cam = active.camera_model(view)
     finally:
         if own:
             active.close()
@@ -289,7 +360,7 @@ def perceive_action_point(
             refine_edges=refine_edges,
         )
     except MarkerNotFoundError as exc:
-        occluders = marker_occluders(scene, camera)
+        occluders = marker_occluders(scene, camera, view)
         if occluders:
             raise MarkerOccludedError(
                 f"{exc}. The marker is hidden from {camera!r} by {', '.join(occluders)}: "
@@ -335,5 +406,6 @@ __all__ = [
     "marker_scene_options",
     "perceive_action_point",
     "true_action_point",
+    "view_state",
     "write_marker_png",
 ]

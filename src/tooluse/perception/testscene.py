@@ -22,10 +22,11 @@ from tooluse.perception.aruco import (
     add_marker_texture,
 )
 
-#: Default camera position (m, base frame) and the point it looks at.
-DEFAULT_CAMERA_POSITION: tuple[float, float, float] = (0.15, 0.0, 0.75)
-DEFAULT_CAMERA_TARGET: tuple[float, float, float] = (0.70, -0.20, -0.18)
-DEFAULT_CAMERA_FOVY = 55.0
+#: Default camera position (m, base frame), the point it looks at and its fovy (deg): as
+#: the Baxter scene's head camera (tooluse.sim.scene), without the robot in the way.
+DEFAULT_CAMERA_POSITION: tuple[float, float, float] = (0.20, 0.0, 0.96)
+DEFAULT_CAMERA_TARGET: tuple[float, float, float] = (0.75, 0.0, -0.18)
+DEFAULT_CAMERA_FOVY = 45.0
 #: Height of the table top in the base frame (m); put markers 1 mm above it.
 TABLE_TOP_Z = -0.18
 
