@@ -164,6 +164,10 @@ def test_bad_files(tmp_path) -> None:
         pq.write_table(table.replace_schema_metadata({"tooluse": json.dumps(header)}), plain)
         with pytest.raises(err):
             Demonstration.from_parquet(plain)
+    mm = {**d._header(), "units": {"position": "mm"}}
+    pq.write_table(table.replace_schema_metadata({"tooluse": json.dumps(mm)}), plain)
+    with pytest.raises(DemonstrationError, match="declares position in 'mm'"):
+        Demonstration.from_parquet(plain)
     pq.write_table(table.replace_schema_metadata({"tooluse": "{not json"}), plain)
     with pytest.raises(FileFormatError, match="corrupt"):
         Demonstration.from_parquet(plain)

@@ -379,6 +379,14 @@ class Demonstration:
         missing = [k for k in ("tool", "tool_arm") if k not in header]
         if missing:
             raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; re-export the demo")
+        units = header.get("units", {})
+        expected_units = {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"}
+        for key, unit in expected_units.items():
+            if key in units and units[key] != unit:
+                raise DemonstrationError(
+                    f"{str(p)!r} declares {key} in {units[key]!r}; tooluse reads {key} in "
+                    f"{unit!r}: convert the columns and the units entry"
+                )
         cols = {name: table.column(name).to_numpy() for name in table.column_names}
         return cls.from_columns(
             cols,
