@@ -77,12 +77,12 @@ def test_frame_rule(tool: str) -> None:
 @given(
     st.sampled_from(TOOLS),
     st.floats(-0.15, 0.15), st.floats(-0.15, 0.15), st.floats(-0.05, 0.05),
-    st.floats(-math.pi, math.pi),
+    st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-math.pi, math.pi),
 )
 @settings(max_examples=12)
-def test_rigidly_moved_action_point_moves_the_plan(tool, dx, dy, dz, yaw) -> None:
+def test_rigidly_moved_action_point_moves_the_plan(tool, dx, dy, dz, roll, pitch, yaw) -> None:
     s, model = learned(tool)
-    moved = Pose.from_xyz_rpy((dx, dy, dz), (0.0, 0.0, yaw))
+    moved = Pose.from_xyz_rpy((dx, dy, dz), (roll, pitch, yaw))  # full SE(3)
     p2 = moved @ s.action_point
     s2 = synthetic_demo(tool, action_point=p2,
                         neutral={a: moved @ pose for a, pose in s.neutral.items()})
