@@ -366,3 +366,11 @@ def test_tool_arm_returning_to_neutral(tool: str) -> None:
     plan = model.plan(Pose.from_xyz_rpy((0.78, 0.05, -0.06), (0.0, 0.0, 0.5)))
     end = plan.arms[model.tool_arm].pose(len(plan.times) - 1)
     assert end.distance_to(model.start_poses[model.tool_arm])[0] < 1e-3
+
+
+def test_plan_quaternions_are_sign_continuous() -> None:
+    _, model = learned("tacker")
+    plan = model.plan(Pose.from_xyz_rpy((0.7, 0.1, -0.05), (0.0, 0.0, 2.5)))
+    for arm in ("left", "right"):
+        q = plan.arms[arm].quaternions
+        assert np.all(np.einsum("ij,ij->i", q[1:], q[:-1]) > 0.0)

@@ -10,8 +10,9 @@ overridable with ``learn(..., frames={"mp1.after": "action"})``):
 
 * a motion whose goal is within ``return_tolerance`` (default 3 cm and 10 deg) of its
   arm's demonstrated start pose (where the arm's first segment begins), and whose own
-  start is not, *returns the arm to its starting (neutral) pose*: it is learned in the robot base frame and on replay
-  goes to the arm's start pose of the plan (``frame="start"``);
+  start is not, *returns the arm to its starting (neutral) pose*: it is learned in the
+  robot base frame and on replay goes to the arm's start pose of the plan
+  (``frame="start"``);
 * every other motion is learned in the action-point frame (``action_from_ee`` with the
   demonstrated P), so on replay for P' its goal is ``P' @ action_from_ee`` in full SE(3)
   and its path turns and moves with P'.
@@ -44,7 +45,7 @@ from tooluse.baseline import straight_line
 from tooluse.demo import Demonstration
 from tooluse.dmp import PoseDMP
 from tooluse.errors import FileFormatError, ModelError, ToolUseError, ValidationError
-from tooluse.frames import FloatArray, Pose, compose
+from tooluse.frames import FloatArray, Pose, compose, make_quaternions_continuous
 from tooluse.plan import ArmPlan, Plan, PlanStep
 from tooluse.segment import Segmentation, SegmentOptions, segment
 
@@ -515,7 +516,7 @@ class ToolUseModel:
                 parts["g"].append(np.full(m, c["grip"][arm]))
             arms[arm] = ArmPlan(
                 positions=np.concatenate(parts["p"]),
-                quaternions=np.concatenate(parts["q"]),
+                quaternions=make_quaternions_continuous(np.concatenate(parts["q"])),
                 linear_velocities=np.concatenate(parts["v"]),
                 angular_velocities=np.concatenate(parts["w"]),
                 gripper_command=np.concatenate(parts["g"]),
