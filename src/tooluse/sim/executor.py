@@ -391,7 +391,7 @@ def execute(
             if js >= 0:
                 s = plan.steps[js]
                 if js not in joint_segments:
-                    end = iks[arm].solve(_pose_at(plan, arm, s.t_end), q_cmd[arm])
+                    end = iks[arm].solve_robust(_pose_at(plan, arm, s.t_end), q_cmd[arm])
                     joint_segments[js] = (q_cmd[arm].copy(), end.q)
                 q_from, q_to = joint_segments[js]
                 tau = (tp - s.t_start) / max(s.t_end - s.t_start, 1e-9)
