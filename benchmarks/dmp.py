@@ -11,6 +11,14 @@ Run: ``.venv/bin/python benchmarks/dmp.py`` (or ``make bench``).
 
 from __future__ import annotations
 
+import os
+
+# Single-threaded BLAS, set before numpy loads: every peer here is a Python loop, and on a
+# small shared 2-core machine multi-threaded OpenBLAS makes a 1000x50 SVD ~15x *slower*
+# under load. (Has no effect when numpy was imported earlier, e.g. by another benchmark.)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import sys
 import warnings
 from collections.abc import Callable
@@ -314,18 +322,19 @@ def main() -> None:
                 sci(r["ang"]),
             ]
         )
+    threads = os.environ.get("OPENBLAS_NUM_THREADS", "default")
     print_table(
-        f"DMP engines: {N_SAMPLES}-sample {DURATION:g} s demo, {N_BASIS} basis functions "
-        f"(noise {NOISE * 1e3:g} mm)",
+        f"DMP engines: {N_SAMPLES}-sample {DURATION:g} s demo, {N_BASIS} basis functions, "
+        f"noise {NOISE * 1e3:g} mm, OPENBLAS_NUM_THREADS={threads}; times: median (best batch)",
         [
             "library / problem",
-            "fit median (best)",
-            "fit (cold)",
-            "rollout median (best)",
-            "step median (best)",
+            "fit",
+            "fit, cold cache",
+            "rollout",
+            "step",
             "RMS clean [m]",
-            "RMS noisy vs truth",
-            "RMS noisy vs data",
+            "RMS noisy: truth",
+            "RMS noisy: data",
             "angle RMS [rad]",
         ],
         rows,
