@@ -231,7 +231,8 @@ def add_image_noise(
     """``image`` (uint8) plus zero-mean Gaussian noise of ``std`` grey levels, clipped."""
     if not float(std) >= 0.0:
         raise ValidationError(f"noise std must be >= 0 grey levels, got {std!r}")
-    noisy = image.astype(np.float64) + rng.normal(0.0, float(std), size=image.shape)
+    noise = rng.standard_normal(size=image.shape, dtype=np.float32)
+    noisy = image.astype(np.float32) + np.float32(std) * noise
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
@@ -323,7 +324,8 @@ def perceive_action_point(
     grey levels to the image; ``rng=None`` detects on the clean render. The returned pose
     is the detected marker pose composed with the marker's mounting offset (see
     :func:`marker_geometry`), in the robot base frame. ``renderer`` reuses an open
-    :class:`CameraRenderer` (faster in loops); otherwise one is opened and closed here.
+    :class:`CameraRenderer` (faster in loops; its size wins over ``width``/``height``);
+    otherwise one is opened and closed here.
     ``joint_positions`` (joint name -> position) poses the robot for the picture only
     (see :func:`view_state`): the arms at Baxter's neutral pose hide part of the table.
     The scene's ``data`` is not changed.
@@ -351,9 +353,10 @@ def perceive_action_point(
     finally:
         if own:
             active.close()
-    t1 = time.perf_counter()
+    t_rendered = time.perf_counter()
     if rng is not None:
         image = add_image_noise(image, rng, noise_std)
+    t1 = time.perf_counter()
     try:
         detection = detect_action_point(
             image, cam, marker_id, geometry.marker_size, dictionary=dictionary,
@@ -383,7 +386,7 @@ def perceive_action_point(
         "marker_size_m": detection.marker_size,
         "camera": cam.name,
         "image_size": [cam.width, cam.height],
-        "render_time_s": t1 - t0,
+        "render_time_s": t_rendered - t0,
         "detect_time_s": t2 - t1,
         "noise_std": float(noise_std) if rng is not None else 0.0,
     }
