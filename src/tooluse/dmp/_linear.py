@@ -76,6 +76,7 @@ class LinearState(NamedTuple):
     start: FloatArray
     goal_velocity: FloatArray
     duration: float
+    coef: FloatArray  # [W; goal; goal_velocity; start - goal]: u = step_vector @ coef
 
     @property
     def x(self) -> FloatArray:
@@ -324,7 +325,14 @@ def start_state(
         start=start.copy(),
         goal_velocity=goal_velocity.copy(),
         duration=duration,
+        coef=_step_coefficients(weights, goal_copy, goal_velocity, start),
     )
+
+
+def _step_coefficients(
+    weights: FloatArray, goal: FloatArray, gd: FloatArray, start: FloatArray
+) -> FloatArray:
+    return np.ascontiguousarray(np.vstack([weights, goal, gd, start - goal]))
 
 
 def step(
@@ -360,15 +368,20 @@ def _substep(
 ) -> LinearState:
     if goal_target is None and state.goal is state.goal_target:
         goal = target = state.goal  # settled goal: the filter is the identity
+        coef = state.coef
     else:
         target = state.goal_target if goal_target is None else goal_target
         goal = target + (state.goal - target) * c.goal_decay
         if np.array_equal(goal, target):
             goal = target
+        coef = _step_coefficients(weights, goal, state.goal_velocity, state.start)
     t1 = state.t + dt
-    s1 = math.exp(-c.alpha_over_tau * t1)
-    b = _basis.evaluate_one(p.basis, p.n_basis, t1 * c.inv_tau)
-    u1 = goal + (t1 + c.goal_lead) * state.goal_velocity + s1 * (b @ weights - goal + state.start)
+    v = _basis.step_vector(
+        p.basis, p.n_basis, t1 * c.inv_tau, math.exp(-c.alpha_over_tau * t1), t1 + c.goal_lead
+    )
+    u1 = v @ coef
     zu = np.concatenate([c.t_state @ state.zu + c.t_input * u1, u1[None, :]])
     xdd1 = c.accel_row @ zu
-    return LinearState(t1, zu, xdd1, goal, target, state.start, state.goal_velocity, state.duration)
+    return LinearState(
+        t1, zu, xdd1, goal, target, state.start, state.goal_velocity, state.duration, coef
+    )

@@ -67,6 +67,31 @@ def evaluate_one(kind: BasisKind, n_basis: int, xi: float) -> FloatArray:
     return evaluate(kind, n_basis, np.array([min(max(xi, 0.0), 1.0)]))[0]
 
 
+def step_vector(kind: BasisKind, n_basis: int, xi: float, s: float, lead: float) -> FloatArray:
+    """``[s * phi(xi), 1, lead, s]`` (length ``n_basis + 3``) for one step of ``step()``.
+
+    Dotted with ``[W; g; gd; x0 - g]`` it gives the transformation-system input ``u``.
+    """
+    x = (min(max(xi, 0.0), 1.0) + DOMAIN_MARGIN) / (1.0 + 2.0 * DOMAIN_MARGIN)
+    if kind == "fourier":
+        v = np.cos(_fourier_freqs_padded(n_basis) * x)  # the 3 padded entries are cos(0) = 1
+        v *= s
+    else:
+        v = np.empty(n_basis + 3)
+        v[:n_basis] = evaluate(kind, n_basis, np.array([min(max(xi, 0.0), 1.0)]))[0] * s
+        v[n_basis + 2] = s
+    v[n_basis] = 1.0
+    v[n_basis + 1] = lead
+    return v
+
+
+@lru_cache(maxsize=64)
+def _fourier_freqs_padded(n_basis: int) -> FloatArray:
+    f = np.concatenate([np.pi * np.arange(n_basis, dtype=np.float64), np.zeros(3)])
+    f.setflags(write=False)
+    return f
+
+
 @lru_cache(maxsize=64)
 def _fourier_freqs(n_basis: int) -> FloatArray:
     f = np.pi * np.arange(n_basis, dtype=np.float64)
@@ -94,4 +119,5 @@ __all__ = [
     "evaluate",
     "evaluate_one",
     "grid_matrix",
+    "step_vector",
 ]
