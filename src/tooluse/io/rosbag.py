@@ -364,66 +364,55 @@ def _decode_joints(topic: str, raws: Sequence[bytes], cdr: bool, ros_version: in
     return stamps, names, positions
 
 
-class _Cursor:
-    """Sequential reader of a ROS 1 or CDR (little-endian) message body."""
-
-    def __init__(self, raw: bytes | memoryview, cdr: bool) -> None:
-        self.raw = bytes(raw)
-        self.cdr = cdr
-        self.o = 4 if cdr else 0
-
-    def _at(self, size: int) -> int:
-        if self.cdr:
-            self.o = 4 + ((self.o - 4 + size - 1) // size) * size
-        at = self.o
-        self.o += size
-        return at
-
-    def u32(self) -> int:
-        return int(_U32.unpack_from(self.raw, self._at(4))[0])
-
-    def stamp(self) -> int:
-        at = self._at(4)
-        sec, nsec = (_I32U32 if self.cdr else _U32U32).unpack_from(self.raw, at)
-        self.o += 4
-        return int(sec) * _NS + int(nsec)
-
-    def string(self) -> str:
-        n = self.u32()
-        text = self.raw[self.o : self.o + n]
-        if len(text) != n:
-            raise ValueError("string runs past the end of the message")
-        self.o += n
-        return (text[:-1] if self.cdr else text).decode("utf-8")
-
-    def header(self) -> tuple[int, str]:
-        if not self.cdr:
-            self.u32()  # seq
-        return self.stamp(), self.string()
-
-    def f64(self, n: int) -> tuple[float, ...]:
-        at = self._at(8)
-        self.o += 8 * (n - 1)
-        return struct.unpack_from(f"<{n}d", self.raw, at)
-
-
 _U32 = struct.Struct("<I")
-_U32U32 = struct.Struct("<II")
-_I32U32 = struct.Struct("<iI")
+_HEADER1 = struct.Struct("<IIII")  # ROS 1 Header: seq, sec, nsec, frame_id length
+_HEADER2 = struct.Struct("<iII")  # CDR Header: sec, nanosec, frame_id length (with its NUL)
+_ID_CONF = struct.Struct("<II")
+_POSE = struct.Struct("<7d")
 
 
 def _decode_alvar(raw: bytes | memoryview, cdr: bool
                   ) -> tuple[int, str, list[tuple[int, int, str, int, str, tuple[float, ...]]]]:
-    """AlvarMarkers -> (stamp, frame, [(id, stamp, frame, pose stamp, pose frame, pose7)])."""
-    c = _Cursor(raw, cdr)
-    stamp, frame = c.header()
+    """AlvarMarkers -> (stamp, frame, [(id, stamp, frame, pose stamp, pose frame, pose7)]).
+
+    Little-endian ROS 1 or CDR; in CDR every field is aligned to its size, counted from
+    the end of the 4-byte encapsulation header.
+    """
+    data = bytes(raw)
+    size = len(data)
+
+    def align(o: int, n: int) -> int:
+        return 4 + ((o - 4 + n - 1) // n) * n if cdr else o
+
+    def header(o: int) -> tuple[int, str, int]:
+        o = align(o, 4)
+        if cdr:
+            sec, nsec, n = _HEADER2.unpack_from(data, o)
+            o += 12
+            end = o + n
+            frame = data[o : end - 1]
+        else:
+            _, sec, nsec, n = _HEADER1.unpack_from(data, o)
+            o += 16
+            end = o + n
+            frame = data[o:end]
+        if end > size:
+            raise ValueError("a frame_id runs past the end of the message")
+        return sec * _NS + nsec, frame.decode("utf-8"), end
+
+    stamp, frame, o = header(4 if cdr else 0)
+    o = align(o, 4)
+    (count,) = _U32.unpack_from(data, o)
+    o += 4
     markers = []
-    for _ in range(c.u32()):
-        m_stamp, m_frame = c.header()
-        mid = c.u32()
-        c.u32()  # confidence
-        p_stamp, p_frame = c.header()
-        markers.append((mid, m_stamp, m_frame, p_stamp, p_frame, c.f64(7)))
+    for _ in range(count):
+        m_stamp, m_frame, o = header(o)
+        o = align(o, 4)
+        mid, _conf = _ID_CONF.unpack_from(data, o)
+        p_stamp, p_frame, o = header(o + 8)
+        o = align(o, 8)
+        markers.append((mid, m_stamp, m_frame, p_stamp, p_frame, _POSE.unpack_from(data, o)))
+        o += 56
     return stamp, frame, markers
 
 
@@ -897,7 +886,7 @@ def _markers(
                 continue
             t = recv
             if time_source == "header":
-                t = next((x for x in (m_stamp, p_stamp, msg_stamp) if x), recv)
+                t = m_stamp or p_stamp or msg_stamp or recv
             times.append(t)
             rows.append(list(pose))
             frames.add((p_frame or m_frame or msg_frame).lstrip("/"))
