@@ -413,3 +413,22 @@ def test_parse_pose() -> None:
     for bad in ("1,2,3", "a,b,c,d,e,f,g", "0,0,0,0,0,0,nan"):
         with pytest.raises(ValidationError, match="x,y,z,qx,qy,qz,qw"):
             parse_pose(bad)
+
+
+def test_corrupt_marker_message(tmp_path: Path) -> None:
+    from rosbags.rosbag1 import Reader, Writer
+
+    good, path = tmp_path / "good.bag", tmp_path / "bad_marker.bag"
+    write_synthetic_bag(good, "ros1")
+    with Reader(good) as r, Writer(path) as w:
+        conns = {c.topic: w.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                           md5sum=c.digest) for c in r.connections}
+        markers = 0
+        for conn, ts, raw in r.messages():
+            if conn.topic == "/ar_pose_marker":
+                markers += 1
+                if markers == 3:
+                    raw = raw[: len(raw) // 2]
+            w.write(conns[conn.topic], ts, raw)
+    with pytest.raises(BagError, match="message 2 on /ar_pose_marker cannot be decoded"):
+        _read(path)
