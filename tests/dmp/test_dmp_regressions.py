@@ -374,3 +374,15 @@ def test_package_docstring_example_runs() -> None:
 
     result = doctest.testmod(tooluse.dmp, verbose=False)
     assert result.attempted > 0 and result.failed == 0
+
+
+def test_rbf_step_equals_rollout() -> None:
+    t, x = smooth_demo(14, 2, 150)
+    dmp = PositionDMP(basis="rbf", n_basis=40).fit(t, x)
+    goal = dmp.goal_ + 0.1
+    traj = dmp.rollout(goal=goal)
+    state = dmp.start_state(goal=goal)
+    for _ in range(len(traj.times) - 1):
+        state = dmp.step(state, traj.dt)
+    np.testing.assert_allclose(state.position, traj.positions[-1], atol=1e-12)
+    assert np.sqrt(np.mean((dmp.rollout().positions - x) ** 2)) < 1e-5
