@@ -208,3 +208,40 @@ def test_the_left_arm_can_hold_the_tool() -> None:
                        seed=1)
     assert result.outcome.success, (result.outcome.failure_reason, result.outcome.message)
     assert result.demonstration.tool_arm == "left"
+
+
+@pytest.mark.parametrize(("tool", "change"), [("drill", "short"), ("glue-pen", "roll")])
+def test_a_button_arm_off_the_press_pose_fails_on_baxter(tool: str, change: str) -> None:
+    """The same script with the button arm 3 cm short of the press pose, or rolled 90 deg
+    about its approach axis near the tool: the simulated press fails and the monitor says so.
+    """
+    from dataclasses import replace
+
+    from scipy.spatial.transform import Rotation
+
+    from tooluse.plan import ArmPlan
+    from tooluse.sim.executor import execute
+    from tooluse.sim.monitor import evaluate
+    from tooluse.sim.scene import build_scene
+
+    p = seen_action_point(tool)
+    scene = build_scene(tool, "right", p)
+    script = teaching_script(tool, p, NEUTRAL, seed=0)
+    arm = script.plan.arms["left"]
+    # 0 at neutral .. 1 at the farthest point from it (at the tool), so the change fades in
+    dist = np.linalg.norm(arm.positions - NEUTRAL["left"].position, axis=1)
+    weight = dist / dist.max()
+    pos, quat = arm.positions.copy(), arm.quaternions.copy()
+    if change == "short":
+        pos -= 0.03 * weight[:, None] * Rotation.from_quat(quat).apply([0.0, 0.0, 1.0])
+    else:
+        quat = (Rotation.from_quat(quat)
+                * Rotation.from_rotvec(np.outer(weight * np.pi / 2, [0.0, 0.0, 1.0]))).as_quat()
+    arms = dict(script.plan.arms)
+    arms["left"] = ArmPlan(pos, quat, arm.linear_velocities, arm.angular_velocities,
+                           arm.gripper_command)
+    outcome = evaluate(execute(scene, replace(script.plan, arms=arms), seed=0))
+    assert not outcome.success
+    assert not outcome.stages["pressed"]
+    assert outcome.failure_reason in ("button_missed", "collision")
+    assert outcome.stages["positioned"]
