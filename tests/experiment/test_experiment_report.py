@@ -72,7 +72,7 @@ def test_rich_table_lists_every_tool() -> None:
 
 
 def test_reduced_extended_protocol_synthetic(tmp_path: Path) -> None:
-    design = ExtendedDesign(n_points=4, n_tau_points=1, n_moving_points=1)
+    design = ExtendedDesign(n_points=4, n_noise_points=4, n_tau_points=1, n_moving_points=1)
     result = run_protocol("extended", tmp_path, tools=["tacker"], design=design,
                           trial="synthetic", workers=1, progress=False)
     out = tmp_path / "extended"

@@ -25,7 +25,8 @@ SEEN = Pose(np.array([0.7, -0.15, -0.05]), np.array([0.0, 0.0, 0.0, 1.0]))
 
 
 def specs(seed: int = 0, n_points: int = 3) -> list:
-    design = ExtendedDesign(n_points=n_points, n_tau_points=1, n_moving_points=1)
+    design = ExtendedDesign(n_points=n_points, n_noise_points=n_points, n_tau_points=1,
+                            n_moving_points=1)
     return extended_protocol(("drill",), design=design, master_seed=seed,
                              seen=lambda tool, arm: SEEN)
 

@@ -159,13 +159,13 @@ def test_sampling_honours_accept_and_gives_up_clearly() -> None:
 
 
 def test_extended_protocol_structure() -> None:
-    design = ExtendedDesign(n_points=6, n_tau_points=2, n_moving_points=3)
+    design = ExtendedDesign(n_points=6, n_noise_points=5, n_tau_points=2, n_moving_points=3)
     specs = extended_protocol(("glue-pen",), design=design, seen=fixed_seen, master_seed=1)
     conds: dict[str, int] = {}
     for s in specs:
         conds[s.condition] = conds.get(s.condition, 0) + 1
     assert conds == {
-        "noise-0mm-0deg": 12, "noise-2mm-1deg": 12, "noise-5mm-2deg": 12,
+        "noise-0mm-0deg": 12, "noise-2mm-1deg": 10, "noise-5mm-2deg": 10,
         "tau-0.5": 4, "tau-2": 4, "moving-3cm": 6,
     }
     moving = [s for s in specs if s.moving]
@@ -182,4 +182,5 @@ def test_extended_protocol_structure() -> None:
 def test_default_extended_design_has_at_least_40_points() -> None:
     d = ExtendedDesign()
     assert d.n_points >= 40
-    assert d.scaled(10).n_points == 10 and d.scaled(10).n_tau_points == 5
+    small = d.scaled(10)
+    assert small.n_points == 10 and small.n_noise_points == d.n_noise_points // 4

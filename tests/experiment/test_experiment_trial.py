@@ -71,8 +71,10 @@ def test_reduced_paper_protocol_on_the_sim(tmp_path) -> None:  # type: ignore[no
     out = tmp_path / "paper"
     assert result.trial == "sim" and len(result.rows) == 6
     assert {r["trial"] for r in result.rows} == {"sim"}
+    seen_key = "paper__glue-pen__nominal__c09__dmp"
     for name in ("summary.json", "table_i.md", "top_view.png", "timeline_glue-pen.png",
-                 "demos/glue-pen.parquet"):
+                 "demos/glue-pen.parquet", f"artifacts/{seen_key}.episode.parquet",
+                 f"artifacts/{seen_key}.plan.parquet"):
         assert (out / name).is_file(), name
     assert (out / "timeline_glue-pen.png").read_bytes()[:8] == PNG
     summary = json.loads((out / "summary.json").read_text())

@@ -12,10 +12,11 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -70,23 +71,80 @@ def teach_seed(master_seed: int, tool: str) -> int:
     return int(run_seed_sequence(master_seed, f"teach/{tool}").generate_state(1)[0])
 
 
+def _teach_to(tool: str, tool_arm: str, seed: int, path: str) -> str:
+    """Worker entry: teach one tool and store its demonstration."""
+    from tooluse.experiment.trial import teach_demonstration
+
+    teach_demonstration(tool, tool_arm, seed).to_parquet(path)
+    return path
+
+
 def prepare_demonstrations(
-    out_dir: Path, tools: Sequence[str], tool_arm: str, master_seed: int
+    out_dir: Path,
+    tools: Sequence[str],
+    tool_arm: str,
+    master_seed: int,
+    workers: int | None = None,
 ) -> Path:
     """Teach each tool once at its seen configuration; store ``demos/<tool>.parquet``.
 
     A stored demonstration is reused (resume): every run, in any worker, learns from the
-    very same recording.
+    very same recording. Tools are taught in parallel (one process each, spawn context).
     """
-    from tooluse.experiment.trial import demo_path, teach_demonstration
+    import concurrent.futures as cf
+    import multiprocessing
+
+    from tooluse.experiment.runner import default_workers
+    from tooluse.experiment.trial import demo_path
 
     demo_dir = out_dir / "demos"
+    demo_dir.mkdir(parents=True, exist_ok=True)
+    todo = [t for t in tools if not demo_path(demo_dir, t).exists()]
+    n = min(len(todo), workers or default_workers())
+    if n <= 1:
+        for tool in todo:
+            _teach_to(tool, tool_arm, teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)))
+        return demo_dir
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = [
+            pool.submit(_teach_to, tool, tool_arm, teach_seed(master_seed, tool),
+                        str(demo_path(demo_dir, tool)))
+            for tool in todo
+        ]
+        for future in futures:
+            future.result()
+    return demo_dir
+
+
+def artifact_specs(specs: Sequence[RunSpec]) -> list[RunSpec]:
+    """One run per tool whose timeline and video are kept: the DMP run at the seen
+    configuration (else the tool's first nominal DMP run, else its first run)."""
+    chosen = []
+    for tool in TOOLS:
+        mine = [s for s in specs if s.tool == tool]
+        if not mine:
+            continue
+        dmp = [s for s in mine if s.method == "dmp"] or mine
+        pick = next((s for s in dmp if s.region == "seen"), None)
+        pick = pick or next((s for s in dmp if s.condition in ("nominal", "noise-0mm-0deg")),
+                            dmp[0])
+        chosen.append(pick)
+    return chosen
+
+
+def demonstration_verdicts(demo_dir: Path, tools: Sequence[str]) -> dict[str, Any]:
+    """The monitor's verdict on each teacher run, as stored in the demonstration."""
+    from tooluse.demo import Demonstration
+    from tooluse.experiment.trial import demo_path
+
+    out: dict[str, Any] = {}
     for tool in tools:
         path = demo_path(demo_dir, tool)
-        if not path.exists():
-            demo = teach_demonstration(tool, tool_arm, teach_seed(master_seed, tool))
-            demo.to_parquet(path)
-    return demo_dir
+        if path.exists():
+            meta = Demonstration.from_parquet(path).metadata or {}
+            out[tool] = meta.get("monitor")
+    return out
 
 
 def build_specs(
@@ -152,7 +210,7 @@ def run_protocol(
     methods = (baseline, "dmp")
     setup = TrialSetup(teach_seed=master_seed)
     if name == "sim":
-        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed)
+        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers)
         setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed)
     accept = None
     if name == "sim" and protocol == "extended":
@@ -165,6 +223,11 @@ def run_protocol(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,
         configs=configs, design=design, accept=accept,
     )
+    if name == "sim" and (timelines or video):
+        setup = replace(
+            setup, artifact_keys=tuple(s.key for s in artifact_specs(specs)),
+            artifact_dir=str(out / "artifacts"), video=video,
+        )
     run_experiment(
         specs, out, trial=trial_fn, setup=setup, workers=workers, backend=backend,
         progress=progress, max_runs=max_runs, ray_address=ray_address, console=console,
@@ -172,10 +235,20 @@ def run_protocol(
     wanted = {s.key for s in specs}
     rows = [r for r in load_results(out) if r["key"] in wanted]
     files: dict[str, Path] = {"runs": write_combined(out)}
+    extra: dict[str, Any] = {"trial": name}
+    if setup.demo_dir is not None:
+        extra["demonstrations"] = demonstration_verdicts(Path(setup.demo_dir), tools)
+        for tool, verdict in extra["demonstrations"].items():
+            if verdict and not verdict.get("success", True):
+                notes.append(
+                    f"{tool}: the teacher's own demonstration run failed the monitor "
+                    f"({verdict.get('failure_reason')}: {verdict.get('message', '')}); the "
+                    "models learn from it all the same"
+                )
     if protocol == "paper":
-        files.update(report.write_paper_report(rows, out, baseline))
+        files.update(report.write_paper_report(rows, out, baseline, extra))
     else:
-        files.update(report.write_extended_report(rows, out, baseline))
+        files.update(report.write_extended_report(rows, out, baseline, extra))
     if name == "sim" and (timelines or video):
         files.update(_artifacts(rows, out, setup, timelines=timelines, video=video, notes=notes))
     return ProtocolResult(protocol, out, rows, files, name, notes)
@@ -190,58 +263,73 @@ def _artifacts(
     video: bool,
     notes: list[str],
 ) -> dict[str, Path]:
-    """For one run per tool (DMP at the seen configuration, else the first DMP run):
-    rerun it (runs are deterministic) keeping its episode, then plot and film it."""
+    """Timeline (and video) of one run per tool: from the plan and episode the worker kept,
+    or, if the run was done before (resume), by rerunning it (runs are deterministic)."""
     from tooluse.experiment import report
-    from tooluse.experiment.trial import run_sim
+    from tooluse.experiment.trial import artifact_paths, run_sim
+    from tooluse.plan import Plan
 
+    episode_mod = importlib.import_module("tooluse.sim.episode")
+    art_dir = out / "artifacts"
     files: dict[str, Path] = {}
-    for tool in TOOLS:
-        mine = [r for r in rows if r["tool"] == tool and r["method"] == "dmp"]
-        if not mine:
+    by_key = {r["key"]: r for r in rows}
+    for spec in artifact_specs([RunSpec.from_row(r) for r in rows]):
+        row = by_key[spec.key]
+        paths = artifact_paths(art_dir, spec)
+        art = None
+        if paths["plan"].exists() and paths["episode"].exists():
+            plan = Plan.from_parquet(paths["plan"])
+            episode = episode_mod.Episode.from_parquet(paths["episode"])
+        else:
+            try:
+                _result, art = run_sim(spec, setup, keep=True)
+            except ToolUseError as exc:
+                notes.append(f"{spec.tool}: could not rerun {spec.key} for its timeline ({exc})")
+                continue
+            plan, episode = art.plan, art.episode
+        if episode is None:
+            notes.append(f"{spec.tool}: {spec.key} stopped before motion; no timeline")
             continue
-        chosen = next((r for r in mine if r["region"] == "seen"), mine[0])
-        spec = RunSpec.from_row(chosen)
-        try:
-            _result, art = run_sim(spec, setup, keep=True)
-        except ToolUseError as exc:
-            notes.append(f"{tool}: could not rerun {spec.key} for its timeline ({exc})")
-            continue
-        if art.episode is None:
-            notes.append(f"{tool}: {spec.key} stopped before motion; no timeline")
-            continue
+        verdict = "success" if row["success"] else f"failure: {row['failure_reason']}"
         if timelines:
-            files[f"timeline_{tool}"] = report.plot_timeline(
-                art.episode, art.plan, out / f"timeline_{tool}.png",
-                title=f"{tool}: {spec.key} ({'success' if chosen['success'] else 'failure'})",
+            files[f"timeline_{spec.tool}"] = report.plot_timeline(
+                episode, plan, out / f"timeline_{spec.tool}.png",
+                title=f"{spec.tool}: {spec.key} ({verdict})",
             )
         if video:
-            path = _video(art, out / f"run_{tool}.mp4", notes)
+            if paths["video"].exists():
+                files[f"video_{spec.tool}"] = paths["video"]
+                continue
+            if art is None:
+                scene_mod = importlib.import_module("tooluse.sim.scene")
+                final = spec.action_point
+                if spec.moving:
+                    from tooluse.experiment.trial import moved
+
+                    final = moved(final, spec.move)
+                art_scene = scene_mod.build_scene(spec.tool, tool_arm=spec.tool_arm,
+                                                  action_point=final)
+            else:
+                art_scene = art.scene
+            path = _video(art_scene, episode, paths["video"], notes)
             if path is not None:
-                files[f"video_{tool}"] = path
+                files[f"video_{spec.tool}"] = path
     return files
 
 
-def _video(art: Any, path: Path, notes: list[str]) -> Path | None:
-    import importlib
-
+def _video(scene: Any, episode: Any, path: Path, notes: list[str]) -> Path | None:
     try:
         render = importlib.import_module("tooluse.sim.render")
     except ImportError:
         notes.append("video: tooluse.sim.render is not available; no video written")
         return None
-    fn = getattr(render, "render_episode", None) or getattr(render, "write_video", None)
-    if fn is None:
-        notes.append("video: tooluse.sim.render has no render_episode/write_video; skipped")
-        return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            result = fn(art.scene, art.episode, path)
+            return Path(render.render_episode(scene, episode, path))
         except (ToolUseError, RuntimeError, OSError) as exc:
             notes.append(f"video: rendering failed ({exc}); skipped")
             return None
-    return Path(result) if result is not None else path
 
 
 __all__ = [

@@ -393,12 +393,15 @@ def plot_success_vs_distance(
 
 
 def write_paper_report(
-    rows: Sequence[Row], out_dir: str | os.PathLike[str], baseline: str = PAPER_BASELINE
+    rows: Sequence[Row],
+    out_dir: str | os.PathLike[str],
+    baseline: str = PAPER_BASELINE,
+    extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
-    """summary.json, table_i.md, top_view.png under ``out_dir``."""
+    """summary.json (plus ``extra`` entries), table_i.md, top_view.png under ``out_dir``."""
     out = Path(out_dir)
     files = {
-        "summary": write_json(out / "summary.json", summary(rows, baseline)),
+        "summary": write_json(out / "summary.json", {**summary(rows, baseline), **(extra or {})}),
         "table": out / "table_i.md",
         "top_view": plot_top_view(rows, out / "top_view.png"),
     }
@@ -407,12 +410,15 @@ def write_paper_report(
 
 
 def write_extended_report(
-    rows: Sequence[Row], out_dir: str | os.PathLike[str], baseline: str = PAPER_BASELINE
+    rows: Sequence[Row],
+    out_dir: str | os.PathLike[str],
+    baseline: str = PAPER_BASELINE,
+    extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
     """summary.json, extended.md, success_vs_noise.png, success_vs_distance.png."""
     out = Path(out_dir)
     files = {
-        "summary": write_json(out / "summary.json", summary(rows, baseline)),
+        "summary": write_json(out / "summary.json", {**summary(rows, baseline), **(extra or {})}),
         "table": out / "extended.md",
         "noise": plot_success_vs_noise(rows, out / "success_vs_noise.png"),
         "distance": plot_success_vs_distance(rows, out / "success_vs_distance.png"),

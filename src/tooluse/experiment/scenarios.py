@@ -362,40 +362,43 @@ class ExtendedDesign:
     """Size and factors of the extended study (defaults: the documented default study)."""
 
     n_points: int = 40
-    #: (position sigma m, orientation sigma rad) levels, crossed with every point.
+    #: (position sigma m, orientation sigma rad) levels. The first level (no noise: the
+    #: nominal condition) runs on every point, the others on the first ``n_noise_points``.
     noise_levels: tuple[tuple[float, float], ...] = (
         (0.0, 0.0),
         (0.002, math.radians(1.0)),
         (0.005, math.radians(2.0)),
     )
+    n_noise_points: int = 20
     #: temporal scalings other than 1, each on the first ``n_tau_points`` points, no noise.
     taus: tuple[float, ...] = (0.5, 2.0)
-    n_tau_points: int = 20
+    n_tau_points: int = 6
     #: moving action point: displacement (m) in a random horizontal direction, on the first
     #: ``n_moving_points`` points, no noise. 0 points disables it.
     move_distance: float = 0.03
-    n_moving_points: int = 20
+    n_moving_points: int = 10
     margin: float = EXTENDED_MARGIN
     yaw_range: float = YAW_RANGE
 
     def __post_init__(self) -> None:
         if self.n_points < 1:
             raise ValidationError(f"ExtendedDesign.n_points must be >= 1, got {self.n_points}")
-        if self.n_tau_points > self.n_points or self.n_moving_points > self.n_points:
+        subsets = (self.n_noise_points, self.n_tau_points, self.n_moving_points)
+        if max(subsets) > self.n_points or min(subsets) < 0:
             raise ValidationError(
-                "ExtendedDesign.n_tau_points and n_moving_points must be <= n_points, got "
-                f"{self.n_tau_points}, {self.n_moving_points} with n_points={self.n_points}"
+                "ExtendedDesign.n_noise_points, n_tau_points and n_moving_points must be in "
+                f"0..n_points, got {subsets} with n_points={self.n_points}"
             )
 
     def scaled(self, n_points: int) -> ExtendedDesign:
-        """The same design with ``n_points`` points (tau/moving subsets scaled alike)."""
-        frac_tau = self.n_tau_points / self.n_points
-        frac_mov = self.n_moving_points / self.n_points
+        """The same design with ``n_points`` points (the subsets scaled alike)."""
+        f = n_points / self.n_points
         return replace(
             self,
             n_points=n_points,
-            n_tau_points=round(frac_tau * n_points),
-            n_moving_points=round(frac_mov * n_points),
+            n_noise_points=round(f * self.n_noise_points),
+            n_tau_points=round(f * self.n_tau_points),
+            n_moving_points=round(f * self.n_moving_points),
         )
 
 
@@ -416,10 +419,10 @@ def extended_protocol(
 ) -> list[RunSpec]:
     """The powered study: random P (with yaw), marker noise, tau and a moving P.
 
-    Conditions (each crossed with both methods on identical seeds):
-    ``noise-<p>mm-<r>deg`` for every noise level on all points (``noise-0mm-0deg`` is the
-    nominal condition), ``tau-<t>`` on the first ``n_tau_points`` points, ``moving-<d>cm``
-    on the first ``n_moving_points`` points (skipped when ``moving_supported`` is False).
+    Conditions (each crossed with both methods on identical seeds): ``noise-0mm-0deg`` (the
+    nominal condition) on all points, the other ``noise-<p>mm-<r>deg`` levels on the first
+    ``n_noise_points``, ``tau-<t>`` on the first ``n_tau_points``, ``moving-<d>cm`` on the
+    first ``n_moving_points`` (skipped when ``moving_supported`` is False).
     """
     design = design or ExtendedDesign()
     specs: list[RunSpec] = []
@@ -438,7 +441,9 @@ def extended_protocol(
         directions = rng.uniform(0.0, 2 * math.pi, len(configs))
         for i, config in enumerate(configs):
             conditions: list[tuple[str, dict[str, Any]]] = []
-            for sp, sr in design.noise_levels:
+            for level, (sp, sr) in enumerate(design.noise_levels):
+                if level > 0 and i >= design.n_noise_points:
+                    continue
                 conditions.append(
                     (
                         noise_condition(sp, sr),

@@ -51,6 +51,11 @@ class TrialSetup:
     demo_dir: str | None = None
     teach_seed: int = 0
     options: dict[str, Any] = field(default_factory=dict)
+    #: runs whose plan and episode are saved (and filmed, if ``video``) into
+    #: ``artifact_dir`` by the worker that runs them (timelines, videos)
+    artifact_keys: tuple[str, ...] = ()
+    artifact_dir: str | None = None
+    video: bool = False
 
 
 @dataclass
@@ -372,12 +377,44 @@ def sim_trial(spec: RunSpec, setup: TrialSetup) -> TrialResult:
     tooluse error inside the run is recorded as failure "error" with its message, so one
     bad configuration never stops an experiment."""
     try:
-        result, _ = run_sim(spec, setup)
+        keep = spec.key in setup.artifact_keys and setup.artifact_dir is not None
+        result, art = run_sim(spec, setup, keep=keep)
+        if keep:
+            save_artifacts(spec, art, setup)
     except UnreachableError as exc:
         return _failed("unreachable", str(exc))
     except ToolUseError as exc:
         return _failed("error", f"{type(exc).__name__}: {exc}")
     return result
+
+
+def artifact_paths(artifact_dir: str | os.PathLike[str], spec: RunSpec) -> dict[str, Path]:
+    """Where a run's kept plan, episode and video go."""
+    stem = spec.key.replace("/", "__")
+    base = Path(artifact_dir)
+    return {
+        "plan": base / f"{stem}.plan.parquet",
+        "episode": base / f"{stem}.episode.parquet",
+        "video": base / f"run_{spec.tool}.mp4",
+    }
+
+
+def save_artifacts(spec: RunSpec, art: TrialArtifacts, setup: TrialSetup) -> None:
+    """Store the plan and episode of a kept run (and its video when asked)."""
+    if setup.artifact_dir is None or art.plan is None:
+        return
+    paths = artifact_paths(setup.artifact_dir, spec)
+    paths["plan"].parent.mkdir(parents=True, exist_ok=True)
+    art.plan.to_parquet(paths["plan"])
+    if art.episode is None:
+        return
+    art.episode.to_parquet(paths["episode"])
+    if setup.video:
+        render = importlib.import_module("tooluse.sim.render")
+        try:
+            render.render_episode(art.scene, art.episode, paths["video"])
+        except (ToolUseError, RuntimeError, OSError):
+            return  # the parent notes the missing video
 
 
 def _failed(reason: str, message: str) -> TrialResult:
@@ -454,11 +491,13 @@ __all__ = [
     "TrialFn",
     "TrialResult",
     "TrialSetup",
+    "artifact_paths",
     "demo_path",
     "goal_reach",
     "goals_reachable",
     "run_seed_sequence",
     "run_sim",
+    "save_artifacts",
     "sim_available",
     "sim_trial",
     "synthetic_trial",
