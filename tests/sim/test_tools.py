@@ -216,6 +216,10 @@ def _gripper_scene(tool: str) -> tuple[mujoco.MjModel, mujoco.MjData, Pose]:
     for sensor in list(gripper.sensors):
         gripper.delete(sensor)
     hand.add_frame().attach_body(gripper.body("gripper_base"), "g/", "")
+    for f in ("l", "r"):  # as in tooluse.sim.robot: each finger servo gets its joint's range
+        spec.actuator(f"g/gripper_{f}_finger_joint").ctrlrange = spec.joint(
+            f"g/{f}_finger_joint"
+        ).range
     model = spec.compile()
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
