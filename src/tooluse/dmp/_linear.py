@@ -253,9 +253,7 @@ class _StepConstants:
     """Everything a step of length ``dt`` needs that does not change between steps."""
 
     transition: FloatArray  # (2, 4): z[k+1] = T @ [x, xd, u[k], u[k+1]]
-    t_state: FloatArray  # transition[:, :3] (acts on [x, xd, u[k]])
-    t_input: FloatArray  # transition[:, 3:] (acts on u[k+1])
-    accel_row: FloatArray  # xdd = accel_row @ [x, xd, u]
+    update: FloatArray  # (4, 4): [x, xd, u, xdd][k+1] = update @ [x, xd, u[k], u[k+1]]
     k_over_tau2: float
     d_over_tau: float
     goal_lead: float  # D tau / K - tau: offset of the moving goal's time argument
@@ -269,16 +267,15 @@ def _step_constants(p: LinearParams, tau: float, dt: float) -> _StepConstants:
     disc = discretise(p.K, p.D, tau, dt)
     tr = np.concatenate([disc.phi, disc.g0[:, None], disc.g1[:, None]], axis=1)
     tr.setflags(write=False)
-    t_state = np.ascontiguousarray(tr[:, :3])
-    t_input = np.ascontiguousarray(tr[:, 3:])
     accel_row = np.array([-p.K / tau**2, -p.D / tau, p.K / tau**2])
-    for arr in (t_state, t_input, accel_row):
-        arr.setflags(write=False)
+    update = np.zeros((4, 4))
+    update[:2] = tr
+    update[2, 3] = 1.0
+    update[3] = accel_row @ update[:3]
+    update.setflags(write=False)
     return _StepConstants(
         transition=tr,
-        t_state=t_state,
-        t_input=t_input,
-        accel_row=accel_row,
+        update=update,
         k_over_tau2=p.K / tau**2,
         d_over_tau=p.D / tau,
         goal_lead=p.D * tau / p.K - tau,
@@ -380,8 +377,8 @@ def _substep(
         p.basis, p.n_basis, t1 * c.inv_tau, math.exp(-c.alpha_over_tau * t1), t1 + c.goal_lead
     )
     u1 = v @ coef
-    zu = np.concatenate([c.t_state @ state.zu + c.t_input * u1, u1[None, :]])
-    xdd1 = c.accel_row @ zu
+    out = c.update @ np.concatenate((state.zu, u1[None, :]))
+    zu, xdd1 = out[:3], out[3]
     return LinearState(
         t1, zu, xdd1, goal, target, state.start, state.goal_velocity, state.duration, coef
     )
