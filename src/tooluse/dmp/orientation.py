@@ -47,18 +47,18 @@ def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray
     small = theta < 1e-3
     ts = np.where(small, 1.0, theta)
     t2s = ts * ts
-    a = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - np.cos(ts)) / t2s)
-    b = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (ts - np.sin(ts)) / (t2s * ts))
-    da = np.where(
-        small,
-        -1.0 / 12.0 + t2 / 180.0,
-        (ts * np.sin(ts) - 2.0 * (1.0 - np.cos(ts))) / (t2s * t2s),
-    )
-    db = np.where(
-        small,
-        -1.0 / 60.0 + t2 / 1260.0,
-        ((1.0 - np.cos(ts)) * ts - 3.0 * (ts - np.sin(ts))) / (t2s * t2s * ts),
-    )
+    t4s = t2s * t2s
+    one_minus_cos = 1.0 - np.cos(ts)
+    t_minus_sin = ts - np.sin(ts)
+    a = one_minus_cos / t2s
+    b = t_minus_sin / (t2s * ts)
+    da = (ts * (ts - t_minus_sin) - 2.0 * one_minus_cos) / t4s  # ts - t_minus_sin = sin
+    db = (one_minus_cos * ts - 3.0 * t_minus_sin) / (t4s * ts)
+    if np.any(small):
+        a = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, a)
+        b = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, b)
+        da = np.where(small, -1.0 / 12.0 + t2 / 180.0, da)
+        db = np.where(small, -1.0 / 60.0 + t2 / 1260.0, db)
     return a, b, da, db
 
 
