@@ -40,22 +40,14 @@ class Config:
     refine_edges: bool = True
     noise_std: float | None = None  # None: clean render
     tool: str | None = None  # held by the right arm
-    look: bool = False  # arms swung out of the view for the picture (see look_joints)
-
-
-#: Shoulder swing (rad) of the "look" pose: s0 turned outwards from neutral, so the arms
-#: (and a held tool) leave the head camera's view of the table; a suggestion, not Baxter's.
-LOOK_SWING = 0.6
+    look: bool = False  # arms swung out of the view for the picture (look_joint_positions)
 
 
 def look_joints() -> dict[str, float]:
-    """Joint positions of the look pose: neutral with each shoulder (s0) swung outwards."""
-    from tooluse.sim.robot import NEUTRAL_Q
+    """The look pose: neutral with each shoulder swung out (see look_joint_positions)."""
+    from tooluse.perception.perceive import look_joint_positions
 
-    return {
-        "right_s0": float(NEUTRAL_Q["right"][0]) - LOOK_SWING,
-        "left_s0": float(NEUTRAL_Q["left"][0]) + LOOK_SWING,
-    }
+    return look_joint_positions()
 
 
 CONFIGS = (
@@ -208,8 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="8 poses, default config only")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--output", help="write the results as JSON here")
+    parser.add_argument("--only", default="", help="run the configurations whose name has this")
     args = parser.parse_args(argv)
     configs = CONFIGS[:1] if args.quick else CONFIGS
+    if args.only:
+        configs = tuple(c for c in CONFIGS if args.only in c.name)
     t0 = time.perf_counter()
     results = run(args.scene, args.quick, args.seed, configs)
     print(f"scene: {args.scene}, {results[0]['poses']} poses, "

@@ -98,6 +98,13 @@ def test_perceive_command(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     assert "detected P" in result.output and "true P" in result.output
     assert out.is_file() and out.stat().st_size > 10_000
+    # a hidden marker: a clear error without --look, detected with it
+    hidden = ["sim", "perceive", "--action-point", "0.8", "-0.3", "-0.05",
+              "--width", "640", "--height", "480", "--output", str(out)]
+    failed = CliRunner().invoke(app, hidden)
+    assert isinstance(failed.exception, MarkerOccludedError)
+    looked = CliRunner().invoke(app, [*hidden, "--look"])
+    assert looked.exit_code == 0, looked.output
     # without a sim group it becomes a top-level command
     top = typer.Typer()
     top.command("noop")(lambda: None)
@@ -111,16 +118,11 @@ def test_perceive_module_exports() -> None:
 
 
 def test_look_pose_clears_the_view_and_leaves_the_scene_alone(tmp_path: Path) -> None:
-    from tooluse.sim.robot import NEUTRAL_Q
-
     hidden = build_scene("drill", action_point=HIDDEN, options=marker_scene_options(
         directory=tmp_path))
     qpos = hidden.data.qpos.copy()
     tool_before = hidden.data.xpos[hidden.names.tool_body].copy()
-    look = {
-        "right_s0": float(NEUTRAL_Q["right"][0]) - 0.6,
-        "left_s0": float(NEUTRAL_Q["left"][0]) + 0.6,
-    }
+    look = perceive_mod.look_joint_positions()
     view = perceive_mod.view_state(hidden, look)
     # the held drill follows the body it is welded to: same relative pose, moved away
     tool = hidden.names.tool_body

@@ -45,6 +45,10 @@ def perceive(
         float, typer.Option(help="Sensor noise std (grey levels of 255); 0 = clean render.")
     ] = 0.0,
     seed: Annotated[int, typer.Option(help="Seed of the sensor noise.")] = 0,
+    look: Annotated[
+        bool,
+        typer.Option(help="Swing the arms out of the view for the picture (look pose)."),
+    ] = False,
     output: Annotated[
         Path, typer.Option(help="Where to write the annotated head-camera image (PNG).")
     ] = Path("perceive.png"),
@@ -61,6 +65,7 @@ def perceive(
     from tooluse.frames import yaw_pose
     from tooluse.perception.aruco import _cv2, draw_detection
     from tooluse.perception.perceive import (
+        look_joint_positions,
         marker_scene_options,
         perceive_action_point,
         true_action_point,
@@ -82,6 +87,7 @@ def perceive(
     found, info = perceive_action_point(
         scene, marker_id, rng, marker_size=marker_size, width=width, height=height,
         noise_std=noise, return_image=True,
+        joint_positions=look_joint_positions() if look else None,
     )
     truth = true_action_point(scene)
     dp, da = found.distance_to(truth)

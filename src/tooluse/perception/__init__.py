@@ -35,6 +35,7 @@ from tooluse.perception.camera import (
 )
 from tooluse.perception.perceive import (
     add_image_noise,
+    look_joint_positions,
     marker_geometry,
     marker_scene_options,
     perceive_action_point,
@@ -60,6 +61,7 @@ __all__ = [
     "detect_action_point",
     "draw_detection",
     "intrinsics_from_fovy",
+    "look_joint_positions",
     "marker_geometry",
     "marker_image",
     "marker_plane_side",

@@ -302,6 +302,25 @@ def view_state(scene: Any, joint_positions: Mapping[str, float] | None = None) -
     return view
 
 
+#: Shoulder swing (rad) of :func:`look_joint_positions`; clears the head camera's view of
+#: the benchmark workspace with any of the three tools in hand (docs/perception.md).
+LOOK_SWING = 0.9
+
+
+def look_joint_positions(swing: float = LOOK_SWING) -> dict[str, float]:
+    """A "look" pose for the picture: Baxter's neutral with each shoulder (``s0``) swung
+    ``swing`` rad outwards, so neither arm nor a held tool hides the table.
+
+    Pass it as ``perceive_action_point(..., joint_positions=look_joint_positions())``.
+    """
+    from tooluse.sim.robot import NEUTRAL_Q
+
+    return {
+        "right_s0": float(NEUTRAL_Q["right"][0]) - float(swing),
+        "left_s0": float(NEUTRAL_Q["left"][0]) + float(swing),
+    }
+
+
 def perceive_action_point(
     scene: Any,
     marker_id: int = DEFAULT_MARKER_ID,
@@ -400,10 +419,12 @@ def perceive_action_point(
 __all__ = [
     "ACTION_POINT_SITE",
     "DEFAULT_IMAGE_NOISE",
+    "LOOK_SWING",
     "MARKER_GEOM_NAMES",
     "MarkerGeometry",
     "MarkerOccludedError",
     "add_image_noise",
+    "look_joint_positions",
     "marker_geometry",
     "marker_occluders",
     "marker_scene_options",
