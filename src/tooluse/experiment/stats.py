@@ -174,8 +174,9 @@ def cells(rows: Iterable[Row], *fields: str) -> dict[tuple[Any, ...], Cell]:
 def failure_taxonomy(rows: Iterable[Row], *fields: str) -> dict[tuple[Any, ...], dict[str, int]]:
     """Per group, how many runs stopped at each stage (first stage failed) and why.
 
-    Keys of the inner dict are ``"<first failed stage>:<failure reason>"``, plus
-    ``"success"``.
+    Keys of the inner dict are ``"<first failed stage>:<failure reason>"`` (first failed
+    stage ``all-stages-ok`` when every stage passed but the run still failed, e.g. on a
+    collision), plus ``"success"``.
     """
     out: dict[tuple[Any, ...], dict[str, int]] = {}
     for key, members in sorted(group(rows, *fields).items(), key=lambda kv: kv[0]):
@@ -184,7 +185,8 @@ def failure_taxonomy(rows: Iterable[Row], *fields: str) -> dict[tuple[Any, ...],
             if r["success"]:
                 c["success"] += 1
             else:
-                c[f"{r['first_failed_stage'] or 'none'}:{r['failure_reason'] or 'unknown'}"] += 1
+                stage = r["first_failed_stage"] or "all-stages-ok"
+                c[f"{stage}:{r['failure_reason'] or 'unknown'}"] += 1
         out[key] = dict(sorted(c.items()))
     return out
 
