@@ -76,3 +76,10 @@ def test_bad_inputs_raise_clear_errors() -> None:
         Pose(np.zeros(3), np.zeros(4))
     with pytest.raises(ValidationError, match="quaternion_xyzw"):
         Pose.from_dict({"position": [0, 0, 0]})
+
+
+def test_apply_accepts_read_only_arrays() -> None:
+    # regression: scipy 1.17 Rotation.apply raised on the read-only arrays a Pose stores
+    pose = random_pose(3)
+    other = random_pose(4)
+    assert np.allclose(pose.apply(other.position), (pose @ other).position, atol=1e-12)

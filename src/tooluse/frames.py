@@ -140,7 +140,7 @@ class Pose:
 
     def apply(self, points: ArrayLike) -> FloatArray:
         """Map points ``(3,)`` or ``(N, 3)`` from the child frame into the parent frame."""
-        pts = np.asarray(points, dtype=np.float64)
+        pts = np.array(points, dtype=np.float64)  # a copy: scipy refuses read-only buffers
         return np.asarray(self.position + self.rotation.apply(pts))
 
     def to_dict(self) -> dict[str, Any]:
