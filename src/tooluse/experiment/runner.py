@@ -165,6 +165,10 @@ def run_experiment(
     _check_manifest(out, specs, trial)
     done = done_keys(out)
     pending = [s for s in specs if s.key not in done]
+    # runs that also film themselves take longest: start them first (order never changes
+    # a result, only how well the workers are balanced)
+    keep = set(setup.artifact_keys)
+    pending.sort(key=lambda s: s.key not in keep)
     if max_runs is not None:
         pending = pending[: max(0, max_runs)]
 

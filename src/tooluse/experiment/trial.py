@@ -361,6 +361,9 @@ def _arm_copy(a: Any) -> Any:
 
 def _from_outcome(outcome: Any, duration: float, extra: dict[str, Any]) -> TrialResult:
     details = dict(getattr(outcome, "details", {}) or {})
+    message = getattr(outcome, "message", "")
+    if message:
+        details["message"] = str(message)
     details.update(extra)
     return TrialResult(
         success=bool(outcome.success),
