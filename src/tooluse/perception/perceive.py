@@ -130,12 +130,14 @@ def _geom_pose(model: Any, data: Any, geom: int) -> Pose:
 _IDENTITY_Q = np.array([0.0, 0.0, 0.0, 1.0])
 
 
-def marker_geometry(scene: Any, marker_size: float | None = None) -> MarkerGeometry:
+def marker_geometry(
+    scene: Any, marker_size: float | None = None, dictionary: str = DEFAULT_DICTIONARY
+) -> MarkerGeometry:
     """The marker geom of ``scene``, the black square's size and ``marker_from_action_point``.
 
     The size is ``marker_size`` if given, else the test scene's recorded size, else the
-    plane side times 6/8 (the layout :func:`marker_scene_options` writes: a 4x4 marker,
-    6 modules with its black border, plus one white module on each side). The mounting
+    plane side times 6/8 for a 4x4 ``dictionary`` (the layout :func:`marker_scene_options`
+    writes: 6 modules with the black border, plus one white module on each side). The mounting
     offset is the scene's ``"action_point"`` site seen from the marker face (identity
     without the site): known by construction, like a calibrated marker mount.
     """
@@ -158,7 +160,7 @@ def marker_geometry(scene: Any, marker_size: float | None = None) -> MarkerGeome
             marker_size = float(recorded.marker_size)
         else:
             side = 2.0 * float(model.geom_size[geom][0])
-            marker_size = side * marker_plane_side(1.0) ** -1
+            marker_size = side / marker_plane_side(1.0, dictionary=dictionary)
     face = _geom_pose(model, data, geom)
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, ACTION_POINT_SITE)
     if site >= 0:
@@ -359,7 +361,7 @@ def perceive_action_point(
     the marker is missing, ambiguous or behind the camera.
     """
 
-    geometry = marker_geometry(scene, marker_size)
+    geometry = marker_geometry(scene, marker_size, dictionary)
     t0 = time.perf_counter()
     view = view_state(scene, joint_positions)
     own = renderer is None
