@@ -374,3 +374,32 @@ def test_plan_quaternions_are_sign_continuous() -> None:
     for arm in ("left", "right"):
         q = plan.arms[arm].quaternions
         assert np.all(np.einsum("ij,ij->i", q[1:], q[:-1]) > 0.0)
+
+
+def test_auto_basis_reproduces_a_stop_and_go_segment() -> None:
+    """Regression: 50 Fourier terms left ~17 mm of error on the teacher's multi-via-point
+    approach; ``n_basis="auto"`` grows the basis until the segment is reproduced."""
+    from scipy.spatial.transform import Rotation
+
+    from tooluse.model import DEFAULT_FIT_TOLERANCE, _fit_pose_dmp, reproduction_error
+
+    t = np.linspace(0.0, 8.0, 801)
+    vias = np.array([[0.6, -0.2, 0.1], [0.7, 0.0, 0.0], [0.72, 0.05, -0.05], [0.6, 0.1, 0.05],
+                     [0.65, 0.12, -0.1], [0.75, 0.0, 0.1], [0.6, -0.1, 0.0], [0.7, 0.1, 0.05],
+                     [0.62, 0.0, -0.05], [0.7, -0.05, 0.0]])
+    knots = np.linspace(0.0, 8.0, len(vias))
+    pos = np.empty((len(t), 3))
+    for k in range(len(vias) - 1):
+        m = (t >= knots[k]) & (t <= knots[k + 1])
+        u = (t[m] - knots[k]) / (knots[k + 1] - knots[k])
+        s = 10 * u**3 - 15 * u**4 + 6 * u**5
+        pos[m] = vias[k] + s[:, None] * (vias[k + 1] - vias[k])
+    quat = Rotation.from_euler("z", (0.3 * np.sin(t))[:, None]).as_quat()
+    fixed = _fit_pose_dmp(t, pos, quat, 50, DEFAULT_FIT_TOLERANCE)
+    auto = _fit_pose_dmp(t, pos, quat, "auto", DEFAULT_FIT_TOLERANCE)
+    err_fixed = reproduction_error(fixed, t, pos, quat)
+    err_auto = reproduction_error(auto, t, pos, quat)
+    assert err_fixed[0] > DEFAULT_FIT_TOLERANCE[0]  # the case that needs more terms
+    assert err_auto[0] <= DEFAULT_FIT_TOLERANCE[0]
+    assert err_auto[1] <= DEFAULT_FIT_TOLERANCE[1]
+    assert auto.position.n_basis > 50

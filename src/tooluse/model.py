@@ -177,6 +177,47 @@ def _left_product(q: FloatArray) -> FloatArray:
     return np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
 
 
+#: Basis sizes tried, in order, by ``n_basis="auto"``.
+AUTO_N_BASIS: tuple[int, ...] = (50, 100, 200, 400)
+#: Reproduction tolerance of ``n_basis="auto"``: max position error (m), max angle (rad).
+DEFAULT_FIT_TOLERANCE: tuple[float, float] = (0.5e-3, math.radians(0.25))
+
+
+def reproduction_error(
+    dmp: PoseDMP, times: FloatArray, positions: FloatArray, quaternions: FloatArray
+) -> tuple[float, float]:
+    """Max position (m) and angle (rad) error of ``dmp``'s rollout against the demo it fit."""
+    traj = dmp.rollout()
+    tt = times - times[0]
+    pos = np.stack([np.interp(tt, traj.times, traj.positions[:, k]) for k in range(3)], axis=1)
+    quat = Slerp(traj.times, Rotation.from_quat(traj.quaternions.copy()))(
+        np.clip(tt, traj.times[0], traj.times[-1])
+    )
+    dpos = float(np.max(np.linalg.norm(pos - positions, axis=1)))
+    dang = float(np.max((quat.inv() * Rotation.from_quat(quaternions.copy())).magnitude()))
+    return dpos, dang
+
+
+def _fit_pose_dmp(
+    t: FloatArray,
+    pos: FloatArray,
+    quat: FloatArray,
+    n_basis: int | str,
+    tolerance: tuple[float, float],
+    **params: Any,
+) -> PoseDMP:
+    if n_basis != "auto":
+        return PoseDMP(n_basis=int(n_basis), **params).fit(t, pos, quat)
+    dmp = None
+    for n in AUTO_N_BASIS:
+        dmp = PoseDMP(n_basis=n, **params).fit(t, pos, quat)
+        dpos, dang = reproduction_error(dmp, t, pos, make_quaternions_continuous(quat))
+        if dpos <= tolerance[0] and dang <= tolerance[1]:
+            break
+    assert dmp is not None
+    return dmp
+
+
 def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> tuple[
     FloatArray, FloatArray, FloatArray
 ]:
@@ -239,7 +280,8 @@ class ToolUseModel:
         segment_options: SegmentOptions | None = None,
         frames: Mapping[str | int, str] | None = None,
         return_tolerance: tuple[float, float] = (0.03, math.radians(10.0)),
-        n_basis: int = 50,
+        n_basis: int | Literal["auto"] = "auto",
+        fit_tolerance: tuple[float, float] = DEFAULT_FIT_TOLERANCE,
         basis: str = "fourier",
         K: float = 625.0,
         alpha: float = 12.0,
@@ -255,7 +297,12 @@ class ToolUseModel:
             frames: per-segment frame overrides by label (``"mp1.after"``) or index:
                 ``"action"``, ``"base"`` or ``"start"``.
             return_tolerance: (m, rad) within which a goal counts as the arm's start pose.
-            n_basis, basis, K, alpha: the pose DMPs' hyperparameters.
+            n_basis: basis functions per DMP, or ``"auto"`` (default): for each segment the
+                smallest of :data:`AUTO_N_BASIS` whose rollout reproduces the demonstrated
+                segment within ``fit_tolerance`` (max position error m, max angle rad); the
+                largest is used when none does. Long segments with several stops need more
+                terms than short single strokes.
+            basis, K, alpha: the pose DMPs' other hyperparameters.
         """
         check_method(method)
         seg = segmentation if segmentation is not None else segment(demo, segment_options)
@@ -279,7 +326,11 @@ class ToolUseModel:
                        for a in ARMS}
         start_poses = {a: demo.arms[a].pose(first_index[a]) for a in ARMS}
         pos_tol, ang_tol = return_tolerance
-        params = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
+        if n_basis != "auto" and (not isinstance(n_basis, int) or n_basis < 1):
+            raise ValidationError(f"n_basis must be a positive integer or 'auto', got {n_basis!r}")
+        params: dict[str, Any] = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
+        if n_basis == "auto":
+            params["fit_tolerance"] = [float(fit_tolerance[0]), float(fit_tolerance[1])]
         learned: list[LearnedSegment] = []
         for s in seg.segments:
             rec = demo.arms[s.arm]
@@ -316,9 +367,8 @@ class ToolUseModel:
                 if len(t) < _MIN_FIT_SAMPLES:
                     t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
                 try:
-                    dmp = PoseDMP(n_basis=n_basis, basis=basis, K=K, alpha=alpha).fit(
-                        t, pos, quat
-                    )
+                    dmp = _fit_pose_dmp(t, pos, quat, n_basis, fit_tolerance,
+                                        basis=basis, K=K, alpha=alpha)
                 except ToolUseError as exc:
                     raise ModelError(f"cannot learn a DMP for segment {s.label}: {exc}") from exc
             learned.append(LearnedSegment(

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import typer
 
@@ -67,7 +67,9 @@ def learn(
     ] = "error",
     tool: Annotated[str | None, typer.Option(help="Tool name (CSV input only).")] = None,
     tool_arm: Annotated[str | None, typer.Option(help="Arm holding the tool (CSV only).")] = None,
-    n_basis: Annotated[int, typer.Option(help="Basis functions per DMP.")] = 50,
+    n_basis: Annotated[
+        str, typer.Option(help="Basis functions per DMP, or 'auto' (fit each to 0.5 mm).")
+    ] = "auto",
 ) -> None:
     """Segment a demonstration and learn a tool-use model; prints the segment table."""
     from tooluse.model import ToolUseModel, check_method
@@ -78,7 +80,10 @@ def learn(
         raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
     d = _load_demo(demo, tool, tool_arm)
     seg = segment(d, SegmentOptions(min_duration=min_duration, overlap=overlap))  # type: ignore[arg-type]
-    model = ToolUseModel.learn(d, method=method, segmentation=seg, n_basis=n_basis)
+    if n_basis != "auto" and not n_basis.isdigit():
+        raise ValidationError(f"--n-basis must be a positive integer or 'auto', got {n_basis!r}")
+    basis_count: int | Literal["auto"] = "auto" if n_basis == "auto" else int(n_basis)
+    model = ToolUseModel.learn(d, method=method, segmentation=seg, n_basis=basis_count)
     model.save(output)
     console = _console()
     console.print(_segment_table(seg, f"{d.tool}: {len(seg.primitives)} primitives"))
