@@ -155,7 +155,7 @@ def test_bad_files(tmp_path) -> None:
         Demonstration.from_parquet(junk)
     plain = tmp_path / "plain.parquet"
     pq.write_table(pa.table({"time": [0.0, 1.0]}), plain)
-    with pytest.raises(FileFormatError, match="not written by tooluse"):
+    with pytest.raises(FileFormatError, match="not a tooluse demonstration file"):
         Demonstration.from_parquet(plain)
     d = small()
     table = pa.table(d.to_columns())

@@ -14,7 +14,6 @@ for hand-made data. See ``docs/formats.md``.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -25,7 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tooluse._atomic import atomic_path
-from tooluse._schema import ARMS, TOOLS, check_arm, check_schema, other_arm
+from tooluse._parquet import read_columns, write_columns
+from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
 from tooluse.errors import DemonstrationError, FileFormatError
 from tooluse.frames import QUATERNION_NORM_TOLERANCE, FloatArray, Pose
 
@@ -340,45 +340,15 @@ class Demonstration:
     # ------------------------------------------------------------------ files
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
         """Write the demonstration to ``path`` (atomically) and return the path."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = pa.table(self.to_columns())
-        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-        return Path(path)
+        return write_columns(path, self.to_columns(), self._header())
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Demonstration:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         p = Path(path)
-        if not p.is_file():
-            raise FileFormatError(f"demonstration file {str(p)!r} does not exist")
-        try:
-            table = pq.read_table(p)
-        except (pa.ArrowException, OSError) as exc:
-            raise FileFormatError(
-                f"{str(p)!r} is not a readable Parquet file ({exc}); is it truncated?"
-            ) from exc
-        raw = (table.schema.metadata or {}).get(b"tooluse")
-        if raw is None:
-            raise FileFormatError(
-                f"{str(p)!r} has no tooluse metadata; it was not written by tooluse "
-                "(hand-made data: use Demonstration.from_csv)"
-            )
-        try:
-            header = json.loads(raw)
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
-        if not isinstance(header, dict):
-            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
-        check_schema("demonstration", header, DEMO_SCHEMA_VERSION, repr(str(p)))
-        missing = [k for k in ("tool", "tool_arm") if k not in header]
-        if missing:
-            raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; re-export the demo")
+        header, cols = read_columns(
+            p, "demonstration", DEMO_SCHEMA_VERSION, required=("tool", "tool_arm"),
+            not_ours_hint="hand-made data: use Demonstration.from_csv",
+        )
         units = header.get("units", {})
         expected_units = {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"}
         for key, unit in expected_units.items():
@@ -387,7 +357,6 @@ class Demonstration:
                     f"{str(p)!r} declares {key} in {units[key]!r}; tooluse reads {key} in "
                     f"{unit!r}: convert the columns and the units entry"
                 )
-        cols = {name: table.column(name).to_numpy() for name in table.column_names}
         return cls.from_columns(
             cols,
             tool=header["tool"],

@@ -13,7 +13,6 @@ between IK solutions of the step's first and last poses (the joint-space baselin
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,8 +23,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from tooluse._atomic import atomic_path
-from tooluse._schema import ARMS, TOOLS, check_arm, check_schema
+from tooluse._parquet import read_columns, write_columns
+from tooluse._schema import ARMS, TOOLS, check_arm
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import (
     QUATERNION_NORM_TOLERANCE,
@@ -204,45 +203,19 @@ class Plan:
         return cols
 
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = pa.table(self.to_columns())
-        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-        return Path(path)
+        return write_columns(path, self.to_columns(), self._header())
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Plan:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         p = Path(path)
-        if not p.is_file():
-            raise FileFormatError(f"plan file {str(p)!r} does not exist")
+        header, table = read_columns(
+            p, "plan", PLAN_SCHEMA_VERSION, required=("steps", "action_point", "tool", "tool_arm")
+        )
         try:
-            table = pq.read_table(p)
-        except (pa.ArrowException, OSError) as exc:
-            raise FileFormatError(f"{str(p)!r} is not a readable Parquet file ({exc})") from exc
-        raw = (table.schema.metadata or {}).get(b"tooluse")
-        if raw is None:
-            raise FileFormatError(f"{str(p)!r} has no tooluse metadata; it is not a tooluse plan")
-        try:
-            header = json.loads(raw)
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
-        if not isinstance(header, dict):
-            raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
-        check_schema("plan", header, PLAN_SCHEMA_VERSION, repr(str(p)))
-        missing = [k for k in ("steps", "action_point", "tool", "tool_arm") if k not in header]
-        if missing:
-            raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; re-plan and save again")
-        try:
-            times = table.column("time").to_numpy()
+            times = table["time"]
             arms = {}
             for arm in ARMS:
-                c = {k: table.column(f"{arm}_{k}").to_numpy() for k in _COLS}
+                c = {k: table[f"{arm}_{k}"] for k in _COLS}
                 arms[arm] = ArmPlan(
                     positions=np.column_stack([c["x"], c["y"], c["z"]]),
                     quaternions=np.column_stack([c["qx"], c["qy"], c["qz"], c["qw"]]),

@@ -13,7 +13,6 @@ gripper on the button); the monitor decides which contacts count as a failure.
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from tooluse._atomic import atomic_path
-from tooluse._schema import ARMS, check_schema
+from tooluse._parquet import read_columns, write_columns
+from tooluse._schema import ARMS
 from tooluse.errors import FileFormatError
 from tooluse.frames import FloatArray, Pose
 
@@ -157,36 +156,16 @@ class Episode:
         }
 
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        table = pa.table(self.to_columns())
-        table = table.replace_schema_metadata({"tooluse": json.dumps(self._header())})
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-        return Path(path)
+        return write_columns(path, self.to_columns(), self._header())
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Episode:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         p = Path(path)
-        if not p.is_file():
-            raise FileFormatError(f"episode file {str(p)!r} does not exist")
-        try:
-            table = pq.read_table(p)
-        except (pa.ArrowException, OSError) as exc:
-            raise FileFormatError(f"{str(p)!r} is not a readable Parquet file ({exc})") from exc
-        raw = (table.schema.metadata or {}).get(b"tooluse")
-        if raw is None:
-            raise FileFormatError(f"{str(p)!r} has no tooluse metadata; it is not an episode")
-        header = json.loads(raw)
-        check_schema("episode", header, EPISODE_SCHEMA_VERSION, repr(str(p)))
-        names = set(table.column_names)
+        header, table = read_columns(p, "episode", EPISODE_SCHEMA_VERSION)
+        names = set(table)
 
         def col(name: str) -> np.ndarray:
-            return table.column(name).to_numpy()
+            return table[name]
 
         def stack(names_: list[str]) -> np.ndarray:
             return np.column_stack([col(n) for n in names_])
