@@ -80,7 +80,7 @@ def experiment(
     if protocol == "paper":
         console.print(table_i_rich(result.rows, baseline))
     else:
-        console.print(extended_markdown(result.rows, baseline), markup=False)
+        console.print(extended_markdown(result.rows, baseline), markup=False, soft_wrap=True)
     console.print(f"{len(result.rows)} runs ({result.trial} trial) in {elapsed:.1f} s")
     for label, path in sorted(result.files.items()):
         console.print(f"  {label}: {path}", highlight=False)

@@ -369,14 +369,14 @@ class ExtendedDesign:
         (0.002, math.radians(1.0)),
         (0.005, math.radians(2.0)),
     )
-    n_noise_points: int = 20
+    n_noise_points: int = 40
     #: temporal scalings other than 1, each on the first ``n_tau_points`` points, no noise.
     taus: tuple[float, ...] = (0.5, 2.0)
-    n_tau_points: int = 6
+    n_tau_points: int = 12
     #: moving action point: displacement (m) in a random horizontal direction, on the first
     #: ``n_moving_points`` points, no noise. 0 points disables it.
     move_distance: float = 0.03
-    n_moving_points: int = 10
+    n_moving_points: int = 20
     margin: float = EXTENDED_MARGIN
     yaw_range: float = YAW_RANGE
 
