@@ -132,15 +132,39 @@ def test_trial_result_needs_every_stage() -> None:
 
 
 def test_ray_backend_gives_identical_results(tmp_path: Path) -> None:
-    pytest.importorskip(
+    """Same seed, same rows on a local Ray instance as in this process: on the synthetic
+    trial, and (when the simulator is built) on one real DMP run, whose least-squares fit
+    is the part sensitive to the BLAS thread count."""
+    ray = pytest.importorskip(
         "ray", reason="ray is an optional extra (pip install 'tooluse[ray]'); not installed"
     )
+    from tooluse.experiment import prepare_demonstrations
+    from tooluse.experiment.runner import blas_thread_env
+    from tooluse.experiment.scenarios import paper_protocol
+    from tooluse.experiment.trial import sim_available, sim_trial
+
     todo = specs(n_points=2)
     local = run_experiment(todo, tmp_path / "local", trial=synthetic_trial, workers=1,
                            progress=False)
-    ray_rows = run_experiment(todo, tmp_path / "ray", trial=synthetic_trial, workers=2,
-                              backend="ray", progress=False, setup=TrialSetup())
-    assert comparable(ray_rows) == comparable(local)
+    real = paper_protocol(("glue-pen",), ("dmp",), configs=["c09"])
+    have_sim = sim_available()[0]
+    if have_sim:
+        demos = prepare_demonstrations(tmp_path, ["glue-pen"], "right", 0)
+        sim_setup = TrialSetup(demo_dir=str(demos))
+        real_local = run_experiment(real, tmp_path / "real-local", trial=sim_trial,
+                                    setup=sim_setup, workers=1, progress=False)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": blas_thread_env()})
+    try:
+        ray_rows = run_experiment(todo, tmp_path / "ray", trial=synthetic_trial, workers=2,
+                                  backend="ray", progress=False)
+        assert comparable(ray_rows) == comparable(local)
+        if have_sim:
+            real_ray = run_experiment(real, tmp_path / "real-ray", trial=sim_trial,
+                                      setup=sim_setup, backend="ray", progress=False)
+            assert comparable(real_ray) == comparable(real_local)
+    finally:
+        ray.shutdown()
 
 
 def test_ray_missing_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -206,6 +206,21 @@ def _run_pool(
     pool.shutdown(wait=True)
 
 
+#: Environment variables that set the BLAS/OpenMP thread count.
+BLAS_THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def blas_thread_env() -> dict[str, str]:
+    """This process's BLAS thread settings, for workers that would otherwise differ.
+
+    Ray pins ``OMP_NUM_THREADS=1`` in its workers; a BLAS reduction split over another
+    number of threads sums in another order, so the last bits of a least-squares fit can
+    change. Workers get the driver's values (unset: the OpenBLAS default, one per core).
+    """
+    default = str(os.cpu_count() or 1)
+    return {name: os.environ.get(name, default) for name in BLAS_THREAD_VARIABLES}
+
+
 def _run_ray(
     pending: Sequence[RunSpec],
     trial: TrialFn,
@@ -220,10 +235,12 @@ def _run_ray(
         raise MissingDependencyError("ray", "ray", "the Ray backend (--backend ray)") from exc
     started = False
     if not ray.is_initialized():
+        env = {"env_vars": blas_thread_env()}
         if address:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, runtime_env=env)
         else:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
+                     runtime_env=env)
         started = True
     try:
         remote = ray.remote(_run_one)
