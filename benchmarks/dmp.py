@@ -116,7 +116,7 @@ class Case:
 # -- tooluse -------------------------------------------------------------------------------
 def _cold(fn: Callable[[], Any]) -> Callable[[], Any]:
     def run() -> Any:
-        _linear._fit_operator.cache_clear()
+        _linear.clear_caches()
         return fn()
 
     return run

@@ -99,35 +99,30 @@ class LinearState(NamedTuple):
         return self.xdd
 
 
-def _moving_goal(
-    p: LinearParams, t: FloatArray | float, goal: FloatArray, gd: FloatArray, tau: float
-) -> FloatArray:
-    """``g(t) + (D tau / K) gd`` with ``g(t) = goal + gd (t - tau)`` (broadcast over t)."""
-    t_arr = np.asarray(t, dtype=np.float64)
-    return np.asarray(goal + np.multiply.outer(t_arr - tau + p.D * tau / p.K, gd))
+@dataclass(frozen=True)
+class _FitOperator:
+    """What a fit on a uniform ``n``-sample grid needs, cached per ``(params, n)``.
 
+    ``weights = data @ target - boundary @ [x0, tau v0, g, 0]``: ``data`` ``(n_basis, n)``
+    is the pseudo-inverse of the positions-per-unit-weight operator with the end row
+    folded in, ``boundary`` ``(n_basis, 4)`` is ``data`` applied to the unforced response
+    (:func:`boundary_operator`); ``end_velocity`` is the end velocity per unit weight
+    (in units of 1/duration) and ``fixed_end_velocity`` the unforced one per unit of
+    ``[x0, tau v0, g, 0]`` (same units).
+    """
 
-def _input(
-    p: LinearParams,
-    t: FloatArray,
-    s: FloatArray,
-    forcing: FloatArray,
-    start: FloatArray,
-    goal: FloatArray,
-    gd: FloatArray,
-    tau: float,
-) -> FloatArray:
-    """``u(t)`` for the whole grid, ``(N, D)``; ``forcing`` is ``s * B @ W``."""
-    return _moving_goal(p, t, goal, gd, tau) - np.multiply.outer(s, goal - start) + forcing
+    data: FloatArray
+    boundary: FloatArray
+    end_velocity: FloatArray
+    fixed_end_velocity: FloatArray
 
 
 @lru_cache(maxsize=32)
-def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
-    """Pseudo-inverse of the positions-per-unit-weight operator on a uniform n-sample grid,
-    and the end velocity per unit weight (in units of 1/duration).
+def _fit_operator(p: LinearParams, n: int) -> _FitOperator:
+    """The fit operator on a uniform n-sample grid (see :class:`_FitOperator`).
 
-    The operator does not depend on the duration (time enters only as ``t / tau``), so it
-    is cached per grid size: a refit of a same-length demo is two matrix products.
+    It does not depend on the duration (time enters only as ``t / tau``), so it is cached
+    per grid size: a refit of a same-length demo is two matrix products.
     """
     grid = np.linspace(0.0, 1.0, n)
     disc = discretise(p.K, p.D, 1.0, 1.0 / (n - 1))
@@ -138,10 +133,43 @@ def _fit_operator(p: LinearParams, n: int) -> tuple[FloatArray, FloatArray]:
     # noisy last stretch cannot leave the DMP short of (or past) the goal it was given
     m = np.vstack([m, end_weight(n) * m[-1:]])
     pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
-    end_velocity = np.ascontiguousarray(md[-1])
-    pinv.setflags(write=False)
-    end_velocity.setflags(write=False)
-    return pinv, end_velocity
+    # the end row repeats the last sample's residual: fold it into the last column
+    data = np.ascontiguousarray(pinv[:, :n])
+    data[:, -1] += end_weight(n) * pinv[:, n]
+    bc = boundary_operator(p.K, p.D, p.alpha, n - 1)  # one substep: n - 1 >= 999 steps
+    op = _FitOperator(
+        data=data,
+        boundary=np.ascontiguousarray(data @ bc[:n]),
+        end_velocity=np.ascontiguousarray(md[-1]),
+        fixed_end_velocity=np.ascontiguousarray(bc[2 * n - 1]),
+    )
+    for arr in (op.data, op.boundary, op.end_velocity, op.fixed_end_velocity):
+        arr.setflags(write=False)
+    return op
+
+
+@lru_cache(maxsize=32)
+def _resampled_data_operator(p: LinearParams, n: int) -> FloatArray:
+    """``data`` of the fit operator composed with the cubic spline (not-a-knot, as
+    :class:`scipy.interpolate.CubicSpline`) from ``n`` uniform samples to the
+    ``FIT_SAMPLES`` grid: ``(n_basis, n)``. The spline is linear in the samples and
+    invariant to the time scale, so one operator serves every uniformly sampled demo of
+    ``n`` samples.
+    """
+    spline = CubicSpline(np.linspace(0.0, 1.0, n), np.eye(n), axis=0)
+    op = np.ascontiguousarray(
+        _fit_operator(p, FIT_SAMPLES).data @ spline(np.linspace(0.0, 1.0, FIT_SAMPLES))
+    )
+    op.setflags(write=False)
+    return op
+
+
+def clear_caches() -> None:
+    """Empty the fit and rollout operator caches (for cold-start measurements)."""
+    _fit_operator.cache_clear()
+    _resampled_data_operator.cache_clear()
+    boundary_operator.cache_clear()
+    _basis.grid_matrix.cache_clear()
 
 
 def end_weight(n: int) -> float:
@@ -157,7 +185,8 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     linear least-squares problem, and it stays exact on noisy demos. Demos that are short
     (fewer than ``FIT_SAMPLES``) or not uniformly sampled are first resampled with a cubic
     spline onto a uniform grid of ``FIT_SAMPLES`` points, so that the forcing is pinned
-    down between the recorded samples and any later ``dt`` reproduces the same path.
+    down between the recorded samples and any later ``dt`` reproduces the same path
+    (for uniformly sampled demos the spline is folded into the cached fit operator).
 
     The learned ``goal_velocity`` is the velocity the fitted DMP itself reaches at ``t = T``
     (the demo's end velocity as reproduced): no noisy derivative estimate is involved.
@@ -169,20 +198,17 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     goal = x[-1].copy()
     xd0 = endpoint_velocity(t, x, at_end=False)
     n_fit = max(n, FIT_SAMPLES)
-    grid = np.linspace(0.0, tau, n_fit)
-    if n_fit == n and bool(np.max(np.abs(t - grid)) <= 1e-9 * tau):
-        target = x
+    op = _fit_operator(p, n_fit)
+    uniform = bool(np.max(np.abs(t - np.linspace(0.0, tau, n))) <= 1e-9 * tau)
+    if uniform and n == n_fit:
+        weights = op.data @ x
+    elif uniform:
+        weights = _resampled_data_operator(p, n) @ x
     else:
-        target = CubicSpline(t, x, axis=0)(grid)
-    disc = discretise(p.K, p.D, tau, tau / (n_fit - 1))
-    s = phase(grid, tau, p.alpha)
-    zero = np.zeros_like(start)
-    u_fixed = _input(p, grid, s, np.zeros_like(target), start, goal, zero, tau)
-    x_fixed, xd_fixed = simulate(disc, u_fixed, start, xd0)
-    pinv, end_velocity = _fit_operator(p, n_fit)
-    residual = target - x_fixed
-    weights = pinv @ np.vstack([residual, end_weight(n_fit) * residual[-1:]])
-    goal_velocity = xd_fixed[-1] + (end_velocity @ weights) / tau
+        weights = op.data @ CubicSpline(t, x, axis=0)(np.linspace(0.0, tau, n_fit))
+    c = np.stack([start, tau * xd0, goal, np.zeros_like(start)])
+    weights = weights - op.boundary @ c
+    goal_velocity = (op.fixed_end_velocity @ c + op.end_velocity @ weights) / tau
     return LinearModel(
         weights=np.ascontiguousarray(weights),
         start=start,
@@ -207,6 +233,95 @@ def split_model(m: LinearModel, columns: slice) -> LinearModel:
     )
 
 
+def substeps_for(n: int) -> int:
+    """Internal steps per output step for ``n`` output steps over the duration.
+
+    The integration step never exceeds ``duration / (FIT_SAMPLES - 1)``, so a coarse
+    ``dt`` only thins the output and the path does not depend on the sampling (the forcing
+    is held linear over one step).
+    """
+    return max(1, math.ceil((FIT_SAMPLES - 1) / n - 1e-6))
+
+
+def substeps(duration: float, dt: float) -> int:
+    """:func:`substeps_for` for a step ``dt`` over ``duration`` (used by ``step``)."""
+    return max(1, math.ceil(dt * (FIT_SAMPLES - 1) / duration - 1e-6))
+
+
+def _fine_grid(n: int) -> tuple[int, int]:
+    m = substeps_for(n)
+    return m, n * m + 1
+
+
+@lru_cache(maxsize=64)
+def boundary_operator(K: float, D: float, alpha: float, n: int) -> FloatArray:
+    """Read-only ``(3 (n + 1), 4)``: the unforced system's ``y``, ``y'``, ``y''`` at the
+    ``n + 1`` output samples, per unit of ``[x0, tau v0, g, tau gd]``, in normalised time
+    ``sigma = t / tau`` (``y(sigma) = x(t)``, ``y' = tau xd``, ``y'' = tau^2 xdd``).
+
+    In normalised time the transformation system ``y'' = K (u - y) - D y'`` does not
+    depend on the duration, and the unforced input
+    ``u = x0 s + g (1 - s) + tau gd (sigma - 1 + D / K)`` is linear in the boundary
+    conditions, so one operator per grid size serves every start, goal and duration.
+    """
+    m, nf = _fine_grid(n)
+    sigma = np.linspace(0.0, 1.0, nf)
+    s = np.exp(-alpha * sigma)
+    u = np.stack([s, np.zeros(nf), 1.0 - s, sigma - 1.0 + D / K], axis=1)
+    disc = discretise(K, D, 1.0, 1.0 / (nf - 1))
+    y, yd = simulate(disc, u, np.array([1.0, 0.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0, 0.0]))
+    y, yd, u = y[::m], yd[::m], u[::m]
+    op = np.ascontiguousarray(np.concatenate([y, yd, K * (u - y) - D * yd]))
+    op.setflags(write=False)
+    return op
+
+
+def forced_response(p: LinearParams, weights: FloatArray, n: int) -> FloatArray:
+    """``(3 (n + 1), D)``: ``y``, ``y'``, ``y''`` of the forcing ``s B(s) W`` alone (zero
+    initial state and boundary terms) at the ``n + 1`` output samples, normalised time.
+    """
+    m, nf = _fine_grid(n)
+    forcing = phase(np.linspace(0.0, 1.0, nf), 1.0, p.alpha)[:, None] * (
+        _basis.grid_matrix(p.basis, p.n_basis, nf) @ weights
+    )
+    zero = np.zeros(weights.shape[1])
+    y, yd = simulate(discretise(p.K, p.D, 1.0, 1.0 / (nf - 1)), forcing, zero, zero)
+    y, yd, forcing = y[::m], yd[::m], forcing[::m]
+    r = np.concatenate([y, yd, p.K * (forcing - y) - p.D * yd])
+    r.setflags(write=False)
+    return r
+
+
+#: Forced responses kept per DMP (one per output grid size).
+RESPONSE_CACHE_SIZE = 8
+
+
+class ResponseCache:
+    """The forced responses of one weight matrix, per output grid size (bounded, FIFO).
+
+    A rollout is ``forced response + boundary_operator @ [x0, tau v0, g, tau gd]``; the
+    forced part depends only on the weights and the number of output steps, so replaying
+    a DMP for new starts and goals (or durations with the same number of steps) reuses it.
+    A new weight matrix (a refit) empties the cache.
+    """
+
+    __slots__ = ("_entries", "_weights")
+
+    def __init__(self) -> None:
+        self._weights: FloatArray | None = None
+        self._entries: dict[int, FloatArray] = {}
+
+    def get(self, p: LinearParams, weights: FloatArray, n: int) -> FloatArray:
+        if self._weights is not weights:
+            self._weights, self._entries = weights, {}
+        r = self._entries.get(n)
+        if r is None:
+            if len(self._entries) >= RESPONSE_CACHE_SIZE:
+                del self._entries[next(iter(self._entries))]
+            r = self._entries[n] = forced_response(p, weights, n)
+        return r
+
+
 def rollout(
     p: LinearParams,
     weights: FloatArray,
@@ -216,36 +331,24 @@ def rollout(
     dt: float,
     start_velocity: FloatArray,
     goal_velocity: FloatArray,
+    cache: ResponseCache | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Times ``(N,)`` and positions, velocities, accelerations ``(N, D)`` of a batch rollout.
 
     ``goal_velocity`` here is the velocity of the *moving goal*, i.e. the change of the end
     velocity relative to the learned one (the classes convert; 0 = as demonstrated).
+    By superposition: the forced response (from ``cache`` when given) plus the boundary
+    operator applied to ``[x0, tau v0, g, tau gd]``; both are exact discretisations on
+    the fine grid of :func:`substeps_for`, sampled at the output times.
     """
     out = rollout_grid(duration, dt)
-    if len(out) == 1:
-        return out, start[None, :].copy(), start_velocity[None, :].copy(), np.zeros((1, len(start)))
-    m = substeps(duration, float(out[1] - out[0]))
-    n = (len(out) - 1) * m + 1
-    grid = out if m == 1 else np.linspace(0.0, duration, n)
-    tau = duration
-    s = phase(grid, tau, p.alpha)
-    forcing = s[:, None] * (_basis.grid_matrix(p.basis, p.n_basis, n) @ weights)
-    u = _input(p, grid, s, forcing, start, goal, goal_velocity, tau)
-    disc = discretise(p.K, p.D, tau, float(grid[1] - grid[0]))
-    x, xd = simulate(disc, u, start, start_velocity)
-    if m > 1:
-        u, x, xd = u[::m], x[::m], xd[::m]
-    xdd = acceleration(p.K, p.D, tau, u, x, xd)
-    return out, x, xd, xdd
-
-
-def substeps(duration: float, dt: float) -> int:
-    """Internal steps per output step: the integration step never exceeds
-    ``duration / (FIT_SAMPLES - 1)``, so a coarse ``dt`` only thins the output and the
-    path does not depend on the sampling (the forcing is held linear over one step).
-    """
-    return max(1, math.ceil(dt * (FIT_SAMPLES - 1) / duration - 1e-6))
+    n = len(out) - 1
+    forced = forced_response(p, weights, n) if cache is None else cache.get(p, weights, n)
+    bc = boundary_operator(p.K, p.D, p.alpha, n)
+    c = np.stack([start, duration * start_velocity, goal, duration * goal_velocity])
+    r = forced + bc @ c
+    k = n + 1
+    return out, r[:k], r[k : 2 * k] / duration, r[2 * k :] / (duration * duration)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from tooluse.dmp import _linear, _params
-from tooluse.dmp._core import FloatArray, check_positive, check_times
+from tooluse.dmp._base import LinearDMP
+from tooluse.dmp._core import FloatArray, check_times
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import check_quaternions, check_shape, make_quaternions_continuous
 
@@ -275,36 +276,32 @@ def _one_quaternion(name: str, q: ArrayLike) -> FloatArray:
     return check_quaternions(name, check_shape(name, q, (4,)))
 
 
-class OrientationDMP:
+def orientation_outputs(
+    reference: FloatArray, start: FloatArray, e: FloatArray, ed: FloatArray, edd: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Quaternions (in ``start``'s hemisphere), angular velocities and accelerations of a
+    rollout ``e``, ``ed``, ``edd`` ``(N, 3)`` in the chart at ``reference``."""
+    q = unchart(reference, e)  # continuous: Exp is continuous in e
+    if float(q[0] @ start) < 0.0:
+        q = -q
+    omega, omega_dot = angular_kinematics(e, ed, edd)
+    return q, omega, omega_dot
+
+
+def hemisphere(reference: FloatArray, e0: FloatArray, start: FloatArray) -> float:
+    """+1 or -1: the sign that puts ``unchart(reference, e0)`` in ``start``'s hemisphere."""
+    return 1.0 if float(unchart_one(reference, e0) @ start) >= 0.0 else -1.0
+
+
+class OrientationDMP(LinearDMP):
     """Discrete DMP for orientations given as unit quaternions in xyzw order.
 
     Same hyperparameters as :class:`~tooluse.dmp.PositionDMP`. Learned attributes:
     ``start_`` and ``goal_`` (xyzw), ``duration_``, ``dt_``, ``weights_`` ``(n_basis, 3)``.
     """
 
-    def __init__(
-        self,
-        n_basis: int = _params.DEFAULT_N_BASIS,
-        basis: str = "fourier",
-        K: float = _params.DEFAULT_K,
-        D: float | None = None,
-        alpha: float = _params.DEFAULT_ALPHA,
-        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
-    ) -> None:
-        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
-        self._m: _linear.LinearModel | None = None
-        self._start: FloatArray | None = None
-        self._goal: FloatArray | None = None
-
-    @property
-    def model_(self) -> _linear.LinearModel:
-        if self._m is None:
-            raise _params.not_fitted(type(self).__name__)
-        return self._m
-
-    @property
-    def weights_(self) -> FloatArray:
-        return self.model_.weights
+    _start: FloatArray | None = None  # the demo's first and last quaternion (xyzw)
+    _goal: FloatArray | None = None
 
     @property
     def start_(self) -> FloatArray:
@@ -322,14 +319,6 @@ class OrientationDMP:
     def goal_angular_velocity_(self) -> FloatArray:
         """The demo's angular velocity at its end, as the fitted DMP reproduces it."""
         return np.asarray(-self.model_.goal_velocity)
-
-    @property
-    def duration_(self) -> float:
-        return self.model_.duration
-
-    @property
-    def dt_(self) -> float:
-        return self.model_.dt
 
     def fit(self, times: ArrayLike, quaternions_xyzw: ArrayLike) -> Self:
         """Learn from ``times`` ``(N,)`` s and unit quaternions ``(N, 4)`` xyzw.
@@ -358,7 +347,7 @@ class OrientationDMP:
         q0 = self.start_ if start is None else _one_quaternion("start", start)
         qg = self.goal_ if goal is None else _one_quaternion("goal", goal)
         e0 = m.start if start is None and goal is None else chart(qg, q0)
-        tau = m.duration if duration is None else check_positive("duration", duration)
+        tau = self._duration(duration)
         scale = m.duration / tau
         if start_angular_velocity is None:
             v0 = m.start_velocity * scale
@@ -386,15 +375,8 @@ class OrientationDMP:
         q0, qg, e0, tau, v0, vg = self._resolve(
             start, goal, duration, start_angular_velocity, goal_angular_velocity
         )
-        h = self.model_.dt if dt is None else check_positive("dt", dt)
-        t, e, ed, edd = _linear.rollout(
-            self._p, self.model_.weights, e0, np.zeros(3), tau, h, v0, vg
-        )
-        q = unchart(qg, e)  # continuous: Exp is continuous in e
-        if float(q[0] @ q0) < 0.0:
-            q = -q
-        omega, omega_dot = angular_kinematics(e, ed, edd)
-        return OrientationTrajectory(t, q, omega, omega_dot, e)
+        t, e, ed, edd = self._rollout(e0, np.zeros(3), tau, dt, v0, vg)
+        return OrientationTrajectory(t, *orientation_outputs(qg, q0, e, ed, edd), e)
 
     def start_state(
         self,
@@ -409,9 +391,8 @@ class OrientationDMP:
         q0, qg, e0, tau, v0, vg = self._resolve(
             start, goal, duration, start_angular_velocity, goal_angular_velocity
         )
-        core = _linear.start_state(self._p, self.model_.weights, e0, np.zeros(3), tau, v0, vg)
-        sign = 1.0 if float(unchart_one(qg, e0) @ q0) >= 0.0 else -1.0
-        return OrientationState(core, qg, sign)
+        core = self._start_state(e0, np.zeros(3), tau, v0, vg)
+        return OrientationState(core, qg, hemisphere(qg, e0, q0))
 
     def step(
         self, state: OrientationState, dt: float, goal: ArrayLike | None = None
@@ -420,51 +401,26 @@ class OrientationDMP:
         target = None
         if goal is not None:
             target = chart(state.reference, _one_quaternion("goal", goal))
-        core = _linear.step(self._p, self.model_.weights, state.core, dt, target)
-        return OrientationState(core, state.reference, state.sign)
+        return OrientationState(self._step(state.core, dt, target), state.reference, state.sign)
 
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict with ``schema_version`` (no pickle)."""
-        learned = None
-        if self._m is not None:
-            assert self._start is not None and self._goal is not None
-            learned = _params.model_to_dict(self._m)
-            learned["start_quaternion_xyzw"] = self._start.tolist()
-            learned["goal_quaternion_xyzw"] = self._goal.tolist()
+    def _learned_extra(self) -> dict[str, Any]:
+        assert self._start is not None and self._goal is not None
         return {
-            "schema_version": _params.SCHEMA_VERSION,
-            "kind": type(self).__name__,
-            "params": _params.params_to_dict(self._p),
-            "learned": learned,
+            "start_quaternion_xyzw": self._start.tolist(),
+            "goal_quaternion_xyzw": self._goal.tolist(),
         }
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Self:
-        d = _params.check_header(data, cls.__name__)
-        obj = cls.__new__(cls)
-        obj._p = _params.params_from_dict(d)
-        learned = d.get("learned")
-        obj._m = obj._start = obj._goal = None
-        if learned is not None:
-            obj._m = _params.model_from_dict(learned, obj._p.n_basis)
-            try:
-                obj._start = _one_quaternion(
-                    "start_quaternion_xyzw", learned["start_quaternion_xyzw"]
-                )
-                obj._goal = _one_quaternion("goal_quaternion_xyzw", learned["goal_quaternion_xyzw"])
-            except KeyError as exc:
-                raise FileFormatError(
-                    f"an OrientationDMP's 'learned' entry lacks {exc}; re-save the model"
-                ) from exc
-        return obj
-
-    def __repr__(self) -> str:
-        p = self._p
-        state = "unfitted" if self._m is None else "fitted"
-        return (
-            f"{type(self).__name__}(n_basis={p.n_basis}, basis={p.basis!r}, K={p.K:g}, "
-            f"D={p.D:g}, alpha={p.alpha:g}, alpha_goal={p.alpha_goal:g}; {state})"
-        )
+    def _load_extra(self, learned: dict[str, Any] | None) -> None:
+        self._start = self._goal = None
+        if learned is None:
+            return
+        try:
+            self._start = _one_quaternion("start_quaternion_xyzw", learned["start_quaternion_xyzw"])
+            self._goal = _one_quaternion("goal_quaternion_xyzw", learned["goal_quaternion_xyzw"])
+        except KeyError as exc:
+            raise FileFormatError(
+                f"an OrientationDMP's 'learned' entry lacks {exc}; re-save the model"
+            ) from exc
 
 
 # Rotation is imported for users who want scipy objects from trajectories.

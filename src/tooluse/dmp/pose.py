@@ -9,18 +9,22 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tooluse.dmp import _linear, _params
-from tooluse.dmp._core import FloatArray, check_positive, check_times
+from tooluse.dmp._core import FloatArray, check_times
 from tooluse.dmp.orientation import (
     OrientationDMP,
     angular_kinematics,
     chart,
+    hemisphere,
     log_chart_of_demo,
-    unchart,
+    orientation_outputs,
     unchart_one,
 )
 from tooluse.dmp.position import PositionDMP, check_positions
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import Pose
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,7 @@ class PoseDMP:
         self.position = PositionDMP(n_basis, basis, K, D, alpha, alpha_goal)
         self.orientation = OrientationDMP(n_basis, basis, K, D, alpha, alpha_goal)
         self._joint: tuple[object, object, FloatArray] | None = None
+        self._responses = _linear.ResponseCache()
 
     @property
     def start_(self) -> Pose:
@@ -161,37 +166,72 @@ class PoseDMP:
         start: Pose | None,
         goal: Pose | None,
         duration: float | None,
-        start_velocity: ArrayLike | None,
-        goal_velocity: ArrayLike | None,
-        start_angular_velocity: ArrayLike | None,
-        goal_angular_velocity: ArrayLike | None,
+        velocities: tuple[ArrayLike | None, ArrayLike | None, ArrayLike | None, ArrayLike | None],
     ) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """6-D start, goal, duration, start and moving-goal velocities; start and goal
+        quaternions. ``velocities``: linear start, goal, then angular start, goal."""
         s = _check_pose("start", start)
         g = _check_pose("goal", goal)
+        v_start, v_goal, w_start, w_goal = velocities
         x0, xg, tau, v0, vg = self.position._resolve(
             None if s is None else s.position,
             None if g is None else g.position,
             duration,
-            start_velocity,
-            goal_velocity,
+            v_start,
+            v_goal,
         )
         q0, qg, e0, _, w0, wg = self.orientation._resolve(
             None if s is None else s.quaternion,
             None if g is None else g.quaternion,
             duration,
-            start_angular_velocity,
-            goal_angular_velocity,
+            w_start,
+            w_goal,
         )
-        zeros = np.zeros(3)
         return (
             np.concatenate([x0, e0]),
-            np.concatenate([xg, zeros]),
+            np.concatenate([xg, _ZERO3]),
             tau,
             np.concatenate([v0, w0]),
             np.concatenate([vg, wg]),
             q0,
             qg,
         )
+
+    def _rollout6(
+        self,
+        z0: FloatArray,
+        zg: FloatArray,
+        tau: float,
+        dt: float,
+        v0: FloatArray,
+        vg: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        return _linear.rollout(
+            self.position._p, self._joint_weights(), z0, zg, tau, dt, v0, vg, self._responses
+        )
+
+    def rollout_linear(
+        self,
+        start_position: FloatArray,
+        start_quaternion: FloatArray,
+        goal_position: FloatArray,
+        goal_quaternion: FloatArray,
+        duration: float,
+        dt: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The 6-D linear rollout (position, then the log chart at ``goal_quaternion``):
+        times, ``z``, ``zd``, ``zdd``, with the demonstrated velocities scaled to ``duration``.
+
+        For callers that have validated everything (unit quaternions, finite vectors,
+        ``duration`` and ``dt`` > 0) and map the chart back themselves with
+        :func:`~tooluse.dmp.orientation.orientation_outputs` (as :meth:`rollout` does).
+        """
+        mp, mo = self.position.model_, self.orientation.model_
+        scale = mp.duration / duration
+        z0 = np.concatenate([start_position, chart(goal_quaternion, start_quaternion)])
+        zg = np.concatenate([goal_position, _ZERO3])
+        v0 = np.concatenate([mp.start_velocity, mo.start_velocity]) * scale
+        return self._rollout6(z0, zg, duration, dt, v0, np.zeros(6))
 
     def rollout(
         self,
@@ -209,23 +249,10 @@ class PoseDMP:
 
         Position and orientation run as one 6-D linear DMP (one filter pass).
         """
-        z0, zg, tau, v0, vg, q0, qg = self._resolve(
-            start,
-            goal,
-            duration,
-            start_velocity,
-            goal_velocity,
-            start_angular_velocity,
-            goal_angular_velocity,
-        )
-        h = self.position.dt_ if dt is None else check_positive("dt", dt)
-        t, z, zd, zdd = _linear.rollout(
-            self.position._p, self._joint_weights(), z0, zg, tau, h, v0, vg
-        )
-        q = unchart(qg, z[:, 3:])  # continuous: Exp is continuous in e
-        if float(q[0] @ q0) < 0.0:
-            q = -q
-        omega, omega_dot = angular_kinematics(z[:, 3:], zd[:, 3:], zdd[:, 3:])
+        velocities = (start_velocity, goal_velocity, start_angular_velocity, goal_angular_velocity)
+        z0, zg, tau, v0, vg, q0, qg = self._resolve(start, goal, duration, velocities)
+        t, z, zd, zdd = self._rollout6(z0, zg, tau, self.position._dt(dt), v0, vg)
+        q, omega, omega_dot = orientation_outputs(qg, q0, z[:, 3:], zd[:, 3:], zdd[:, 3:])
         return PoseTrajectory(t, z[:, :3], zd[:, :3], zdd[:, :3], q, omega, omega_dot)
 
     def start_state(
@@ -240,29 +267,19 @@ class PoseDMP:
         goal_angular_velocity: ArrayLike | None = None,
     ) -> PoseState:
         """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
-        z0, zg, tau, v0, vg, q0, qg = self._resolve(
-            start,
-            goal,
-            duration,
-            start_velocity,
-            goal_velocity,
-            start_angular_velocity,
-            goal_angular_velocity,
-        )
+        velocities = (start_velocity, goal_velocity, start_angular_velocity, goal_angular_velocity)
+        z0, zg, tau, v0, vg, q0, qg = self._resolve(start, goal, duration, velocities)
         core = _linear.start_state(self.position._p, self._joint_weights(), z0, zg, tau, v0, vg)
-        sign = 1.0 if float(unchart_one(qg, z0[3:]) @ q0) >= 0.0 else -1.0
-        return PoseState(core, qg, sign)
+        return PoseState(core, qg, hemisphere(qg, z0[3:], q0))
 
     def step(self, state: PoseState, dt: float, goal: Pose | None = None) -> PoseState:
         """Advance by ``dt`` s; ``goal`` (a Pose) switches the goal online (filtered)."""
-        w = self._joint_weights()
-        if goal is None:
-            core = _linear.step(self.position._p, w, state.core, dt)
-        else:
+        target = None
+        if goal is not None:
             g = _check_pose("goal", goal)
             assert g is not None
             target = np.concatenate([g.position, chart(state.reference, g.quaternion)])
-            core = _linear.step(self.position._p, w, state.core, dt, target)
+        core = _linear.step(self.position._p, self._joint_weights(), state.core, dt, target)
         return PoseState(core, state.reference, state.sign)
 
     def to_dict(self) -> dict[str, Any]:
@@ -282,6 +299,7 @@ class PoseDMP:
             obj.position = PositionDMP.from_dict(d["position"])
             obj.orientation = OrientationDMP.from_dict(d["orientation"])
             obj._joint = None
+            obj._responses = _linear.ResponseCache()
             if obj.position._p != obj.orientation._p:
                 raise FileFormatError(
                     "a PoseDMP's position and orientation parts have different params "

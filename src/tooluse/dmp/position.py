@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Self
+from typing import Self
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tooluse.dmp import _linear, _params
-from tooluse.dmp._core import FloatArray, check_positive, check_times, rollout_grid
+from tooluse.dmp._base import LinearDMP
+from tooluse.dmp._core import FloatArray, check_times, rollout_grid
 from tooluse.errors import ValidationError
 from tooluse.frames import check_shape
 
@@ -47,7 +48,7 @@ def check_positions(name: str, positions: ArrayLike, n: int) -> FloatArray:
     return x
 
 
-class PositionDMP:
+class PositionDMP(LinearDMP):
     """Discrete DMP for ``D``-dimensional positions.
 
     ``tau dv/dt = K(g - x) - D v - K(g - x0) s + K f(s)``, ``tau dx/dt = v``,
@@ -56,54 +57,7 @@ class PositionDMP:
     ``weights_`` ``(n_basis, D)``, ``start_velocity_``, ``goal_velocity_``.
     """
 
-    def __init__(
-        self,
-        n_basis: int = _params.DEFAULT_N_BASIS,
-        basis: str = "fourier",
-        K: float = _params.DEFAULT_K,
-        D: float | None = None,
-        alpha: float = _params.DEFAULT_ALPHA,
-        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
-    ) -> None:
-        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
-        self._m: _linear.LinearModel | None = None
-
-    # -- hyperparameters ---------------------------------------------------------------
-    @property
-    def n_basis(self) -> int:
-        return self._p.n_basis
-
-    @property
-    def basis(self) -> str:
-        return self._p.basis
-
-    @property
-    def K(self) -> float:
-        return self._p.K
-
-    @property
-    def D(self) -> float:
-        return self._p.D
-
-    @property
-    def alpha(self) -> float:
-        return self._p.alpha
-
-    @property
-    def alpha_goal(self) -> float:
-        return self._p.alpha_goal
-
     # -- learned attributes ----------------------------------------------------------
-    @property
-    def model_(self) -> _linear.LinearModel:
-        if self._m is None:
-            raise _params.not_fitted(type(self).__name__)
-        return self._m
-
-    @property
-    def weights_(self) -> FloatArray:
-        return self.model_.weights
-
     @property
     def start_(self) -> FloatArray:
         return self.model_.start
@@ -119,14 +73,6 @@ class PositionDMP:
     @property
     def goal_velocity_(self) -> FloatArray:
         return self.model_.goal_velocity
-
-    @property
-    def duration_(self) -> float:
-        return self.model_.duration
-
-    @property
-    def dt_(self) -> float:
-        return self.model_.dt
 
     @property
     def n_dims_(self) -> int:
@@ -153,7 +99,7 @@ class PositionDMP:
         dims = self.n_dims_
         x0 = m.start if start is None else _params.vector("start", start, dims)
         g = m.goal if goal is None else _params.vector("goal", goal, dims)
-        tau = m.duration if duration is None else check_positive("duration", duration)
+        tau = self._duration(duration)
         scale = m.duration / tau  # keeps the demonstrated path under temporal scaling
         v0 = (
             m.start_velocity * scale
@@ -186,9 +132,7 @@ class PositionDMP:
         ``duration_ / duration``, which keeps the path.
         """
         x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
-        h = self.model_.dt if dt is None else check_positive("dt", dt)
-        t, x, xd, xdd = _linear.rollout(self._p, self.model_.weights, x0, g, tau, h, v0, vg)
-        return PositionTrajectory(t, x, xd, xdd)
+        return PositionTrajectory(*self._rollout(x0, g, tau, dt, v0, vg))
 
     def start_state(
         self,
@@ -200,45 +144,17 @@ class PositionDMP:
         goal_velocity: ArrayLike | None = None,
     ) -> PositionState:
         """The state at t = 0 of an online rollout (same arguments as :meth:`rollout`)."""
-        x0, g, tau, v0, vg = self._resolve(start, goal, duration, start_velocity, goal_velocity)
-        return _linear.start_state(self._p, self.model_.weights, x0, g, tau, v0, vg)
+        args = self._resolve(start, goal, duration, start_velocity, goal_velocity)
+        return self._start_state(*args)
 
     def step(self, state: PositionState, dt: float, goal: ArrayLike | None = None) -> PositionState:
         """Advance ``state`` by ``dt`` seconds; ``goal`` switches the goal online (filtered)."""
-        if goal is None:
-            return _linear.step(self._p, self.model_.weights, state, dt)
-        target = _params.vector("goal", goal, state.zu.shape[1])
-        return _linear.step(self._p, self.model_.weights, state, dt, target)
+        target = None if goal is None else _params.vector("goal", goal, state.zu.shape[1])
+        return self._step(state, dt, target)
 
     def times_for(self, duration: float | None = None, dt: float | None = None) -> FloatArray:
         """The sample times :meth:`rollout` would use."""
-        tau = self.model_.duration if duration is None else check_positive("duration", duration)
-        h = self.model_.dt if dt is None else check_positive("dt", dt)
-        return rollout_grid(tau, h)
+        return rollout_grid(self._duration(duration), self._dt(dt))
 
-    # -- persistence ---------------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict with ``schema_version`` (no pickle)."""
-        return {
-            "schema_version": _params.SCHEMA_VERSION,
-            "kind": type(self).__name__,
-            "params": _params.params_to_dict(self._p),
-            "learned": None if self._m is None else _params.model_to_dict(self._m),
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Self:
-        d = _params.check_header(data, cls.__name__)
-        obj = cls.__new__(cls)
-        obj._p = _params.params_from_dict(d)
-        learned = d.get("learned")
-        obj._m = None if learned is None else _params.model_from_dict(learned, obj._p.n_basis)
-        return obj
-
-    def __repr__(self) -> str:
-        p = self._p
-        state = "unfitted" if self._m is None else f"fitted D={self.n_dims_}"
-        return (
-            f"{type(self).__name__}(n_basis={p.n_basis}, basis={p.basis!r}, K={p.K:g}, "
-            f"D={p.D:g}, alpha={p.alpha:g}, alpha_goal={p.alpha_goal:g}; {state})"
-        )
+    def _state_text(self) -> str:
+        return f"fitted D={self.n_dims_}"

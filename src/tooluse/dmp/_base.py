@@ -1,0 +1,158 @@
+"""What the position and orientation DMP classes share: hyperparameters, the learned
+linear model, the rollout cache, persistence and ``repr``.
+
+A subclass adds its own ``fit``, argument resolution and outputs; the hooks are
+:meth:`LinearDMP._learned_extra` / :meth:`LinearDMP._load_extra` (extra learned entries
+in ``to_dict``) and :meth:`LinearDMP._state_text` (``repr``).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Self
+
+from tooluse.dmp import _linear, _params
+from tooluse.dmp._core import FloatArray, check_positive
+
+
+class LinearDMP:
+    """Base of :class:`~tooluse.dmp.PositionDMP` and :class:`~tooluse.dmp.OrientationDMP`."""
+
+    def __init__(
+        self,
+        n_basis: int = _params.DEFAULT_N_BASIS,
+        basis: str = "fourier",
+        K: float = _params.DEFAULT_K,
+        D: float | None = None,
+        alpha: float = _params.DEFAULT_ALPHA,
+        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
+    ) -> None:
+        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
+        self._m: _linear.LinearModel | None = None
+        self._responses = _linear.ResponseCache()
+
+    # -- hyperparameters ---------------------------------------------------------------
+    @property
+    def n_basis(self) -> int:
+        return self._p.n_basis
+
+    @property
+    def basis(self) -> str:
+        return self._p.basis
+
+    @property
+    def K(self) -> float:
+        return self._p.K
+
+    @property
+    def D(self) -> float:
+        return self._p.D
+
+    @property
+    def alpha(self) -> float:
+        return self._p.alpha
+
+    @property
+    def alpha_goal(self) -> float:
+        return self._p.alpha_goal
+
+    # -- learned attributes ----------------------------------------------------------
+    @property
+    def model_(self) -> _linear.LinearModel:
+        if self._m is None:
+            raise _params.not_fitted(type(self).__name__)
+        return self._m
+
+    @property
+    def weights_(self) -> FloatArray:
+        return self.model_.weights
+
+    @property
+    def duration_(self) -> float:
+        return self.model_.duration
+
+    @property
+    def dt_(self) -> float:
+        return self.model_.dt
+
+    # -- shared pieces of rollout / start_state / step -------------------------------------
+    def _duration(self, duration: float | None) -> float:
+        return self.model_.duration if duration is None else check_positive("duration", duration)
+
+    def _dt(self, dt: float | None) -> float:
+        return self.model_.dt if dt is None else check_positive("dt", dt)
+
+    def _rollout(
+        self,
+        start: FloatArray,
+        goal: FloatArray,
+        duration: float,
+        dt: float | None,
+        start_velocity: FloatArray,
+        goal_velocity: FloatArray,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The linear DMP's batch rollout (resolved arguments; cached forced response)."""
+        return _linear.rollout(
+            self._p, self.model_.weights, start, goal, duration, self._dt(dt),
+            start_velocity, goal_velocity, self._responses,
+        )  # fmt: skip
+
+    def _start_state(
+        self,
+        start: FloatArray,
+        goal: FloatArray,
+        duration: float,
+        start_velocity: FloatArray,
+        goal_velocity: FloatArray,
+    ) -> _linear.LinearState:
+        return _linear.start_state(
+            self._p, self.model_.weights, start, goal, duration, start_velocity, goal_velocity
+        )
+
+    def _step(
+        self, state: _linear.LinearState, dt: float, target: FloatArray | None
+    ) -> _linear.LinearState:
+        return _linear.step(self._p, self.model_.weights, state, dt, target)
+
+    # -- persistence ---------------------------------------------------------------------
+    def _learned_extra(self) -> dict[str, Any]:
+        """Entries a subclass adds to ``to_dict()["learned"]``."""
+        return {}
+
+    def _load_extra(self, learned: dict[str, Any] | None) -> None:
+        """Read what :meth:`_learned_extra` wrote (``self._m`` is set when ``learned`` is)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict with ``schema_version`` (no pickle)."""
+        learned = None
+        if self._m is not None:
+            learned = _params.model_to_dict(self._m) | self._learned_extra()
+        return {
+            "schema_version": _params.SCHEMA_VERSION,
+            "kind": type(self).__name__,
+            "params": _params.params_to_dict(self._p),
+            "learned": learned,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        d = _params.check_header(data, cls.__name__)
+        obj = cls.__new__(cls)
+        obj._p = _params.params_from_dict(d)
+        obj._m = None
+        obj._responses = _linear.ResponseCache()
+        learned = d.get("learned")
+        if learned is not None:
+            obj._m = _params.model_from_dict(learned, obj._p.n_basis)
+        obj._load_extra(learned)
+        return obj
+
+    def _state_text(self) -> str:
+        return "fitted"
+
+    def __repr__(self) -> str:
+        p = self._p
+        state = "unfitted" if self._m is None else self._state_text()
+        return (
+            f"{type(self).__name__}(n_basis={p.n_basis}, basis={p.basis!r}, K={p.K:g}, "
+            f"D={p.D:g}, alpha={p.alpha:g}, alpha_goal={p.alpha_goal:g}; {state})"
+        )
