@@ -37,17 +37,30 @@ def straight_line(
 
     ``times`` run from 0 to the duration ``T = times[-1]``; ``T`` must be > 0.
     """
+    return straight_line_arrays(
+        start.position, start.quaternion, goal.position, goal.quaternion, times
+    )
+
+
+def straight_line_arrays(
+    start_position: FloatArray,
+    start_quaternion: FloatArray,
+    goal_position: FloatArray,
+    goal_quaternion: FloatArray,
+    times: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`straight_line` for poses given as (validated) position and unit quaternion arrays."""
     t = np.asarray(times, dtype=np.float64)
     duration = float(t[-1])
     s, ds = min_jerk(t / duration)
     sdot = ds / duration
-    delta = goal.position - start.position
-    pos = start.position + s[:, None] * delta
+    delta = goal_position - start_position
+    pos = start_position + s[:, None] * delta
     vel = sdot[:, None] * delta
-    x, y, z, w = (float(v) for v in start.quaternion)
+    x, y, z, w = (float(v) for v in start_quaternion)
     left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
     # relative rotation q0^-1 q1 (the transpose of q0's left product is q0^-1's), short way
-    rel_q = left.T @ goal.quaternion
+    rel_q = left.T @ goal_quaternion
     if rel_q[3] < 0:
         rel_q = -rel_q
     sin_half = float(np.linalg.norm(rel_q[:3]))
@@ -58,16 +71,18 @@ def straight_line(
     dq = np.column_stack([np.sin(half)[:, None] * axis[None, :], np.cos(half)])
     quat = dq @ left.T
     # rotation about a fixed axis: omega_world = R0 axis * angle * ds/dt
-    world_axis = _rotate(start.quaternion, axis)
+    world_axis = _rotate(start_quaternion, axis)
     omega = (sdot * angle)[:, None] * world_axis[None, :]
     return pos, quat, vel, omega
 
 
 def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     """Rotate vector ``v`` by unit quaternion ``q`` (xyzw)."""
-    u, w = q[:3], q[3]
-    t = 2.0 * np.cross(u, v)
-    return np.asarray(v + w * t + np.cross(u, t))
+    x, y, z, w = (float(c) for c in q)
+    vx, vy, vz = (float(c) for c in v)
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return np.array([vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)])
 
 
-__all__ = ["min_jerk", "straight_line"]
+__all__ = ["min_jerk", "straight_line", "straight_line_arrays"]

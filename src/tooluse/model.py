@@ -41,9 +41,16 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse._atomic import atomic_write_text
 from tooluse._schema import ARMS, TOOLS, check_arm, check_schema, other_arm
-from tooluse.baseline import straight_line
+from tooluse.baseline import straight_line_arrays
 from tooluse.demo import Demonstration
 from tooluse.dmp import PoseDMP
+from tooluse.dmp.orientation import (
+    angular_kinematics,
+    hemisphere,
+    quat_exp,
+    right_product_matrix,
+    unchart_one,
+)
 from tooluse.errors import FileFormatError, ModelError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, compose, make_quaternions_continuous
 from tooluse.plan import ArmPlan, Plan, PlanStep
@@ -137,9 +144,65 @@ def _grid(duration: float, dt: float) -> FloatArray:
     return np.linspace(0.0, duration, n + 1)
 
 
-_EYE3 = np.eye(3)
-_EYE4 = np.eye(4)
-_ZERO3 = np.zeros(3)
+_ZERO1 = np.zeros(1)
+_ZERO1.setflags(write=False)
+
+
+@dataclass
+class _Chunk:
+    """One segment of a plan being assembled: the scheduled arm's rows (a held pose as
+    ``(3,)`` / ``(4,)`` with no velocities) and what the other arm holds."""
+
+    arm: str
+    t: FloatArray
+    pos: FloatArray
+    quat: FloatArray
+    vel: FloatArray | None
+    omega: FloatArray | None
+    grip: dict[str, float]
+    hold: dict[str, tuple[FloatArray, FloatArray]]
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A DMP segment's log-chart rollout, mapped to quaternions and rates in one batch."""
+
+    chunk: int
+    reference: FloatArray
+    sign: float
+    in_action: bool
+    e: FloatArray
+    ed: FloatArray
+    edd: FloatArray
+    start_quaternion: FloatArray  #: where the arm is (base frame)
+
+
+def _map_orientations(
+    pending: list[_Pending], chunks: list[_Chunk], ap_rot: FloatArray, ap_lprod: FloatArray
+) -> None:
+    """Quaternions and angular velocities (base frame) of all DMP segments at once.
+
+    ``q = ap (x) Exp(-e) (x) q_ref`` is one 4x4 product per segment after a batched
+    ``Exp``; the angular velocities come from one batched :func:`angular_kinematics`.
+    """
+    e = np.concatenate([p.e for p in pending])
+    omega_all, _ = angular_kinematics(
+        e, np.concatenate([p.ed for p in pending]), np.concatenate([p.edd for p in pending])
+    )
+    q_all = quat_exp(-e)
+    k = 0
+    for p in pending:
+        n = len(p.e)
+        c = chunks[p.chunk]
+        m = right_product_matrix(p.reference) * p.sign
+        omega = omega_all[k : k + n]
+        if p.in_action:
+            m = m @ ap_lprod.T
+            omega = omega @ ap_rot.T
+        quat = q_all[k : k + n] @ m
+        quat[0] = p.start_quaternion  # drop the round-off of the frames
+        c.quat, c.omega = quat, omega
+        k += n
 
 
 def _qmul(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -151,9 +214,13 @@ def _compose(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> 
     FloatArray, FloatArray
 ]:
     """``a @ b`` of two poses given as arrays (no scipy objects: this is the hot path)."""
-    u, w = qa[:3], qa[3]
-    t = 2.0 * np.cross(u, pb)
-    return pa + pb + w * t + np.cross(u, t), _qmul(qa, qb)
+    x, y, z, w = (float(v) for v in qa)
+    px, py, pz = (float(v) for v in pb)
+    # rotate pb by qa: t = 2 u x p, p' = p + w t + u x t (plain floats: 3-vectors)
+    tx, ty, tz = 2.0 * (y * pz - z * py), 2.0 * (z * px - x * pz), 2.0 * (x * py - y * px)
+    rotated = np.array([px + w * tx + (y * tz - z * ty), py + w * ty + (z * tx - x * tz),
+                        pz + w * tz + (x * ty - y * tx)])
+    return pa + rotated, _qmul(qa, qb)
 
 
 def _distance(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> tuple[
@@ -462,63 +529,66 @@ class ToolUseModel:
                 raise ValidationError(f"start_poses[{arm!r}] must be a Pose, got {pose!r}")
             starts[arm] = pose
 
+        ap_p, ap_q = action_point.position, action_point.quaternion
         ap_inv = action_point.inverse()
         ap_rot = action_point.rotation.as_matrix()
-        ap_lprod = _left_product(action_point.quaternion)
-        current = dict(starts)
+        ap_lprod = _left_product(ap_q)
+        # poses as (position, quaternion) arrays: no Pose objects (validation) per segment
+        current = {a: (starts[a].position, starts[a].quaternion) for a in ARMS}
         grip = dict(self.initial_gripper)
-        chunks: list[dict[str, Any]] = []
+        chunks: list[_Chunk] = []
+        pending: list[_Pending] = []
         steps: list[PlanStep] = []
         t0 = 0.0
         for s in self.segments:
-            here = current[s.arm]
+            here_p, here_q = current[s.arm]
             if s.kind == "hold":
-                t = _grid(s.duration, dt) if s.duration > 0 else np.zeros(1)
-                m = len(t)
-                pos = np.broadcast_to(here.position, (m, 3))
-                quat = np.broadcast_to(here.quaternion, (m, 4))
-                vel = np.zeros((m, 3))
-                omega = np.zeros((m, 3))
+                t = _grid(s.duration, dt) if s.duration > 0 else _ZERO1
+                pos, quat, vel, omega = here_p, here_q, None, None
                 interp = "cartesian"
             else:
                 duration = s.duration * scale
                 in_action = s.plan_frame == "action"
                 use_dmp = how == "dmp" and duration > 0
-                goal = s.goal if use_dmp and in_action else self.goal_for(
-                    s.index, action_point, starts
-                )
-                t = _grid(duration, dt) if duration > 0 else np.zeros(1)
                 if use_dmp:
                     assert s.dmp is not None
-                    traj = s.dmp.rollout(
-                        start=Pose(*_compose(ap_inv.position, ap_inv.quaternion,
-                                             here.position, here.quaternion))
-                        if in_action else here,
-                        goal=s.goal if in_action else goal,
-                        duration=duration, dt=dt,
+                    g = s.goal
+                    if in_action:
+                        sp, sq = _compose(ap_inv.position, ap_inv.quaternion, here_p, here_q)
+                    else:
+                        sp, sq = here_p, here_q
+                        if s.frame == "start":
+                            g = starts[s.arm]
+                    t, z, zd, zdd = s.dmp.rollout_linear(
+                        sp, sq, g.position, g.quaternion, duration, dt
                     )
-                    t = traj.times
-                    rot, lprod, offset = (ap_rot, ap_lprod, action_point.position) if in_action \
-                        else (_EYE3, _EYE4, _ZERO3)
-                    pos = offset + traj.positions @ rot.T
-                    quat = traj.quaternions @ lprod.T
-                    vel = traj.velocities @ rot.T
-                    omega = traj.angular_velocities @ rot.T
+                    e = z[:, 3:]
+                    sign = hemisphere(g.quaternion, e[0], sq)
+                    end_q = unchart_one(g.quaternion, e[-1], sign)
+                    pos, vel = z[:, :3], zd[:, :3]
+                    if in_action:
+                        pos = ap_p + pos @ ap_rot.T
+                        vel = vel @ ap_rot.T
+                        end_q = _qmul(ap_q, end_q)
+                    else:
+                        pos = pos.copy()
                     # the rollout starts where the arm is; drop the round-off of the frames
-                    pos[0] = here.position
-                    quat[0] = here.quaternion
-                elif duration > 0:
-                    pos, quat, vel, omega = straight_line(here, goal, t)
+                    pos[0] = here_p
+                    # orientations of all DMP segments are mapped back together below
+                    pending.append(_Pending(len(chunks), g.quaternion, sign, in_action, e,
+                                            zd[:, 3:], zdd[:, 3:], here_q))
+                    quat, omega = end_q[None, :], None
                 else:
-                    pos = goal.position[None, :]
-                    quat = goal.quaternion[None, :]
-                    vel = np.zeros((1, 3))
-                    omega = np.zeros((1, 3))
+                    t = _grid(duration, dt) if duration > 0 else _ZERO1
+                    gp, gq = self._goal_arrays(s, ap_p, ap_q, starts)
+                    if duration > 0:
+                        pos, quat, vel, omega = straight_line_arrays(here_p, here_q, gp, gq, t)
+                    else:
+                        pos, quat, vel, omega = gp[None, :], gq[None, :], None, None
                 interp = "joint" if how == "sequential-joint" else "cartesian"
             grip[s.arm] = s.gripper_command
-            chunks.append({"arm": s.arm, "t": t0 + t, "pos": pos, "quat": quat,
-                           "vel": vel, "omega": omega, "grip": dict(grip),
-                           "hold": {a: current[a] for a in ARMS if a != s.arm}})
+            chunks.append(_Chunk(s.arm, t0 + t, pos, quat, vel, omega, dict(grip),
+                                 {a: current[a] for a in ARMS if a != s.arm}))
             t_end = t0 + float(t[-1])
             steps.append(PlanStep(
                 arm=s.arm, kind="hold" if s.kind == "hold" else "motion", label=s.label,
@@ -526,13 +596,26 @@ class ToolUseModel:
                 interpolation=interp,  # type: ignore[arg-type]
                 frame=s.plan_frame, segment_index=s.index,
             ))
-            current[s.arm] = Pose(pos[-1].copy(), quat[-1].copy())
+            if pos.ndim == 2:
+                current[s.arm] = (pos[-1].copy(), quat[-1].copy())
             t0 = t_end
+        if pending:
+            _map_orientations(pending, chunks, ap_rot, ap_lprod)
         return self._assemble(chunks, steps, starts, action_point, how, scale, dt)
+
+    def _goal_arrays(
+        self, s: LearnedSegment, ap_p: FloatArray, ap_q: FloatArray, starts: Mapping[str, Pose]
+    ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`goal_for` as (position, quaternion) arrays."""
+        if s.frame == "start":
+            return starts[s.arm].position, starts[s.arm].quaternion
+        if s.frame == "base":
+            return s.goal.position, s.goal.quaternion
+        return _compose(ap_p, ap_q, s.goal.position, s.goal.quaternion)
 
     def _assemble(
         self,
-        chunks: list[dict[str, Any]],
+        chunks: list[_Chunk],
         steps: list[PlanStep],
         starts: Mapping[str, Pose],
         action_point: Pose,
@@ -542,35 +625,41 @@ class ToolUseModel:
     ) -> Plan:
         # every chunk but the last drops its final sample: it equals the next one's first,
         # and the boundary belongs to the step that starts there (its gripper command)
-        keep = [slice(0, len(c["t"]) - 1 if k < len(chunks) - 1 else len(c["t"]))
-                for k, c in enumerate(chunks)]
-        times = np.concatenate([c["t"][sl] for c, sl in zip(chunks, keep, strict=True)])
-        if len(times) == 0:
-            times = np.zeros(1)
-        arms: dict[str, ArmPlan] = {}
-        for arm in ARMS:
-            parts: dict[str, list[FloatArray]] = {"p": [], "q": [], "v": [], "w": [], "g": []}
-            for c, sl in zip(chunks, keep, strict=True):
-                m = len(c["t"][sl])
-                if c["arm"] == arm:
-                    parts["p"].append(np.asarray(c["pos"])[sl])
-                    parts["q"].append(np.asarray(c["quat"])[sl])
-                    parts["v"].append(np.asarray(c["vel"])[sl])
-                    parts["w"].append(np.asarray(c["omega"])[sl])
+        lengths = [len(c.t) - 1 for c in chunks]
+        lengths[-1] += 1
+        total = sum(lengths)
+        times = np.empty(total)
+        out = {a: (np.empty((total, 3)), np.empty((total, 4)), np.zeros((total, 3)),
+                   np.zeros((total, 3)), np.empty(total)) for a in ARMS}
+        k = 0
+        for c, m in zip(chunks, lengths, strict=True):
+            sl = slice(k, k + m)
+            times[sl] = c.t[:m]
+            for arm in ARMS:
+                p, q, v, w, g = out[arm]
+                if c.arm == arm:
+                    p[sl] = c.pos[:m] if c.pos.ndim == 2 else c.pos
+                    q[sl] = c.quat[:m] if c.quat.ndim == 2 else c.quat
+                    if c.vel is not None:
+                        v[sl] = c.vel[:m]
+                    if c.omega is not None:
+                        w[sl] = c.omega[:m]
                 else:
-                    held: Pose = c["hold"][arm]
-                    parts["p"].append(np.broadcast_to(held.position, (m, 3)))
-                    parts["q"].append(np.broadcast_to(held.quaternion, (m, 4)))
-                    parts["v"].append(np.zeros((m, 3)))
-                    parts["w"].append(np.zeros((m, 3)))
-                parts["g"].append(np.full(m, c["grip"][arm]))
-            arms[arm] = ArmPlan(
-                positions=np.concatenate(parts["p"]),
-                quaternions=make_quaternions_continuous(np.concatenate(parts["q"])),
-                linear_velocities=np.concatenate(parts["v"]),
-                angular_velocities=np.concatenate(parts["w"]),
-                gripper_command=np.concatenate(parts["g"]),
+                    held_p, held_q = c.hold[arm]
+                    p[sl] = held_p
+                    q[sl] = held_q
+                g[sl] = c.grip[arm]
+            k += m
+        arms = {
+            arm: ArmPlan(
+                positions=p,
+                quaternions=make_quaternions_continuous(q),
+                linear_velocities=v,
+                angular_velocities=w,
+                gripper_command=g,
             )
+            for arm, (p, q, v, w, g) in out.items()
+        }
         return Plan(
             times=times,
             arms=arms,

@@ -139,7 +139,7 @@ def quat_exp(rotvec: FloatArray) -> FloatArray:
     return np.concatenate([rotvec * k[..., None], np.cos(half)[..., None]], axis=-1)
 
 
-def _right_product_matrix(r: FloatArray) -> FloatArray:
+def right_product_matrix(r: FloatArray) -> FloatArray:
     """``M`` with ``q (x) r == q @ M`` for xyzw quaternions (row vectors)."""
     x, y, z, w = (float(v) for v in r)
     return np.array(
@@ -176,7 +176,7 @@ def chart(reference: FloatArray, q: FloatArray) -> FloatArray:
 
 def unchart(reference: FloatArray, e: FloatArray) -> FloatArray:
     """``R = Exp(-e) R_ref`` as quaternions (inverse of :func:`chart`), sign-continuous."""
-    return np.asarray(quat_exp(-e) @ _right_product_matrix(reference))
+    return np.asarray(quat_exp(-e) @ right_product_matrix(reference))
 
 
 def unchart_one(reference: FloatArray, e: FloatArray, sign: float = 1.0) -> FloatArray:
