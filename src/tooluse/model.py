@@ -49,6 +49,7 @@ from tooluse.dmp.orientation import (
     hemisphere,
     quat_exp,
     right_product_matrix,
+    unchart_near,
     unchart_one,
 )
 from tooluse.errors import FileFormatError, ModelError, ToolUseError, ValidationError
@@ -253,15 +254,34 @@ DEFAULT_FIT_TOLERANCE: tuple[float, float] = (0.5e-3, math.radians(0.25))
 def reproduction_error(
     dmp: PoseDMP, times: FloatArray, positions: FloatArray, quaternions: FloatArray
 ) -> tuple[float, float]:
-    """Max position (m) and angle (rad) error of ``dmp``'s rollout against the demo it fit."""
-    traj = dmp.rollout()
-    tt = times - times[0]
-    pos = np.stack([np.interp(tt, traj.times, traj.positions[:, k]) for k in range(3)], axis=1)
-    quat = Slerp(traj.times, Rotation.from_quat(traj.quaternions.copy()))(
-        np.clip(tt, traj.times[0], traj.times[-1])
+    """Max position (m) and angle (rad) error of ``dmp``'s rollout against the demo it fit.
+
+    The rollout (at the demo's mean step) is interpolated to the demo's times: linearly in
+    position, by slerp in orientation. A uniformly sampled demo is rolled out at its own
+    times, so nothing needs interpolating.
+    """
+    start, goal = dmp.position.model_, dmp.orientation
+    t_out, z, _, _ = dmp.rollout_linear(
+        start.start, goal.start_, start.goal, goal.goal_, start.duration, start.dt
     )
+    tt = times - times[0]
+    q_out = unchart_near(goal.goal_, goal.start_, z[:, 3:])
+    if len(t_out) == len(tt) and bool(np.max(np.abs(t_out - tt)) <= 1e-9 * t_out[-1]):
+        pos, quat = z[:, :3], q_out
+    else:
+        pos = np.stack([np.interp(tt, t_out, z[:, k]) for k in range(3)], axis=1)
+        quat = Slerp(t_out, Rotation.from_quat(q_out))(
+            np.clip(tt, t_out[0], t_out[-1])
+        ).as_quat()
     dpos = float(np.max(np.linalg.norm(pos - positions, axis=1)))
-    dang = float(np.max((quat.inv() * Rotation.from_quat(quaternions.copy())).magnitude()))
+    # angle of quat^-1 (x) q, robust near 0: 2 atan2(|vector part|, |scalar part|)
+    x1, y1, z1, w1 = quat.T
+    x2, y2, z2, w2 = quaternions.T
+    rx = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
+    ry = w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2
+    rz = w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2
+    rw = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    dang = float(np.max(2.0 * np.arctan2(np.sqrt(rx * rx + ry * ry + rz * rz), np.abs(rw))))
     return dpos, dang
 
 

@@ -281,11 +281,15 @@ def orientation_outputs(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Quaternions (in ``start``'s hemisphere), angular velocities and accelerations of a
     rollout ``e``, ``ed``, ``edd`` ``(N, 3)`` in the chart at ``reference``."""
-    q = unchart(reference, e)  # continuous: Exp is continuous in e
-    if float(q[0] @ start) < 0.0:
-        q = -q
     omega, omega_dot = angular_kinematics(e, ed, edd)
-    return q, omega, omega_dot
+    return unchart_near(reference, start, e), omega, omega_dot
+
+
+def unchart_near(reference: FloatArray, start: FloatArray, e: FloatArray) -> FloatArray:
+    """:func:`unchart` of ``e`` ``(N, 3)``, sign-flipped so the first row is in ``start``'s
+    hemisphere (continuous: Exp is continuous in e)."""
+    q = unchart(reference, e)
+    return -q if float(q[0] @ start) < 0.0 else q
 
 
 def hemisphere(reference: FloatArray, e0: FloatArray, start: FloatArray) -> float:
