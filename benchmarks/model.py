@@ -7,10 +7,17 @@ busy one (the glue-pen pattern with 8 presses, many short segments). Times are t
 *best* of repeated runs after one warm-up (caches of the basis matrices and discretisations
 filled), which is the least disturbed by other processes on a shared machine; the median
 is printed beside it. Budgets are checked against the best time.
+
+Two single runs show the cold costs the budgets leave out: a learn after emptying the DMP
+operator caches (what a fresh process pays: one pseudo-inverse per basis size and fit grid,
+which multi-threaded OpenBLAS on a loaded 2-core machine makes slow), and the first plan of
+a freshly loaded model (each DMP computes its forced response for the plan's time grids;
+later plans for any P' reuse it).
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import tempfile
@@ -38,6 +45,12 @@ def _median_ms(fn: Callable[[], Any], repeat: int) -> float:
 _MEDIANS: list[float] = []
 
 
+def _once_ms(fn: Callable[[], Any]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return (time.perf_counter() - t0) * 1e3
+
+
 def _demos() -> dict[str, Any]:
     from tooluse.synthetic import synthetic_demo
 
@@ -47,6 +60,7 @@ def _demos() -> dict[str, Any]:
 
 
 def run(repeat: int = 15) -> list[dict[str, Any]]:
+    from tooluse.dmp import _linear
     from tooluse.frames import Pose
     from tooluse.model import ToolUseModel
     from tooluse.segment import segment
@@ -56,9 +70,12 @@ def run(repeat: int = 15) -> list[dict[str, Any]]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "model.json"
         for name, demo in _demos().items():
+            _linear.clear_caches()
+            learn_cold = _once_ms(lambda d=demo: ToolUseModel.learn(d))
             model = ToolUseModel.learn(demo)
             _MEDIANS.clear()
             model.save(path)
+            fresh = ToolUseModel.load(path)
             rows.append({
                 "demo": name,
                 "duration s": demo.duration,
@@ -69,6 +86,8 @@ def run(repeat: int = 15) -> list[dict[str, Any]]:
                 "learn baseline ms": _median_ms(
                     lambda d=demo: ToolUseModel.learn(d, method="sequential-cartesian"), repeat
                 ),
+                "learn ms, cold caches (1 run)": learn_cold,
+                "plan ms, fresh model (1 run)": _once_ms(lambda m=fresh: m.plan(p_new)),
                 "plan ms": _median_ms(lambda m=model: m.plan(p_new), repeat),
                 "plan cartesian ms": _median_ms(
                     lambda m=model: m.plan(p_new, method="sequential-cartesian"), repeat
@@ -78,6 +97,7 @@ def run(repeat: int = 15) -> list[dict[str, Any]]:
                 "file kB": path.stat().st_size / 1024,
             })
             rows[-1]["medians ms"] = " / ".join(f"{m:.1f}" for m in _MEDIANS)
+            rows[-1]["load average"] = " ".join(f"{v:.2f}" for v in os.getloadavg())
     return rows
 
 

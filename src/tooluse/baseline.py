@@ -25,8 +25,10 @@ from tooluse.frames import FloatArray, Pose
 def min_jerk(u: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Minimum-jerk phase ``s(u)`` and its derivative ``ds/du`` for ``u`` in [0, 1]."""
     uu = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
-    s = 10 * uu**3 - 15 * uu**4 + 6 * uu**5
-    ds = 30 * uu**2 - 60 * uu**3 + 30 * uu**4
+    u2 = uu * uu
+    s = u2 * uu * (10.0 + uu * (6.0 * uu - 15.0))  # 10u^3 - 15u^4 + 6u^5 (Horner)
+    rest = 1.0 - uu
+    ds = 30.0 * u2 * rest * rest  # 30u^2 - 60u^3 + 30u^4
     return s, ds
 
 
@@ -55,8 +57,9 @@ def straight_line_arrays(
     s, ds = min_jerk(t / duration)
     sdot = ds / duration
     delta = goal_position - start_position
-    pos = start_position + s[:, None] * delta
-    vel = sdot[:, None] * delta
+    pos = np.multiply.outer(s, delta)
+    pos += start_position
+    vel = np.multiply.outer(sdot, delta)
     x, y, z, w = (float(v) for v in start_quaternion)
     left = np.array([[w, -z, y, x], [z, w, -x, y], [-y, x, w, z], [-x, -y, -z, w]])
     # relative rotation q0^-1 q1 (the transpose of q0's left product is q0^-1's), short way
@@ -68,11 +71,13 @@ def straight_line_arrays(
     axis = rel_q[:3] / sin_half if sin_half > 0 else np.zeros(3)
     half = 0.5 * angle * s
     # slerp: q(s) = q0 * exp(s * angle * axis / 2), one matrix product with q0's left product
-    dq = np.column_stack([np.sin(half)[:, None] * axis[None, :], np.cos(half)])
+    dq = np.empty((len(t), 4))
+    np.multiply.outer(np.sin(half), axis, out=dq[:, :3])
+    np.cos(half, out=dq[:, 3])
     quat = dq @ left.T
     # rotation about a fixed axis: omega_world = R0 axis * angle * ds/dt
     world_axis = _rotate(start_quaternion, axis)
-    omega = (sdot * angle)[:, None] * world_axis[None, :]
+    omega = np.multiply.outer(sdot * angle, world_axis)
     return pos, quat, vel, omega
 
 

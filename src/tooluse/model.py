@@ -239,6 +239,20 @@ def _in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:
     return Pose(p, q)
 
 
+_CONJ = np.array([-1.0, -1.0, -1.0, 1.0])
+_CONJ.setflags(write=False)
+
+
+def _rotation_matrix(q: FloatArray) -> FloatArray:
+    """Rotation matrix of a unit xyzw quaternion."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+    ])
+
+
 def _left_product(q: FloatArray) -> FloatArray:
     """The 4x4 matrix ``L`` with ``q * p == L @ p`` (Hamilton product, xyzw)."""
     x, y, z, w = (float(v) for v in q)
@@ -550,9 +564,10 @@ class ToolUseModel:
             starts[arm] = pose
 
         ap_p, ap_q = action_point.position, action_point.quaternion
-        ap_inv = action_point.inverse()
-        ap_rot = action_point.rotation.as_matrix()
+        ap_rot = _rotation_matrix(ap_q)
         ap_lprod = _left_product(ap_q)
+        # P'^-1 as arrays: conjugate quaternion, -R^T p
+        inv_p, inv_q = -(ap_rot.T @ ap_p), ap_q * _CONJ
         # poses as (position, quaternion) arrays: no Pose objects (validation) per segment
         current = {a: (starts[a].position, starts[a].quaternion) for a in ARMS}
         grip = dict(self.initial_gripper)
@@ -574,7 +589,7 @@ class ToolUseModel:
                     assert s.dmp is not None
                     g = s.goal
                     if in_action:
-                        sp, sq = _compose(ap_inv.position, ap_inv.quaternion, here_p, here_q)
+                        sp, sq = _compose(inv_p, inv_q, here_p, here_q)
                     else:
                         sp, sq = here_p, here_q
                         if s.frame == "start":

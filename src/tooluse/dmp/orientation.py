@@ -174,6 +174,22 @@ def chart(reference: FloatArray, q: FloatArray) -> FloatArray:
     return quat_log(_qmul(reference, quat_conj(q)))
 
 
+def chart_one(reference: FloatArray, q: FloatArray) -> FloatArray:
+    """:func:`chart` of one quaternion in plain floats (the plan's hot path)."""
+    x1, y1, z1, w1 = (float(v) for v in reference)
+    x2, y2, z2, w2 = (float(v) for v in q)
+    # reference (x) conj(q)
+    x = -w1 * x2 + x1 * w2 - y1 * z2 + z1 * y2
+    y = -w1 * y2 + x1 * z2 + y1 * w2 - z1 * x2
+    z = -w1 * z2 - x1 * y2 + y1 * x2 + z1 * w2
+    w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    k = 2.0 / (w if w != 0.0 else 1.0) if s < 1e-12 else 2.0 * math.atan2(s, w) / s
+    return np.array([x * k, y * k, z * k])
+
+
 def unchart(reference: FloatArray, e: FloatArray) -> FloatArray:
     """``R = Exp(-e) R_ref`` as quaternions (inverse of :func:`chart`), sign-continuous."""
     return np.asarray(quat_exp(-e) @ right_product_matrix(reference))

@@ -14,6 +14,7 @@ from tooluse.dmp.orientation import (
     OrientationDMP,
     angular_kinematics,
     chart,
+    chart_one,
     hemisphere,
     log_chart_of_demo,
     orientation_outputs,
@@ -228,7 +229,7 @@ class PoseDMP:
         """
         mp, mo = self.position.model_, self.orientation.model_
         scale = mp.duration / duration
-        z0 = np.concatenate([start_position, chart(goal_quaternion, start_quaternion)])
+        z0 = np.concatenate([start_position, chart_one(goal_quaternion, start_quaternion)])
         zg = np.concatenate([goal_position, _ZERO3])
         v0 = np.concatenate([mp.start_velocity, mo.start_velocity]) * scale
         return self._rollout6(z0, zg, duration, dt, v0, np.zeros(6))
