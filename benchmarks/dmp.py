@@ -2,7 +2,10 @@
 
 A 1 s, 1000-sample demo (3-D position, pose, and two poses for a dual-arm motion), 50
 basis functions per dimension everywhere. Times are medians of repeated batches
-(``_common.time_call``); "fit (cold)" clears our cached least-squares operator first.
+(``_common.time_call``); "fit (cold)" clears our cached least-squares operators first.
+Our rollout reuses the DMP's cached forced response (it depends only on the weights and
+the number of output steps, not on start, goal or duration): "rollout, cold" empties that
+cache before every call, which is what the first rollout of a freshly fitted DMP costs.
 Reproduction RMS is against the clean demo (for the noisy demo: 0.1 mm white noise on
 every position coordinate, RMS against the clean curve and against the noisy samples).
 
@@ -107,10 +110,11 @@ class Case:
         step: Callable[[], Any] | None,
         reproduce: Callable[[bool], tuple[float, float, float]],
         fit_cold: Callable[[], Any] | None = None,
+        rollout_cold: Callable[[], Any] | None = None,
     ) -> None:
         self.library, self.problem = library, problem
         self.fit, self.rollout, self.step, self.reproduce = fit, rollout, step, reproduce
-        self.fit_cold = fit_cold
+        self.fit_cold, self.rollout_cold = fit_cold, rollout_cold
 
 
 # -- tooluse -------------------------------------------------------------------------------
@@ -118,6 +122,15 @@ def _cold(fn: Callable[[], Any]) -> Callable[[], Any]:
     def run() -> Any:
         _linear.clear_caches()
         return fn()
+
+    return run
+
+
+def _uncached(dmps: list[Any]) -> Callable[[], Any]:
+    def run() -> Any:
+        for d in dmps:
+            d._responses = _linear.ResponseCache()
+        return [d.rollout() for d in dmps]
 
     return run
 
@@ -133,8 +146,9 @@ def ours_3d(t: np.ndarray, x: np.ndarray) -> Case:
 
     fit = lambda: PositionDMP(n_basis=N_BASIS).fit(t, x)  # noqa: E731
     return Case(
-        "tooluse", "3-D", fit, dmp.rollout, lambda: dmp.step(state, 1e-3), reproduce, _cold(fit)
-    )
+        "tooluse", "3-D", fit, dmp.rollout, lambda: dmp.step(state, 1e-3), reproduce, _cold(fit),
+        _uncached([dmp]),
+    )  # fmt: skip
 
 
 def ours_pose(t: np.ndarray, x: np.ndarray, q: np.ndarray) -> Case:
@@ -148,8 +162,9 @@ def ours_pose(t: np.ndarray, x: np.ndarray, q: np.ndarray) -> Case:
 
     fit = lambda: PoseDMP(n_basis=N_BASIS).fit(t, x, q)  # noqa: E731
     return Case(
-        "tooluse", "pose", fit, dmp.rollout, lambda: dmp.step(state, 1e-3), reproduce, _cold(fit)
-    )
+        "tooluse", "pose", fit, dmp.rollout, lambda: dmp.step(state, 1e-3), reproduce, _cold(fit),
+        _uncached([dmp]),
+    )  # fmt: skip
 
 
 def ours_dual(t: np.ndarray, xs: list[np.ndarray], qs: list[np.ndarray]) -> Case:
@@ -176,7 +191,7 @@ def ours_dual(t: np.ndarray, xs: list[np.ndarray], qs: list[np.ndarray]) -> Case
             max(angle_rms(tr.quaternions, q) for tr, q in zip(trs, qs, strict=True)),
         )
 
-    return Case("tooluse", "dual pose", fit, rollout, step, reproduce, _cold(fit))
+    return Case("tooluse", "dual pose", fit, rollout, step, reproduce, _cold(fit), _uncached(dmps))
 
 
 # -- movement_primitives ---------------------------------------------------------------------
@@ -300,6 +315,9 @@ def main() -> None:
         res["rollout"], res["rollout_best"] = time_call(c.rollout, **budget)
         res["step"], res["step_best"] = time_call(c.step, min_time=0.2, repeat=7) if c.step else nan
         res["fit_cold"], _ = time_call(c.fit_cold, min_time=0.3, repeat=3) if c.fit_cold else nan
+        res["rollout_cold"], _ = (
+            time_call(c.rollout_cold, min_time=0.3, repeat=3) if c.rollout_cold else nan
+        )
         res["rms"], _, res["ang"] = c.reproduce(False)
         res["rms_noisy_clean"], res["rms_noisy_data"], _ = c.reproduce(True)
         results[(c.library, c.problem)] = res
@@ -315,6 +333,7 @@ def main() -> None:
                 f"{fmt_time(r['fit'])} ({fmt_time(r['fit_best'])})",
                 fmt_time(r["fit_cold"]),
                 f"{fmt_time(r['rollout'])} ({fmt_time(r['rollout_best'])})",
+                fmt_time(r["rollout_cold"]),
                 f"{fmt_time(r['step'])} ({fmt_time(r['step_best'])})",
                 sci(r["rms"]),
                 sci(r["rms_noisy_clean"]),
@@ -331,6 +350,7 @@ def main() -> None:
             "fit",
             "fit, cold cache",
             "rollout",
+            "rollout, cold",
             "step",
             "RMS clean [m]",
             "RMS noisy: truth",
@@ -350,12 +370,13 @@ def main() -> None:
                 f"{lib} {prob}",
                 f"{r['fit'] / ours['fit']:.0f}x",
                 f"{r['rollout'] / ours['rollout']:.0f}x",
+                f"{r['rollout'] / ours['rollout_cold']:.0f}x",
                 f"{r['step'] / ours['step']:.1f}x" if r["step"] == r["step"] else "-",
             ]
         )
     print_table(
         "How many times slower the peer is than tooluse.dmp",
-        ["peer", "fit", "rollout", "step"],
+        ["peer", "fit", "rollout", "rollout vs our cold", "step"],
         ratio_rows,
     )
 
