@@ -403,3 +403,49 @@ def test_auto_basis_reproduces_a_stop_and_go_segment() -> None:
     assert err_auto[0] <= DEFAULT_FIT_TOLERANCE[0]
     assert err_auto[1] <= DEFAULT_FIT_TOLERANCE[1]
     assert auto.position.n_basis > 50
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+def test_reproduction_error_equals_the_slerp_reference(jitter: bool) -> None:
+    """The closed-form check (uniform demos) and the slerp one (jittered timestamps) both give
+    what interpolating the rollout with scipy's Slerp gives."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    from tooluse.dmp import PoseDMP
+    from tooluse.model import reproduction_error
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 201)
+    if jitter:
+        t[1:-1] += rng.uniform(-2e-3, 2e-3, len(t) - 2)
+    u = t / t[-1]
+    pos = np.stack([0.3 * u, 0.1 * np.sin(3 * u), 0.05 * u**2], axis=1)
+    quat = Rotation.from_rotvec(np.outer(np.sin(2 * u), [0.2, -0.1, 0.4])).as_quat()
+    dmp = PoseDMP().fit(t, pos, quat)
+    traj = dmp.rollout()
+    tt = t - t[0]
+    ref_pos = np.stack([np.interp(tt, traj.times, traj.positions[:, k]) for k in range(3)], axis=1)
+    ref_q = Slerp(traj.times, Rotation.from_quat(traj.quaternions.copy()))(tt)
+    ref = (
+        float(np.max(np.linalg.norm(ref_pos - pos, axis=1))),
+        float(np.max((ref_q.inv() * Rotation.from_quat(quat)).magnitude())),
+    )
+    got = reproduction_error(dmp, t, pos, quat)
+    assert got[0] == pytest.approx(ref[0], rel=1e-9, abs=1e-12)
+    assert got[1] == pytest.approx(ref[1], rel=1e-6, abs=1e-10)
+
+
+def test_cached_and_fresh_models_plan_the_same() -> None:
+    """Plans reuse each DMP's cached forced response; a freshly loaded model has none."""
+    _, model = learned("glue-pen")
+    p1 = Pose.from_xyz_rpy((0.7, 0.1, -0.05), (0.0, 0.0, 0.4))
+    p2 = Pose.from_xyz_rpy((0.75, -0.05, 0.0), (0.0, 0.0, -0.3))
+    model.plan(p1)  # fills the caches
+    warm = model.plan(p2, duration_scale=1.5)
+    warm_again = model.plan(p2, duration_scale=1.5)
+    cold = ToolUseModel.from_dict(model.to_dict()).plan(p2, duration_scale=1.5)
+    for arm in ("left", "right"):
+        for name in ("positions", "quaternions", "linear_velocities", "angular_velocities"):
+            a = getattr(warm.arms[arm], name)
+            np.testing.assert_array_equal(a, getattr(warm_again.arms[arm], name))
+            np.testing.assert_allclose(a, getattr(cold.arms[arm], name), rtol=0, atol=1e-12)
