@@ -449,3 +449,18 @@ def test_cached_and_fresh_models_plan_the_same() -> None:
             a = getattr(warm.arms[arm], name)
             np.testing.assert_array_equal(a, getattr(warm_again.arms[arm], name))
             np.testing.assert_allclose(a, getattr(cold.arms[arm], name), rtol=0, atol=1e-12)
+
+
+@given(st.integers(0, 2**32 - 1))
+@settings(max_examples=25)
+def test_compose_rows_equals_frames_compose(seed: int) -> None:
+    from tooluse.frames import compose
+    from tooluse.model import _compose_rows
+
+    rng = np.random.default_rng(seed)
+    pa, qa = rng.normal(size=3), Rotation.random(random_state=seed).as_quat()
+    pb, qb = rng.normal(size=(7, 3)), Rotation.random(7, random_state=seed + 1).as_quat()
+    p_ref, q_ref = compose(pa, qa, pb, qb)
+    p, q = _compose_rows(pa, qa, pb, qb)
+    np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(q, q_ref, rtol=0, atol=1e-14)

@@ -53,7 +53,7 @@ from tooluse.dmp.orientation import (
     unchart_one,
 )
 from tooluse.errors import FileFormatError, ModelError, ToolUseError, ValidationError
-from tooluse.frames import FloatArray, Pose, compose, make_quaternions_continuous
+from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
 from tooluse.plan import ArmPlan, Plan, PlanStep
 from tooluse.segment import Segmentation, SegmentOptions, segment
 
@@ -222,6 +222,16 @@ def _compose(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> 
     rotated = np.array([px + w * tx + (y * tz - z * ty), py + w * ty + (z * tx - x * tz),
                         pz + w * tz + (x * ty - y * tx)])
     return pa + rotated, _qmul(qa, qb)
+
+
+def _compose_rows(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> tuple[
+    FloatArray, FloatArray
+]:
+    """``a @ b[i]`` for one pose ``a`` and rows ``(N, 3)`` / ``(N, 4)`` of poses ``b``
+    (:func:`tooluse.frames.compose` without scipy objects; quaternions normalised as scipy's)."""
+    q = qb @ _left_product(qa).T
+    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    return pa + pb @ _rotation_matrix(qa).T, q
 
 
 def _distance(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray) -> tuple[
@@ -463,7 +473,7 @@ class ToolUseModel:
                 t = demo.times[sl] - demo.times[s.start_index]
                 pos, quat = rec.positions[sl], rec.quaternions[sl]
                 if frame == "action":
-                    pos, quat = compose(ap_inv.position, ap_inv.quaternion, pos, quat)
+                    pos, quat = _compose_rows(ap_inv.position, ap_inv.quaternion, pos, quat)
                 start_f, goal_f = Pose(pos[0], quat[0]), Pose(pos[-1], quat[-1])
                 if len(t) < _MIN_FIT_SAMPLES:
                     t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
