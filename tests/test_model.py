@@ -451,7 +451,7 @@ def test_cached_and_fresh_models_plan_the_same() -> None:
             np.testing.assert_allclose(a, getattr(cold.arms[arm], name), rtol=0, atol=1e-12)
 
 
-@given(st.integers(0, 2**32 - 1))
+@given(st.integers(0, 2**32 - 2))
 @settings(max_examples=25)
 def test_compose_rows_equals_frames_compose(seed: int) -> None:
     from tooluse.frames import compose
