@@ -14,8 +14,9 @@ from tooluse.dmp import _linear, _params
 from tooluse.dmp._core import FloatArray, check_positive
 
 
-class LinearDMP:
-    """Base of :class:`~tooluse.dmp.PositionDMP` and :class:`~tooluse.dmp.OrientationDMP`."""
+class Hyperparameters:
+    """The constructor every DMP class shares: validates the hyperparameters once and hands
+    them to :meth:`_setup`."""
 
     def __init__(
         self,
@@ -26,7 +27,24 @@ class LinearDMP:
         alpha: float = _params.DEFAULT_ALPHA,
         alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
     ) -> None:
-        self._p = _params.make_params(n_basis, basis, K, D, alpha, alpha_goal)
+        self._setup(_params.make_params(n_basis, basis, K, D, alpha, alpha_goal))
+
+    def _setup(self, p: _linear.LinearParams) -> None:
+        raise NotImplementedError
+
+    @classmethod
+    def _with_params(cls, p: _linear.LinearParams) -> Self:
+        """An unfitted instance with validated hyperparameters ``p``."""
+        obj = cls.__new__(cls)
+        obj._setup(p)
+        return obj
+
+
+class LinearDMP(Hyperparameters):
+    """Base of :class:`~tooluse.dmp.PositionDMP` and :class:`~tooluse.dmp.OrientationDMP`."""
+
+    def _setup(self, p: _linear.LinearParams) -> None:
+        self._p = p
         self._m: _linear.LinearModel | None = None
         self._responses = _linear.ResponseCache()
 
@@ -136,10 +154,7 @@ class LinearDMP:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Self:
         d = _params.check_header(data, cls.__name__)
-        obj = cls.__new__(cls)
-        obj._p = _params.params_from_dict(d)
-        obj._m = None
-        obj._responses = _linear.ResponseCache()
+        obj = cls._with_params(_params.params_from_dict(d))
         learned = d.get("learned")
         if learned is not None:
             obj._m = _params.model_from_dict(learned, obj._p.n_basis)

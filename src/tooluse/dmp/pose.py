@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tooluse.dmp import _linear, _params
+from tooluse.dmp._base import Hyperparameters
 from tooluse.dmp._core import FloatArray, check_times
 from tooluse.dmp.orientation import (
     OrientationDMP,
@@ -99,24 +100,16 @@ def _check_pose(name: str, value: object) -> Pose | None:
     )
 
 
-class PoseDMP:
+class PoseDMP(Hyperparameters):
     """Position (3-D) and orientation DMP learned and rolled out together.
 
     ``position`` and ``orientation`` are the two underlying DMPs; learned attributes
     ``start_`` / ``goal_`` are :class:`~tooluse.frames.Pose` objects.
     """
 
-    def __init__(
-        self,
-        n_basis: int = _params.DEFAULT_N_BASIS,
-        basis: str = "fourier",
-        K: float = _params.DEFAULT_K,
-        D: float | None = None,
-        alpha: float = _params.DEFAULT_ALPHA,
-        alpha_goal: float = _params.DEFAULT_ALPHA_GOAL,
-    ) -> None:
-        self.position = PositionDMP(n_basis, basis, K, D, alpha, alpha_goal)
-        self.orientation = OrientationDMP(n_basis, basis, K, D, alpha, alpha_goal)
+    def _setup(self, p: _linear.LinearParams) -> None:
+        self.position = PositionDMP._with_params(p)
+        self.orientation = OrientationDMP._with_params(p)
         self._joint: tuple[object, object, FloatArray] | None = None
         self._responses = _linear.ResponseCache()
 
