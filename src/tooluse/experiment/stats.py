@@ -129,7 +129,7 @@ class Cell:
 
     trials: int
     successes: int
-    stage_counts: dict[str, int]  #: runs that reached each stage
+    stage_counts: dict[str, int]  #: runs that passed each stage (checked independently)
     failure_reasons: dict[str, int]
     ci_low: float
     ci_high: float
