@@ -16,6 +16,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from tooluse.dmp import basis as _basis
+from tooluse.dmp._blas import single_threaded
 from tooluse.dmp._core import (
     FloatArray,
     acceleration,
@@ -132,7 +133,8 @@ def _fit_operator(p: LinearParams, n: int) -> _FitOperator:
     # one heavily weighted extra row pins the end of the rollout to the goal, so that a
     # noisy last stretch cannot leave the DMP short of (or past) the goal it was given
     m = np.vstack([m, end_weight(n) * m[-1:]])
-    pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
+    with single_threaded():  # multi-threaded, this SVD is ~100x slower on a busy machine
+        pinv = np.asarray(np.linalg.pinv(m, rcond=RCOND), dtype=np.float64)
     # the end row repeats the last sample's residual: fold it into the last column
     data = np.ascontiguousarray(pinv[:, :n])
     data[:, -1] += end_weight(n) * pinv[:, n]
@@ -156,10 +158,10 @@ def _resampled_data_operator(p: LinearParams, n: int) -> FloatArray:
     invariant to the time scale, so one operator serves every uniformly sampled demo of
     ``n`` samples.
     """
-    spline = CubicSpline(np.linspace(0.0, 1.0, n), np.eye(n), axis=0)
-    op = np.ascontiguousarray(
-        _fit_operator(p, FIT_SAMPLES).data @ spline(np.linspace(0.0, 1.0, FIT_SAMPLES))
-    )
+    data = _fit_operator(p, FIT_SAMPLES).data
+    with single_threaded():
+        spline = CubicSpline(np.linspace(0.0, 1.0, n), np.eye(n), axis=0)
+        op = np.ascontiguousarray(data @ spline(np.linspace(0.0, 1.0, FIT_SAMPLES)))
     op.setflags(write=False)
     return op
 
