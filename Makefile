@@ -16,9 +16,9 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP)
 
-## The main job on defaults: the quick paper protocol on the simulated Baxter.
+## The main job on defaults: the quick paper protocol (3 configurations per tool) on the simulated Baxter.
 demo: install
-	$(PY) examples/demo.py
+	$(PY) examples/demo.py --quick
 
 ## The README's test command (CI runs exactly this).
 test: install
