@@ -45,7 +45,7 @@ from tooluse.baseline import straight_line_arrays
 from tooluse.demo import Demonstration
 from tooluse.dmp import PoseDMP
 from tooluse.dmp.orientation import (
-    angular_kinematics,
+    angular_velocity,
     hemisphere,
     quat_exp,
     right_product_matrix,
@@ -184,12 +184,10 @@ def _map_orientations(
     """Quaternions and angular velocities (base frame) of all DMP segments at once.
 
     ``q = ap (x) Exp(-e) (x) q_ref`` is one 4x4 product per segment after a batched
-    ``Exp``; the angular velocities come from one batched :func:`angular_kinematics`.
+    ``Exp``; the angular velocities come from one batched :func:`angular_velocity`.
     """
     e = np.concatenate([p.e for p in pending])
-    omega_all, _ = angular_kinematics(
-        e, np.concatenate([p.ed for p in pending]), np.concatenate([p.edd for p in pending])
-    )
+    omega_all = angular_velocity(e, np.concatenate([p.ed for p in pending]))
     q_all = quat_exp(-e)
     k = 0
     for p in pending:
@@ -263,6 +261,13 @@ def _in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:
 
 _CONJ = np.array([-1.0, -1.0, -1.0, 1.0])
 _CONJ.setflags(write=False)
+
+
+def _continuous(q: FloatArray) -> FloatArray:
+    """:func:`make_quaternions_continuous`, skipped when no consecutive rows flip sign."""
+    if np.any(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0.0):
+        return make_quaternions_continuous(q)
+    return q
 
 
 def _rotation_matrix(q: FloatArray) -> FloatArray:
@@ -710,7 +715,7 @@ class ToolUseModel:
         arms = {
             arm: ArmPlan(
                 positions=p,
-                quaternions=make_quaternions_continuous(q),
+                quaternions=_continuous(q),
                 linear_velocities=v,
                 angular_velocities=w,
                 gripper_command=g,

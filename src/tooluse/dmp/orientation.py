@@ -42,22 +42,33 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``a = (1-cos)/t^2``, ``b = (t-sin)/t^3`` and ``a'/t``, ``b'/t`` (series for small t)."""
+def _coefficients_ab(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``a = (1-cos)/t^2``, ``b = (t-sin)/t^3`` (series for small t), with ``1 - cos t`` and
+    ``t - sin t`` (``t`` replaced by 1 where small) for the derivatives."""
     t2 = theta * theta
     small = theta < 1e-3
     ts = np.where(small, 1.0, theta)
     t2s = ts * ts
-    t4s = t2s * t2s
     one_minus_cos = 1.0 - np.cos(ts)
     t_minus_sin = ts - np.sin(ts)
     a = one_minus_cos / t2s
     b = t_minus_sin / (t2s * ts)
-    da = (ts * (ts - t_minus_sin) - 2.0 * one_minus_cos) / t4s  # ts - t_minus_sin = sin
-    db = (one_minus_cos * ts - 3.0 * t_minus_sin) / (t4s * ts)
     if np.any(small):
         a = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, a)
         b = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, b)
+    return a, b, one_minus_cos, t_minus_sin
+
+
+def _coefficients(theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``a = (1-cos)/t^2``, ``b = (t-sin)/t^3`` and ``a'/t``, ``b'/t`` (series for small t)."""
+    a, b, one_minus_cos, t_minus_sin = _coefficients_ab(theta)
+    t2 = theta * theta
+    small = theta < 1e-3
+    ts = np.where(small, 1.0, theta)
+    t4s = (ts * ts) ** 2
+    da = (ts * (ts - t_minus_sin) - 2.0 * one_minus_cos) / t4s  # ts - t_minus_sin = sin
+    db = (one_minus_cos * ts - 3.0 * t_minus_sin) / (t4s * ts)
+    if np.any(small):
         da = np.where(small, -1.0 / 12.0 + t2 / 180.0, da)
         db = np.where(small, -1.0 / 60.0 + t2 / 1260.0, db)
     return a, b, da, db
@@ -93,10 +104,7 @@ def angular_kinematics(
     ax_, ay_, az_ = np.ascontiguousarray(edd.T)
     theta = np.sqrt(ex * ex + ey * ey + ez * ez)
     a, b, da, db = _coefficients(theta)
-    # e x ed, e x (e x ed)
-    cx, cy, cz = ey * vz - ez * vy, ez * vx - ex * vz, ex * vy - ey * vx
-    ccx, ccy, ccz = ey * cz - ez * cy, ez * cx - ex * cz, ex * cy - ey * cx
-    omega = np.stack([a * cx - b * ccx - vx, a * cy - b * ccy - vy, a * cz - b * ccz - vz], axis=1)
+    omega, (cx, cy, cz), (ccx, ccy, ccz) = _omega(ex, ey, ez, vx, vy, vz, a, b)
     # J_r(e) edd
     dx, dy, dz = ey * az_ - ez * ay_, ez * ax_ - ex * az_, ex * ay_ - ey * ax_
     ddx, ddy, ddz = ey * dz - ez * dy, ez * dx - ex * dz, ex * dy - ey * dx
@@ -113,6 +121,26 @@ def angular_kinematics(
         axis=1,
     )
     return omega, omega_dot
+
+
+def _omega(
+    ex: FloatArray, ey: FloatArray, ez: FloatArray,
+    vx: FloatArray, vy: FloatArray, vz: FloatArray,
+    a: FloatArray, b: FloatArray,
+) -> tuple[FloatArray, tuple[FloatArray, ...], tuple[FloatArray, ...]]:
+    """``omega = -J_r(e) ed`` from component rows, with ``e x ed`` and ``e x (e x ed)``."""
+    cx, cy, cz = ey * vz - ez * vy, ez * vx - ex * vz, ex * vy - ey * vx
+    ccx, ccy, ccz = ey * cz - ez * cy, ez * cx - ex * cz, ex * cy - ey * cx
+    omega = np.stack([a * cx - b * ccx - vx, a * cy - b * ccy - vy, a * cz - b * ccz - vz], axis=1)
+    return omega, (cx, cy, cz), (ccx, ccy, ccz)
+
+
+def angular_velocity(e: FloatArray, ed: FloatArray) -> FloatArray:
+    """The angular velocity of :func:`angular_kinematics` alone, ``(N, 3)`` (bitwise the same)."""
+    ex, ey, ez = np.ascontiguousarray(e.T)
+    vx, vy, vz = np.ascontiguousarray(ed.T)
+    a, b, _, _ = _coefficients_ab(np.sqrt(ex * ex + ey * ey + ez * ez))
+    return _omega(ex, ey, ez, vx, vy, vz, a, b)[0]
 
 
 def _qmul(q: FloatArray, r: FloatArray) -> FloatArray:
