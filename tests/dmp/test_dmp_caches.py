@@ -107,3 +107,14 @@ def test_rollout_linear_equals_rollout() -> None:
     np.testing.assert_allclose(quat, traj.quaternions, rtol=0, atol=1e-13)
     np.testing.assert_allclose(omega, traj.angular_velocities, rtol=0, atol=1e-11)
     np.testing.assert_allclose(omega_dot, traj.angular_accelerations, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=20)
+@given(seed=seeds)
+def test_angular_velocity_is_angular_kinematics_omega(seed: int) -> None:
+    from tooluse.dmp.orientation import angular_kinematics, angular_velocity
+
+    rng = np.random.default_rng(seed)
+    e = rng.normal(size=(50, 3)) * rng.choice([1e-5, 0.3, 2.0], size=(50, 1))
+    ed, edd = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    np.testing.assert_array_equal(angular_velocity(e, ed), angular_kinematics(e, ed, edd)[0])
