@@ -188,3 +188,40 @@ def test_cli_teach_learn_run_end_to_end(tmp_path) -> None:
     assert episode.tool == "tacker" and len(episode) > 100
     far = runner.invoke(app, ["sim", "run", str(model), "--action-point", "1.8", "0", "-0.14"])
     assert far.exit_code == 1 and "unreachable" in far.output
+
+
+def test_records_a_contact_inside_the_margin_that_pushes(scene) -> None:
+    """Regression: the arm links and the head have a 1 mm contact margin each, so the
+    solver pushes an elbow off the head before the surfaces touch (dist > 0). The
+    recorder dropped such contacts, hiding why an arm could not reach its target."""
+    import mujoco
+
+    from tooluse.sim.executor import _Recorder
+
+    m, d = scene.model, scene.data
+    head = m.geom("collision_head_link_1_col").id
+    elbow = m.geom("right_upper_elbow_col").id
+    margin = float(m.geom_margin[head] + m.geom_margin[elbow])
+    assert margin > 0
+    adr = scene.names.arm_qpos["right"]
+    q = np.array([1.0, -0.99, -0.06, 1.49, 0.04, 1.08, 0.4])  # elbow towards the head
+    lo, hi = 1.0, 1.7  # bisect s0 until the elbow is half the margin from the head
+    for _ in range(40):
+        q[0] = 0.5 * (lo + hi)
+        d.qpos[adr] = q
+        mujoco.mj_forward(m, d)
+        gap = mujoco.mj_geomDistance(m, d, head, elbow, 0.5, None)
+        lo, hi = (q[0], hi) if gap > 0.5 * margin else (lo, q[0])
+    assert 0.0 < gap < margin
+    pushing = [
+        i for i in range(d.ncon)
+        if {int(d.contact.geom[i][0]), int(d.contact.geom[i][1])} == {head, elbow}
+    ]
+    assert pushing and d.contact.exclude[pushing[0]] == 0  # the solver acts on it
+    rec = _Recorder(scene, 1)
+    rec.record(0.0)
+    hits = [c for c in rec.collisions if {c.group_a, c.group_b} == {"torso", "right_arm"}]
+    assert len(hits) == 1
+    assert {hits[0].body_a, hits[0].body_b} == {"collision_head_link_1", "right_upper_elbow"}
+    assert hits[0].depth == 0.0  # geometric penetration: none yet
+    scene.reset()

@@ -201,14 +201,20 @@ class _Recorder:
         if d.ncon:
             geoms = np.asarray(d.contact.geom)[: d.ncon]
             dist = np.asarray(d.contact.dist)[: d.ncon]
+            # every contact the solver acts on (exclude == 0), also those still inside the
+            # geoms' margin (dist > 0): the arm links and the head have a 1 mm margin each,
+            # so such a contact pushes (tens of N m) before the surfaces touch. Dropping
+            # dist > 0 hid e.g. an elbow held off the head; depth stays the geometric
+            # penetration (0 inside the margin).
+            active = np.asarray(d.contact.exclude)[: d.ncon] == 0
             bodies = self._geom_body[geoms]
             codes = self._group_code[bodies]
-            keep = (dist <= 0.0) & (codes[:, 0] >= 0) & (codes[:, 1] >= 0) & (
+            keep = active & (codes[:, 0] >= 0) & (codes[:, 1] >= 0) & (
                 codes[:, 0] != codes[:, 1]
             )
             for (b1, b2), dd in zip(bodies[keep].tolist(), dist[keep].tolist(), strict=True):
                 key = (b1, b2) if b1 < b2 else (b2, b1)
-                pairs[key] = max(pairs.get(key, 0.0), -dd)
+                pairs[key] = max(pairs.get(key, 0.0), max(-dd, 0.0))
         for key, depth in sorted(pairs.items()):
             if key in self._active:
                 i = self._active[key]
