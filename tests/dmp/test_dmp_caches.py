@@ -68,16 +68,31 @@ def test_superposition_equals_one_filter_pass() -> None:
     np.testing.assert_allclose(accs, ref_a, rtol=0, atol=1e-9)
 
 
-def test_folded_spline_fit_equals_the_explicit_spline() -> None:
+def test_fit_operator_equals_the_explicit_least_squares() -> None:
+    """The folded operator (end row in the last column, unforced response precomputed in
+    normalised time) gives the weights of the plain formulation: simulate the unforced
+    system in seconds, then the pseudo-inverse of the stacked design."""
     t, x = smooth_demo(9, 3, 180, 1.7)
-    m = _linear.fit(PositionDMP()._p, t, x)
     p = PositionDMP()._p
-    n_fit = _linear.FIT_SAMPLES
-    target = CubicSpline(t, x, axis=0)(np.linspace(0.0, t[-1], n_fit))
-    op = _linear._fit_operator(p, n_fit)
-    c = np.stack([x[0], t[-1] * m.start_velocity, x[-1], np.zeros(3)])
-    weights = op.data @ target - op.boundary @ c
-    np.testing.assert_allclose(m.weights, weights, rtol=0, atol=1e-9 * np.abs(weights).max())
+    m = _linear.fit(p, t, x)
+    n = _linear.FIT_SAMPLES
+    tau = float(t[-1])
+    grid = np.linspace(0.0, tau, n)
+    target = CubicSpline(t, x, axis=0)(grid)
+    s = np.exp(-p.alpha * grid / tau)
+    u = x[-1] + np.outer(grid - tau + p.D * tau / p.K, np.zeros(3)) - np.outer(s, x[-1] - x[0])
+    x_fixed, _ = _linear.simulate(_linear.discretise(p.K, p.D, tau, tau / (n - 1)), u, x[0],
+                                  m.start_velocity)  # fmt: skip
+    cols = s[:, None] * _linear._basis.grid_matrix(p.basis, p.n_basis, n)
+    design, _ = _linear.simulate(
+        _linear.discretise(p.K, p.D, 1.0, 1.0 / (n - 1)), cols, np.zeros(p.n_basis),
+        np.zeros(p.n_basis),
+    )  # fmt: skip
+    w_end = _linear.end_weight(n)
+    pinv = np.linalg.pinv(np.vstack([design, w_end * design[-1:]]), rcond=_linear.RCOND)
+    residual = target - x_fixed
+    weights = pinv @ np.vstack([residual, w_end * residual[-1:]])
+    np.testing.assert_allclose(m.weights, weights, rtol=0, atol=1e-8 * np.abs(weights).max())
 
 
 @settings(max_examples=40)

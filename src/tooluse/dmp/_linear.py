@@ -150,26 +150,9 @@ def _fit_operator(p: LinearParams, n: int) -> _FitOperator:
     return op
 
 
-@lru_cache(maxsize=32)
-def _resampled_data_operator(p: LinearParams, n: int) -> FloatArray:
-    """``data`` of the fit operator composed with the cubic spline (not-a-knot, as
-    :class:`scipy.interpolate.CubicSpline`) from ``n`` uniform samples to the
-    ``FIT_SAMPLES`` grid: ``(n_basis, n)``. The spline is linear in the samples and
-    invariant to the time scale, so one operator serves every uniformly sampled demo of
-    ``n`` samples.
-    """
-    data = _fit_operator(p, FIT_SAMPLES).data
-    with single_threaded():
-        spline = CubicSpline(np.linspace(0.0, 1.0, n), np.eye(n), axis=0)
-        op = np.ascontiguousarray(data @ spline(np.linspace(0.0, 1.0, FIT_SAMPLES)))
-    op.setflags(write=False)
-    return op
-
-
 def clear_caches() -> None:
     """Empty the fit and rollout operator caches (for cold-start measurements)."""
     _fit_operator.cache_clear()
-    _resampled_data_operator.cache_clear()
     boundary_operator.cache_clear()
     _basis.grid_matrix.cache_clear()
 
@@ -187,8 +170,7 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     linear least-squares problem, and it stays exact on noisy demos. Demos that are short
     (fewer than ``FIT_SAMPLES``) or not uniformly sampled are first resampled with a cubic
     spline onto a uniform grid of ``FIT_SAMPLES`` points, so that the forcing is pinned
-    down between the recorded samples and any later ``dt`` reproduces the same path
-    (for uniformly sampled demos the spline is folded into the cached fit operator).
+    down between the recorded samples and any later ``dt`` reproduces the same path.
 
     The learned ``goal_velocity`` is the velocity the fitted DMP itself reaches at ``t = T``
     (the demo's end velocity as reproduced): no noisy derivative estimate is involved.
@@ -201,13 +183,12 @@ def fit(p: LinearParams, t: FloatArray, x: FloatArray) -> LinearModel:
     xd0 = endpoint_velocity(t, x, at_end=False)
     n_fit = max(n, FIT_SAMPLES)
     op = _fit_operator(p, n_fit)
-    uniform = bool(np.max(np.abs(t - np.linspace(0.0, tau, n))) <= 1e-9 * tau)
-    if uniform and n == n_fit:
-        weights = op.data @ x
-    elif uniform:
-        weights = _resampled_data_operator(p, n) @ x
+    grid = np.linspace(0.0, tau, n_fit)
+    if n_fit == n and bool(np.max(np.abs(t - grid)) <= 1e-9 * tau):
+        target = x
     else:
-        weights = op.data @ CubicSpline(t, x, axis=0)(np.linspace(0.0, tau, n_fit))
+        target = CubicSpline(t, x, axis=0)(grid)
+    weights = op.data @ target
     c = np.stack([start, tau * xd0, goal, np.zeros_like(start)])
     weights = weights - op.boundary @ c
     goal_velocity = (op.fixed_end_velocity @ c + op.end_velocity @ weights) / tau
