@@ -45,6 +45,20 @@ def experiment(
     ] = 0,
     video: Annotated[bool, typer.Option(help="Write one video per tool (sim only).")] = True,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+    perception: Annotated[
+        str,
+        typer.Option(
+            help="How the planner gets P: 'truth', 'noise' (marker-noise model) or 'camera' "
+            "(head-camera ArUco detection). Default: truth (paper), noise (extended)."
+        ),
+    ] = "",
+    look: Annotated[
+        str,
+        typer.Option(
+            help="Camera runs: 'simulated' (the arms execute a look motion first), "
+            "'kinematic' (arms posed for the picture only) or 'none' (from neutral)."
+        ),
+    ] = "simulated",
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -73,6 +87,8 @@ def experiment(
         progress=progress,
         ray_address=ray_address or None,
         console=console,
+        perception=perception or None,
+        look=look,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

@@ -25,8 +25,10 @@ from tooluse.errors import ToolUseError, ValidationError
 from tooluse.experiment.runner import load_results, run_experiment, write_combined
 from tooluse.experiment.scenarios import (
     PAPER_BASELINE,
+    PERCEPTION_MODES,
     ExtendedDesign,
     RunSpec,
+    check_perception,
     extended_protocol,
     paper_protocol,
     run_seed_sequence,
@@ -157,15 +159,19 @@ def build_specs(
     configs: Sequence[str] | None = None,
     design: ExtendedDesign | None = None,
     accept: Any = None,
+    perception: str | None = None,
 ) -> list[RunSpec]:
+    """The runs of ``protocol``; ``perception`` None means the protocol's default
+    (``truth`` for the paper, ``noise`` for the extended study)."""
     if protocol == "paper":
         return paper_protocol(
-            tools, methods, tool_arm=tool_arm, master_seed=master_seed, configs=configs
+            tools, methods, tool_arm=tool_arm, master_seed=master_seed, configs=configs,
+            perception=perception or "truth",
         )
     if protocol == "extended":
         specs = extended_protocol(
             tools, methods, design=design, tool_arm=tool_arm, master_seed=master_seed,
-            accept=accept,
+            accept=accept, perception=perception or "noise",
         )
         if configs is not None:
             wanted = set(configs)
@@ -193,8 +199,15 @@ def run_protocol(
     max_runs: int | None = None,
     ray_address: str | None = None,
     console: Any = None,
+    perception: str | None = None,
+    look: str = "simulated",
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
+
+    ``perception`` ("truth", "noise" or "camera"; None: ``truth`` for the paper protocol,
+    ``noise`` for the extended one) is how the planner gets P; ``look`` ("simulated",
+    "kinematic" or "none") is how the robot looks before a camera run
+    (:mod:`tooluse.experiment.perception`).
 
     Writes ``runs/<key>.parquet`` per run (appended as runs end; rerun to resume),
     ``runs.parquet`` (all runs), ``summary.json``, a Markdown table, the plots and, for
@@ -205,13 +218,19 @@ def run_protocol(
     for tool in tools:
         if tool not in TOOLS:
             raise ValidationError(f"tools must be among {list(TOOLS)}, got {tool!r}")
+    if perception is not None:
+        check_perception(perception)
+    if look not in ("simulated", "kinematic", "none"):
+        raise ValidationError(f"look must be 'simulated', 'kinematic' or 'none', got {look!r}")
     name, trial_fn, notes = resolve_trial(trial)
     out = Path(results_dir) / protocol
     methods = (baseline, "dmp")
-    setup = TrialSetup(teach_seed=master_seed)
+    setup = TrialSetup(teach_seed=master_seed, options={"look": look})
     if name == "sim":
         demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers)
-        setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed)
+        setup = TrialSetup(
+            demo_dir=str(demo_dir), teach_seed=master_seed, options={"look": look}
+        )
     accept = None
     if name == "sim" and protocol == "extended":
         from tooluse.experiment.trial import goals_reachable
@@ -221,7 +240,7 @@ def run_protocol(
 
     specs = build_specs(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,
-        configs=configs, design=design, accept=accept,
+        configs=configs, design=design, accept=accept, perception=perception,
     )
     if name == "sim" and (timelines or video):
         setup = replace(
@@ -333,6 +352,7 @@ def _video(scene: Any, episode: Any, path: Path, notes: list[str]) -> Path | Non
 
 
 __all__ = [
+    "PERCEPTION_MODES",
     "PROTOCOLS",
     "ExtendedDesign",
     "ProtocolResult",

@@ -58,11 +58,12 @@ def _trial_name(trial: TrialFn) -> str:
 
 def _check_manifest(results_dir: Path, specs: Sequence[RunSpec], trial: TrialFn) -> None:
     seeds = sorted({s.master_seed for s in specs})
-    manifest = {
+    manifest: dict[str, Any] = {
         "kind": "experiment-manifest",
         "schema_version": MANIFEST_SCHEMA_VERSION,
         "master_seeds": seeds,
         "trial": _trial_name(trial),
+        "perception": sorted({s.perception for s in specs}),
     }
     path = results_dir / "manifest.json"
     if path.exists():
@@ -70,10 +71,13 @@ def _check_manifest(results_dir: Path, specs: Sequence[RunSpec], trial: TrialFn)
             old = json.loads(path.read_text(encoding="utf-8"))
         except json.JSONDecodeError as exc:
             raise FileFormatError(f"{path} is not valid JSON ({exc}); delete it") from exc
-        for name in ("master_seeds", "trial"):
-            if old.get(name) != manifest[name] and done_keys(results_dir):
+        for name in ("master_seeds", "trial", "perception"):
+            previous = old.get(name, ["truth", "noise"] if name == "perception" else None)
+            if name == "perception" and set(manifest[name]) <= set(previous or ()):
+                continue
+            if previous != manifest[name] and done_keys(results_dir):
                 raise ValidationError(
-                    f"{results_dir} holds runs made with {name}={old.get(name)!r}, this "
+                    f"{results_dir} holds runs made with {name}={previous!r}, this "
                     f"experiment uses {manifest[name]!r}; use another results directory or "
                     "delete the old one to start afresh"
                 )

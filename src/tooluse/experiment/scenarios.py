@@ -54,6 +54,11 @@ YAW_RANGE = math.radians(30.0)
 #: Fallback seen action point when tooluse.sim.teacher is not available (fake trials).
 _FALLBACK_SEEN = {"right": (0.70, -0.15, -0.05), "left": (0.70, 0.15, -0.05)}
 
+#: How the planner learns P: ``truth`` (the true P), ``noise`` (the marker-noise model,
+#: sigma per condition) or ``camera`` (the head camera's ArUco detection, see
+#: :mod:`tooluse.experiment.perception`).
+PERCEPTION_MODES: tuple[str, ...] = ("truth", "noise", "camera")
+
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -75,6 +80,8 @@ class RunSpec:
     tau: float = 1.0  #: temporal scaling (>1 slower)
     move: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: displacement of P during the run
     master_seed: int = 0
+    #: how the planner gets P: "truth", "noise" (the sigmas above) or "camera"
+    perception: str = "truth"
 
     def __post_init__(self) -> None:
         if self.tool not in TOOLS:
@@ -90,6 +97,19 @@ class RunSpec:
             raise ValidationError(
                 "RunSpec noise sigmas must be >= 0, got "
                 f"{self.noise_position_sigma!r}, {self.noise_orientation_sigma!r}"
+            )
+        if self.perception not in PERCEPTION_MODES:
+            raise ValidationError(
+                f"RunSpec.perception must be one of {list(PERCEPTION_MODES)}, got "
+                f"{self.perception!r}"
+            )
+        if self.perception != "noise" and (
+            self.noise_position_sigma > 0 or self.noise_orientation_sigma > 0
+        ):
+            raise ValidationError(
+                f"RunSpec with perception={self.perception!r} must have zero noise sigmas, got "
+                f"{self.noise_position_sigma!r}, {self.noise_orientation_sigma!r}; use "
+                "perception='noise' for the marker-noise model"
             )
         for name in ("protocol", "config_id", "condition"):
             value = getattr(self, name)
@@ -128,7 +148,18 @@ class RunSpec:
         configuration are scaled copies of one draw (common random numbers). Position
         noise: N(0, sigma_p^2) per axis; orientation noise: a rotation vector
         N(0, sigma_r^2) per axis applied in the marker frame.
+
+        For ``perception == "truth"`` this is the true P; for ``"camera"`` P comes from the
+        rendered image, which needs the scene: see
+        :func:`tooluse.experiment.perception.perceive_run`.
         """
+        if self.perception == "camera":
+            raise ValidationError(
+                f"run {self.key!r} perceives P with the camera; call "
+                "tooluse.experiment.perception.perceive_run(spec, scene) instead"
+            )
+        if self.perception == "truth":
+            return self.action_point
         noise_key = f"{self.protocol}/{self.tool}/{self.config_id}/marker-noise"
         rng = np.random.default_rng(run_seed_sequence(self.master_seed, noise_key))
         dp = rng.normal(0.0, 1.0, 3) * self.noise_position_sigma
@@ -136,6 +167,10 @@ class RunSpec:
         true = self.action_point
         rot = true.rotation * Rotation.from_rotvec(dr)
         return Pose(true.position + dp, rot.as_quat())
+
+    def perception_seed_sequence(self) -> np.random.SeedSequence:
+        """Seeds the camera's image noise; shared by both methods of a pair."""
+        return run_seed_sequence(self.master_seed, f"{self.pair_key}/camera")
 
     def executor_seed(self) -> int:
         """The seed handed to the executor (shared by both methods of a pair)."""
@@ -167,12 +202,19 @@ class RunSpec:
                 "noise_orientation_sigma", "tau", "master_seed",
             )
         }
+        kwargs["perception"] = str(row.get("perception") or _legacy_perception(row))
         return cls(
             position=(row["x"], row["y"], row["z"]),
             quaternion=(row["qx"], row["qy"], row["qz"], row["qw"]),
             move=(row["move_x"], row["move_y"], row["move_z"]),
             **kwargs,
         )
+
+
+def _legacy_perception(row: dict[str, Any]) -> str:
+    """Rows written before the ``perception`` column: noise if any sigma is set."""
+    noisy = row["noise_position_sigma"] > 0 or row["noise_orientation_sigma"] > 0
+    return "noise" if noisy else "truth"
 
 
 def run_seed_sequence(master_seed: int, key: str) -> np.random.SeedSequence:
@@ -333,6 +375,14 @@ def _spec(
     )
 
 
+def check_perception(perception: str) -> str:
+    if perception not in PERCEPTION_MODES:
+        raise ValidationError(
+            f"perception must be one of {list(PERCEPTION_MODES)}, got {perception!r}"
+        )
+    return perception
+
+
 def paper_protocol(
     tools: Sequence[str] = TOOLS,
     methods: Sequence[str] = PAPER_METHODS,
@@ -341,19 +391,38 @@ def paper_protocol(
     master_seed: int = 0,
     configs: Iterable[str] | None = None,
     seen: Callable[[str, str], Pose] = seen_action_point,
+    perception: str = "truth",
+    noise_levels: Sequence[tuple[float, float]] | None = None,
 ) -> list[RunSpec]:
-    """Sec. IV-D: every tool, every method, the 12 grid configurations (no noise, tau 1).
+    """Sec. IV-D: every tool, every method, the 12 grid configurations (tau 1).
 
     ``configs`` restricts to some configuration ids (the reduced protocol of the tests).
+    ``perception``: ``truth`` (the paper: the planner gets the true P) and ``camera`` run
+    one condition, ``nominal``, so their runs share keys and seeds (a camera experiment
+    is paired with a truth one run for run); ``noise`` runs every configuration at each
+    of the extended design's marker-noise levels (``noise_levels``, default
+    ``ExtendedDesign().noise_levels``), as conditions ``noise-<p>mm-<r>deg``.
     """
+    check_perception(perception)
     wanted = None if configs is None else set(configs)
+    conditions: list[tuple[str, dict[str, Any]]] = [("nominal", {})]
+    if perception == "noise":
+        levels = ExtendedDesign().noise_levels if noise_levels is None else noise_levels
+        conditions = [
+            (noise_condition(sp, sr), {"noise_position_sigma": sp, "noise_orientation_sigma": sr})
+            for sp, sr in levels
+        ]
     specs = []
     for tool in tools:
         for config in paper_configurations(seen(tool, tool_arm), tool_arm):
             if wanted is not None and config.config_id not in wanted:
                 continue
-            for method in methods:
-                specs.append(_spec("paper", tool, method, config, tool_arm, master_seed))
+            for condition, extra in conditions:
+                for method in methods:
+                    specs.append(
+                        _spec("paper", tool, method, config, tool_arm, master_seed,
+                              condition=condition, perception=perception, **extra)
+                    )
     return specs
 
 
@@ -416,6 +485,7 @@ def extended_protocol(
     seen: Callable[[str, str], Pose] = seen_action_point,
     accept: Callable[[str, Pose], bool] | None = None,
     moving_supported: bool = True,
+    perception: str = "noise",
 ) -> list[RunSpec]:
     """The powered study: random P (with yaw), marker noise, tau and a moving P.
 
@@ -423,7 +493,14 @@ def extended_protocol(
     nominal condition) on all points, the other ``noise-<p>mm-<r>deg`` levels on the first
     ``n_noise_points``, ``tau-<t>`` on the first ``n_tau_points``, ``moving-<d>cm`` on the
     first ``n_moving_points`` (skipped when ``moving_supported`` is False).
+
+    ``perception``: ``noise`` (default) is the design above; ``truth`` keeps only the
+    nominal noise level (sigma 0, the planner gets the true P); ``camera`` replaces the
+    noise levels by one condition ``camera`` on every point (P detected in the head
+    camera's image). The tau and moving conditions use the same perception (for
+    ``noise``: none, sigma 0).
     """
+    check_perception(perception)
     design = design or ExtendedDesign()
     specs: list[RunSpec] = []
     for tool in tools:
@@ -441,7 +518,11 @@ def extended_protocol(
         directions = rng.uniform(0.0, 2 * math.pi, len(configs))
         for i, config in enumerate(configs):
             conditions: list[tuple[str, dict[str, Any]]] = []
+            if perception == "camera":
+                conditions.append(("camera", {}))
             for level, (sp, sr) in enumerate(design.noise_levels):
+                if perception == "camera" or (perception == "truth" and (sp > 0 or sr > 0)):
+                    continue
                 if level > 0 and i >= design.n_noise_points:
                     continue
                 conditions.append(
@@ -461,7 +542,7 @@ def extended_protocol(
                     specs.append(
                         _spec(
                             "extended", tool, method, config, tool_arm, master_seed,
-                            condition=condition, **extra,
+                            condition=condition, perception=perception, **extra,
                         )
                     )
     return specs
@@ -473,9 +554,11 @@ __all__ = [
     "METHODS",
     "PAPER_BASELINE",
     "PAPER_METHODS",
+    "PERCEPTION_MODES",
     "Configuration",
     "ExtendedDesign",
     "RunSpec",
+    "check_perception",
     "extended_protocol",
     "grid_hull",
     "grid_offsets",

@@ -35,7 +35,14 @@ FAILURE_REASONS: tuple[str, ...] = (
     "not_neutral",
     "timeout",
     "tool_dropped",
+    "perception",
     "error",
+)
+#: Per-run perception columns of the results table (NaN where P was not detected).
+PERCEPTION_COLUMNS: tuple[str, ...] = (
+    "perceived_x", "perceived_y", "perceived_z",
+    "perceived_qx", "perceived_qy", "perceived_qz", "perceived_qw",
+    "perception_position_error", "perception_orientation_error",
 )
 
 
@@ -68,6 +75,10 @@ class TrialResult:
     details: dict[str, Any] = field(default_factory=dict)
     sim_duration: float = 0.0  #: simulated seconds executed
     trial: str = "sim"  #: which trial function produced it ("sim" or "synthetic")
+    #: the P the planner got (None: not known, e.g. perception failed or synthetic trial)
+    perceived: Any = None
+    #: the true P, against which the perception errors are measured
+    true_action_point: Any = None
 
     def __post_init__(self) -> None:
         missing = [s for s in STAGES if s not in self.stages]
@@ -87,6 +98,15 @@ class TrialResult:
         )
         row["sim_duration"] = float(self.sim_duration)
         row["trial"] = self.trial
+        row.update(dict.fromkeys(PERCEPTION_COLUMNS, float("nan")))
+        if self.perceived is not None:
+            p = self.perceived
+            row.update(zip(PERCEPTION_COLUMNS[:3], map(float, p.position), strict=True))
+            row.update(zip(PERCEPTION_COLUMNS[3:7], map(float, p.quaternion), strict=True))
+            if self.true_action_point is not None:
+                dp, dr = p.distance_to(self.true_action_point)
+                row["perception_position_error"] = float(dp)
+                row["perception_orientation_error"] = float(dr)
         return row
 
 
@@ -209,28 +229,67 @@ def run_sim(
     artifacts = TrialArtifacts()
     true_p = spec.action_point
     final_p = moved(true_p, spec.move) if spec.moving else true_p
-    scene = scene_mod.build_scene(spec.tool, tool_arm=spec.tool_arm, action_point=final_p)
+    options = _marker_options() if spec.perception == "camera" else None
+    scene = scene_mod.build_scene(
+        spec.tool, tool_arm=spec.tool_arm, action_point=final_p,
+        **({} if options is None else {"options": options}),
+    )
     artifacts.scene = scene
+    extra: dict[str, Any] = {}
+    if spec.perception == "camera":
+        from tooluse.errors import PerceptionError
+        from tooluse.experiment.perception import perceive_run
+
+        # a moving P is seen where it starts: the look happens in a scene holding it there
+        look_scene = scene if not spec.moving else scene_mod.build_scene(
+            spec.tool, tool_arm=spec.tool_arm, action_point=true_p, options=options
+        )
+        look = str(setup.options.get("look", "simulated"))
+        try:
+            seen = perceive_run(spec, look_scene, look=look)
+        except PerceptionError as exc:
+            result = _failed("perception", f"{type(exc).__name__}: {exc}")
+            result.true_action_point = true_p
+            return result, artifacts
+        perceived = seen.pose
+        extra.update({f"perception_{k}": v for k, v in seen.info.items()})
+    else:
+        perceived = spec.perceived_action_point()
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
     if spec.moving:
         plan = moving_plan(
-            model, spec.perceived_action_point(), final_p, start_poses=starts,
-            duration_scale=spec.tau,
+            model, perceived, final_p, start_poses=starts, duration_scale=spec.tau,
         )
     else:
-        plan = model.plan(spec.perceived_action_point(), starts, spec.tau)
+        plan = model.plan(perceived, starts, spec.tau)
     artifacts.plan = plan
     try:
         executor.check_reachable(scene, plan)
     except UnreachableError as exc:
         outcome = monitor.Outcome.unreachable(str(exc))
-        return _from_outcome(outcome, 0.0, {"message": str(exc)}), artifacts
+        result = _from_outcome(outcome, 0.0, {"message": str(exc), **extra})
+        result.perceived, result.true_action_point = perceived, true_p
+        return result, artifacts
     episode = executor.execute(scene, plan, seed=spec.executor_seed())
     if keep:
         artifacts.episode = episode
     outcome = monitor.evaluate(episode)
     duration = float(episode.times[-1] - episode.times[0]) if len(episode.times) else 0.0
-    return _from_outcome(outcome, duration, {}), artifacts
+    result = _from_outcome(outcome, duration, extra)
+    result.perceived, result.true_action_point = perceived, true_p
+    return result, artifacts
+
+
+def _marker_options() -> Any:
+    """Scene options with the ArUco marker (its PNG in a per-process temp directory)."""
+    if ("marker_options",) not in _CACHE:
+        import tempfile
+
+        from tooluse.perception import marker_scene_options
+
+        folder = tempfile.mkdtemp(prefix="tooluse-marker-")
+        _CACHE[("marker_options",)] = marker_scene_options(directory=folder)
+    return _CACHE[("marker_options",)]
 
 
 def moved(pose: Any, move: tuple[float, float, float]) -> Any:
@@ -488,6 +547,7 @@ def sim_available() -> tuple[bool, str]:
 
 __all__ = [
     "FAILURE_REASONS",
+    "PERCEPTION_COLUMNS",
     "STAGES",
     "TRIALS",
     "TrialArtifacts",
