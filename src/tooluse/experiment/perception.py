@@ -174,10 +174,8 @@ def look_and_perceive(
         scene, DEFAULT_MARKER_ID if marker_id is None else marker_id, rng,
         joint_positions=joints,
     )
-    info.update(
-        reprojection_error_px=float(seen.get("reprojection_error_px", np.nan)),
-        render_time_s=float(seen.get("render_time_s", np.nan)),
-    )
+    # only deterministic facts (no timings): rows must be identical between executions
+    info["reprojection_error_px"] = float(seen["reprojection_error_px"])
     return CameraPerception(pose, info)
 
 

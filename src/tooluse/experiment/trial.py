@@ -38,7 +38,8 @@ FAILURE_REASONS: tuple[str, ...] = (
     "perception",
     "error",
 )
-#: Per-run perception columns of the results table (NaN where P was not detected).
+#: Per-run perception columns of the results table (None where P is not known: the
+#: perception failed, or a synthetic trial).
 PERCEPTION_COLUMNS: tuple[str, ...] = (
     "perceived_x", "perceived_y", "perceived_z",
     "perceived_qx", "perceived_qy", "perceived_qz", "perceived_qw",
@@ -98,7 +99,7 @@ class TrialResult:
         )
         row["sim_duration"] = float(self.sim_duration)
         row["trial"] = self.trial
-        row.update(dict.fromkeys(PERCEPTION_COLUMNS, float("nan")))
+        row.update(dict.fromkeys(PERCEPTION_COLUMNS, None))
         if self.perceived is not None:
             p = self.perceived
             row.update(zip(PERCEPTION_COLUMNS[:3], map(float, p.position), strict=True))
