@@ -38,7 +38,10 @@ class Collision:
     body_b: str
     group_a: str
     group_b: str
-    depth: float  #: m, deepest penetration during the event (>= 0)
+    #: m, deepest geometric penetration during the event (>= 0); 0 for a contact the
+    #: solver acts on while the surfaces are still inside the geoms' margin (arm links and
+    #: head: 1 mm each), which already pushes the bodies apart
+    depth: float
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -20,6 +20,10 @@ After the plan's last target the controller keeps the final targets until both a
 settled (within 5 mm / 3 deg of their targets and nearly at rest); if that does not happen
 within the time budget (plan duration + ``settle_time``, or ``timeout``) the episode is
 marked ``timed_out``. Same scene, plan and seed give a bit-identical episode.
+
+Contacts: every contact the solver acts on between bodies of different collision groups
+is recorded, including those still inside the geoms' margin (depth 0), so an arm held
+off the head or the tool by a contact force shows up in ``Episode.collisions``.
 """
 
 from __future__ import annotations
