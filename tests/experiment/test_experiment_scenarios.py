@@ -110,7 +110,7 @@ def test_zero_noise_means_perceived_equals_true(sp: float, sr: float) -> None:
     p = spec.perceived_action_point()
     assert np.allclose(p.position, spec.action_point.position)
     noisy = RunSpec(**{**spec.__dict__, "noise_position_sigma": sp,
-                       "noise_orientation_sigma": sr})
+                       "noise_orientation_sigma": sr, "perception": "noise"})
     dp, da = noisy.perceived_action_point().distance_to(noisy.action_point)
     assert dp <= 6 * math.sqrt(3) * sp + 1e-12 and da <= 6 * math.sqrt(3) * sr + 1e-9
 

@@ -80,8 +80,9 @@ class RunSpec:
     tau: float = 1.0  #: temporal scaling (>1 slower)
     move: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: displacement of P during the run
     master_seed: int = 0
-    #: how the planner gets P: "truth", "noise" (the sigmas above) or "camera"
-    perception: str = "truth"
+    #: how the planner gets P: "truth", "noise" (the sigmas above) or "camera"; None
+    #: (default) becomes "noise" when a sigma is set, else "truth"
+    perception: str = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.tool not in TOOLS:
@@ -98,6 +99,9 @@ class RunSpec:
                 "RunSpec noise sigmas must be >= 0, got "
                 f"{self.noise_position_sigma!r}, {self.noise_orientation_sigma!r}"
             )
+        if self.perception is None:
+            noisy = self.noise_position_sigma > 0 or self.noise_orientation_sigma > 0
+            object.__setattr__(self, "perception", "noise" if noisy else "truth")
         if self.perception not in PERCEPTION_MODES:
             raise ValidationError(
                 f"RunSpec.perception must be one of {list(PERCEPTION_MODES)}, got "
@@ -202,19 +206,14 @@ class RunSpec:
                 "noise_orientation_sigma", "tau", "master_seed",
             )
         }
-        kwargs["perception"] = str(row.get("perception") or _legacy_perception(row))
+        # rows written before the perception column: inferred from the sigmas
+        kwargs["perception"] = row.get("perception") or None
         return cls(
             position=(row["x"], row["y"], row["z"]),
             quaternion=(row["qx"], row["qy"], row["qz"], row["qw"]),
             move=(row["move_x"], row["move_y"], row["move_z"]),
             **kwargs,
         )
-
-
-def _legacy_perception(row: dict[str, Any]) -> str:
-    """Rows written before the ``perception`` column: noise if any sigma is set."""
-    noisy = row["noise_position_sigma"] > 0 or row["noise_orientation_sigma"] > 0
-    return "noise" if noisy else "truth"
 
 
 def run_seed_sequence(master_seed: int, key: str) -> np.random.SeedSequence:
