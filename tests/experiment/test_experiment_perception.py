@@ -196,3 +196,49 @@ def test_reduced_paper_protocol_with_the_camera(tmp_path: Path) -> None:
             (r["perceived_x"], r["perceived_y"], r["perceived_z"], r["perceived_qw"])
         )
     assert all(len(v) == 1 for v in by_pair.values())
+
+
+def test_perception_summary_counts_pairs_once() -> None:
+    from tooluse.experiment.report import perception_summary
+
+    def row(pair: str, method: str, dp: float | None, reason: str = "") -> dict[str, Any]:
+        return {"perception": "camera", "pair_key": pair, "key": f"{pair}/{method}",
+                "failure_reason": reason, "perception_position_error": dp,
+                "perception_orientation_error": None if dp is None else math.radians(dp * 100)}
+
+    rows = [row("a", "dmp", 0.001), row("a", "sequential-joint", 0.001),
+            row("b", "dmp", 0.003), row("b", "sequential-joint", 0.003),
+            row("c", "dmp", None, "perception"), row("c", "sequential-joint", None, "perception")]
+    s = perception_summary(rows)["camera"]
+    assert (s["runs"], s["perception_failures"], s["pairs_seen"]) == (6, 2, 2)
+    assert s["position_mm"]["median"] == pytest.approx(2.0)
+    assert s["position_mm"]["max"] == pytest.approx(3.0)
+    assert s["orientation_deg"]["max"] == pytest.approx(0.3)
+    assert perception_summary([{"key": "old", "failure_reason": ""}]) == {
+        "unknown": {"runs": 1, "perception_failures": 0, "pairs_seen": 0}
+    }
+
+
+def test_cli_passes_perception(tmp_path: Path) -> None:
+    import json
+
+    import typer
+    from typer.testing import CliRunner
+
+    from tooluse.cli.experiment import register
+
+    app = typer.Typer()
+
+    @app.callback()
+    def main() -> None:
+        """Test app."""
+
+    register(app)
+    args = ["experiment", "--results", str(tmp_path), "--tools", "drill", "--configs", "c09",
+            "--trial", "synthetic", "--workers", "1", "--no-progress"]
+    result = CliRunner().invoke(app, [*args, "--perception", "camera"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((tmp_path / "paper" / "summary.json").read_text())
+    assert set(summary["perception"]) == {"camera"}
+    bad = CliRunner().invoke(app, [*args, "--perception", "x-ray"])
+    assert bad.exit_code != 0

@@ -163,8 +163,44 @@ def summary(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> dict[str, An
         "conditions": per_condition,
         "regions": per_region,
         "failure_taxonomy": taxonomy,
+        "perception": perception_summary(rows),
         "paper_table_i": {t: {m: list(v) for m, v in d.items()} for t, d in PAPER_TABLE_I.items()},
     }
+
+
+def perception_summary(rows: Sequence[Row]) -> dict[str, Any]:
+    """Per perception mode: runs, runs that failed at perception, and the detected-vs-true
+    errors (median / 95th percentile / max, mm and deg) over the runs where P was seen.
+
+    Both methods of a pair see the same P, so the errors are taken once per pair.
+    """
+    out: dict[str, Any] = {}
+    by_mode: dict[str, list[Row]] = {}
+    for r in rows:  # rows written before the perception column count as "unknown"
+        by_mode.setdefault(str(r.get("perception") or "unknown"), []).append(r)
+    for mode, members in sorted(by_mode.items()):
+        seen: dict[str, tuple[float, float]] = {}
+        for r in members:
+            dp, dr = r.get("perception_position_error"), r.get("perception_orientation_error")
+            if dp is not None and dr is not None:
+                seen[str(r.get("pair_key", r.get("key")))] = (float(dp), float(dr))
+        entry: dict[str, Any] = {
+            "runs": len(members),
+            "perception_failures": sum(r.get("failure_reason") == "perception" for r in members),
+            "pairs_seen": len(seen),
+        }
+        if seen:
+            err = np.array(list(seen.values()))
+            for name, column, scale in (("position_mm", 0, 1e3),
+                                        ("orientation_deg", 1, 180.0 / np.pi)):
+                values = err[:, column] * scale
+                entry[name] = {
+                    "median": float(np.median(values)),
+                    "p95": float(np.percentile(values, 95)),
+                    "max": float(np.max(values)),
+                }
+        out[mode] = entry
+    return out
 
 
 def write_json(path: str | os.PathLike[str], data: Any) -> Path:
@@ -437,6 +473,7 @@ __all__ = [
     "SYNTHETIC_WARNING",
     "extended_markdown",
     "is_synthetic",
+    "perception_summary",
     "plot_success_vs_distance",
     "plot_success_vs_noise",
     "plot_timeline",
