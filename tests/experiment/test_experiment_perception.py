@@ -196,6 +196,15 @@ def test_reduced_paper_protocol_with_the_camera(tmp_path: Path) -> None:
             (r["perceived_x"], r["perceived_y"], r["perceived_z"], r["perceived_qw"])
         )
     assert all(len(v) == 1 for v in by_pair.values())
+    # reproducible: the same run again, in this process, gives the identical row
+    from tooluse.experiment.runner import NONDETERMINISTIC_COLUMNS, run_experiment
+
+    one = next(r for r in rows if r["config_id"] == "c00" and r["method"] == "dmp")
+    again = run_experiment([RunSpec.from_row(one)], tmp_path / "again", trial=sim_trial,
+                           setup=TrialSetup(demo_dir=str(tmp_path / "paper" / "demos")),
+                           workers=1, progress=False)
+    keep = [k for k in one if k not in NONDETERMINISTIC_COLUMNS]
+    assert {k: again[0][k] for k in keep} == {k: one[k] for k in keep}
 
 
 def test_perception_summary_counts_pairs_once() -> None:
@@ -242,3 +251,23 @@ def test_cli_passes_perception(tmp_path: Path) -> None:
     assert set(summary["perception"]) == {"camera"}
     bad = CliRunner().invoke(app, [*args, "--perception", "x-ray"])
     assert bad.exit_code != 0
+
+
+@pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
+def test_the_look_motion_clears_a_view_the_arm_hides() -> None:
+    """Drill at c04: from neutral the arm hides the marker; after the simulated look motion
+    the camera sees it, and the arms end the look back at neutral."""
+    from tooluse.experiment.perception import look_and_perceive, perception_errors
+    from tooluse.experiment.trial import _marker_options
+    from tooluse.perception.aruco import MarkerNotFoundError
+    from tooluse.sim.scene import build_scene
+
+    spec = next(s for s in paper_protocol(["drill"], configs=["c04"], perception="camera"))
+    scene = build_scene("drill", action_point=spec.action_point, options=_marker_options())
+    with pytest.raises(MarkerNotFoundError):
+        look_and_perceive(scene, rng=np.random.default_rng(0), look="none")
+    seen = look_and_perceive(scene, rng=np.random.default_rng(0), seed=1, look="simulated")
+    dp, dr = perception_errors(seen.pose, spec.action_point)
+    assert dp < 0.003 and dr < math.radians(1.0)
+    assert seen.info["look_neutral_error_m"] < 0.005
+    assert seen.info["look_duration_s"] >= 3.5 - 1e-9
