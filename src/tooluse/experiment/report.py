@@ -9,7 +9,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -356,73 +356,74 @@ def _rate_ci(members: Sequence[Row]) -> tuple[float, float, float]:
     return c.rate, c.ci_low, c.ci_high
 
 
-def plot_success_vs_noise(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
-    """Success (Wilson 95% bars) against the marker position noise, per tool and method."""
+def _success_panels(
+    rows: Sequence[Row],
+    all_rows: Sequence[Row],
+    path: str | os.PathLike[str],
+    binned: Callable[[Sequence[Row]], list[tuple[float, Sequence[Row]]]],
+    dodge: float,
+    xlabel: str,
+) -> Path:
+    """One panel per tool: success rate with Wilson 95% bars per method over ``binned`` x."""
     from matplotlib.figure import Figure
 
-    noisy = [r for r in rows if r["condition"].startswith("noise-")]
-    tools = _tools(noisy) or _tools(rows)
+    tools = _tools(rows) or _tools(all_rows)
     fig = Figure(figsize=(4.2 * max(1, len(tools)), 3.8), layout="constrained")
     for i, tool in enumerate(tools):
         ax = fig.add_subplot(1, max(1, len(tools)), i + 1)
-        for j, method in enumerate(_methods(noisy)):
-            groups = group(
-                [r for r in noisy if r["tool"] == tool and r["method"] == method],
-                "noise_position_sigma", "noise_orientation_sigma",
-            )
+        for j, method in enumerate(_methods(rows)):
+            mine = [r for r in rows if r["tool"] == tool and r["method"] == method]
             xs, ys, lo, hi = [], [], [], []
-            for (sp, _sr), members in sorted(groups.items()):
-                rate, a, b = _rate_ci(members)
-                xs.append(sp * 1000.0 + 0.1 * (j - 0.5))
+            for x, members in binned(mine):
+                rate, ca, cb = _rate_ci(members)
+                xs.append(x + dodge * (j - 0.5))
                 ys.append(rate)
-                lo.append(rate - a)
-                hi.append(b - rate)
+                lo.append(rate - ca)
+                hi.append(cb - rate)
             ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
         ax.set_title(tool)
-        ax.set_xlabel("marker noise: position sigma (mm) [orientation 0/1/2 deg]")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("success rate")
         ax.set_ylim(-0.05, 1.05)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
-    if is_synthetic(rows):
+    if is_synthetic(all_rows):
         fig.suptitle("SYNTHETIC (fake trial)", fontsize=10)
     return _save(fig, path)
+
+
+def plot_success_vs_noise(rows: Sequence[Row], path: str | os.PathLike[str]) -> Path:
+    """Success (Wilson 95% bars) against the marker position noise, per tool and method."""
+    noisy = [r for r in rows if r["condition"].startswith("noise-")]
+
+    def by_noise(mine: Sequence[Row]) -> list[tuple[float, Sequence[Row]]]:
+        groups = group(mine, "noise_position_sigma", "noise_orientation_sigma")
+        return [(sp * 1000.0, members) for (sp, _sr), members in sorted(groups.items())]
+
+    return _success_panels(
+        noisy, rows, path, by_noise, 0.1,
+        "marker noise: position sigma (mm) [orientation 0/1/2 deg]",
+    )
 
 
 def plot_success_vs_distance(
     rows: Sequence[Row], path: str | os.PathLike[str], bins: Sequence[float] | None = None
 ) -> Path:
     """Success (Wilson 95% bars) against the distance of P from the seen P (no noise)."""
-    from matplotlib.figure import Figure
-
     nominal = [r for r in rows if r["condition"] in ("nominal", "noise-0mm-0deg")]
-    tools = _tools(nominal) or _tools(rows)
     edges = list(bins) if bins is not None else [0.0, 0.05, 0.10, 0.15, 0.20, 0.25, 0.40]
-    fig = Figure(figsize=(4.2 * max(1, len(tools)), 3.8), layout="constrained")
-    for i, tool in enumerate(tools):
-        ax = fig.add_subplot(1, max(1, len(tools)), i + 1)
-        for j, method in enumerate(_methods(nominal)):
-            mine = [r for r in nominal if r["tool"] == tool and r["method"] == method]
-            xs, ys, lo, hi = [], [], [], []
-            for a, b in itertools.pairwise(edges):
-                members = [r for r in mine if a <= r["distance_from_seen"] < b]
-                if not members:
-                    continue
-                rate, ca, cb = _rate_ci(members)
-                xs.append(100.0 * (a + b) / 2 + 0.4 * (j - 0.5))
-                ys.append(rate)
-                lo.append(rate - ca)
-                hi.append(cb - rate)
-            ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=method)
-        ax.set_title(tool)
-        ax.set_xlabel("distance of P from the seen P (cm)")
-        ax.set_ylabel("success rate")
-        ax.set_ylim(-0.05, 1.05)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
-    if is_synthetic(rows):
-        fig.suptitle("SYNTHETIC (fake trial)", fontsize=10)
-    return _save(fig, path)
+
+    def by_distance(mine: Sequence[Row]) -> list[tuple[float, Sequence[Row]]]:
+        out: list[tuple[float, Sequence[Row]]] = []
+        for a, b in itertools.pairwise(edges):
+            members = [r for r in mine if a <= r["distance_from_seen"] < b]
+            if members:
+                out.append((100.0 * (a + b) / 2, members))
+        return out
+
+    return _success_panels(
+        nominal, rows, path, by_distance, 0.4, "distance of P from the seen P (cm)"
+    )
 
 
 # --------------------------------------------------------------------------- writers
