@@ -19,7 +19,9 @@ def _load(name: str):  # type: ignore[no-untyped-def]
     spec = importlib.util.spec_from_file_location(f"bench_{name}", HERE / f"{name}.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
-    sys.path.insert(0, str(HERE))
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    if str(HERE) not in sys.path:
+        sys.path.insert(0, str(HERE))
     spec.loader.exec_module(module)
     return module
 
@@ -30,11 +32,14 @@ def main(argv: list[str]) -> int:
     for name in wanted:
         print(f"\n=== benchmarks/{name}.py ===", flush=True)
         t0 = time.perf_counter()
+        argv, sys.argv = sys.argv, [str(HERE / f"{name}.py")]  # each runs on its defaults
         try:
             _load(name).main()
         except Exception as exc:  # keep going: one broken benchmark must not hide the others
             failed.append(name)
             print(f"benchmark {name} failed: {type(exc).__name__}: {exc}", flush=True)
+        finally:
+            sys.argv = argv
         print(f"--- {name}: {time.perf_counter() - t0:.1f} s", flush=True)
     if failed:
         print(f"\nfailed benchmarks: {', '.join(failed)}")
