@@ -54,9 +54,6 @@ def perceive(
     ] = Path("perceive.png"),
 ) -> None:
     """Render the head camera, detect the workpiece marker, compare with the true P."""
-    import os
-
-    os.environ.setdefault("MUJOCO_GL", "egl")
     import imageio.v3 as iio
     import numpy as np
     from rich.console import Console

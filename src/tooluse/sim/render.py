@@ -1,7 +1,8 @@
 """Offscreen pictures of the scene and videos of episodes (head camera and side view).
 
 Rendering uses MuJoCo's offscreen OpenGL context: set ``MUJOCO_GL=egl`` (or ``osmesa``)
-on a machine without a display (this module sets ``egl`` if nothing is set). Renderers are
+on a machine without a display (importing ``tooluse`` sets ``egl`` when neither it nor a
+display is set, before MuJoCo picks its backend). Renderers are
 closed explicitly after use.
 
 Videos replay an :class:`~tooluse.sim.episode.Episode` kinematically: each frame sets the
@@ -15,6 +16,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from tooluse._atomic import atomic_path
@@ -23,10 +25,6 @@ from tooluse.errors import ValidationError
 from tooluse.sim.episode import Episode
 from tooluse.sim.robot import finger_positions
 from tooluse.sim.scene import Scene
-
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # (after MUJOCO_GL is set)
 
 CAMERAS = ("head_camera", "side_camera")
 
