@@ -337,9 +337,10 @@ def _fit_pose_dmp(
     if n_basis != "auto":
         return PoseDMP(n_basis=int(n_basis), **params).fit(t, pos, quat)
     dmp = None
+    continuous = make_quaternions_continuous(quat)
     for n in AUTO_N_BASIS:
         dmp = PoseDMP(n_basis=n, **params).fit(t, pos, quat)
-        dpos, dang = reproduction_error(dmp, t, pos, make_quaternions_continuous(quat))
+        dpos, dang = reproduction_error(dmp, t, pos, continuous)
         if dpos <= tolerance[0] and dang <= tolerance[1]:
             break
     assert dmp is not None
