@@ -9,6 +9,11 @@ the schedule: which arm does what, when, in the learned temporal order.
 A step with ``interpolation == "joint"`` asks the executor to move in joint space
 between IK solutions of the step's first and last poses (the joint-space baseline);
 ``"cartesian"`` steps are tracked pose by pose.
+
+``ArmPlan.joint_reference`` (optional, ``(M, 7)`` rad in Baxter's order s0, s1, e0, e1,
+w0, w1, w2) is the demonstrated joint configuration at the same phase of the segment the
+arm executes: a posture target for the executor's IK, not a command. NaN rows mean "no
+reference" (the arm has not had a segment yet); ``None`` means the plan carries none.
 """
 
 from __future__ import annotations
@@ -38,6 +43,10 @@ PLAN_SCHEMA_VERSION = 1
 StepKind = Literal["motion", "hold"]
 Interpolation = Literal["cartesian", "joint"]
 _COLS = ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz", "gripper")
+#: Baxter's arm joints in the SDK's order; a joint is named ``{arm}_{suffix}`` (``left_s0``).
+JOINT_SUFFIXES: tuple[str, ...] = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+#: Parquet columns of the joint reference: ``{arm}_ref_s0`` .. ``{arm}_ref_w2``.
+_REF_COLS = tuple(f"ref_{j}" for j in JOINT_SUFFIXES)
 
 
 def _unit_quaternions(name: str, q: FloatArray) -> FloatArray:
@@ -90,9 +99,30 @@ class ArmPlan:
     linear_velocities: FloatArray  #: (M, 3) m/s
     angular_velocities: FloatArray  #: (M, 3) rad/s, base frame
     gripper_command: FloatArray  #: (M,) commanded opening 0..1
+    #: (M, 7) rad, demonstrated joints s0..w2 at the same phase (NaN rows: no reference),
+    #: or None when the plan carries no joint reference
+    joint_reference: FloatArray | None = None
 
     def pose(self, index: int) -> Pose:
         return Pose(self.positions[index], self.quaternions[index])
+
+
+def _joint_reference(name: str, values: object, m: int) -> FloatArray | None:
+    """Validate an optional ``(m, 7)`` joint reference: finite or NaN (no reference)."""
+    if values is None:
+        return None
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.shape != (m, len(JOINT_SUFFIXES)):
+        raise ValidationError(
+            f"{name} must have shape ({m}, {len(JOINT_SUFFIXES)}) (one row of joints "
+            f"{list(JOINT_SUFFIXES)} per plan sample) or be None, got {arr.shape}"
+        )
+    if np.any(np.isinf(arr)):
+        row = int(np.argwhere(np.isinf(arr))[0][0])
+        raise ValidationError(
+            f"{name} has an infinite value at row {row}; use NaN for 'no reference'"
+        )
+    return arr
 
 
 @dataclass(frozen=True)
@@ -136,6 +166,9 @@ class Plan:
                 gripper_command=np.clip(
                     check_shape(f"Plan.{arm}.gripper_command", a.gripper_command, (m,)), 0, 1
                 ),
+                joint_reference=_joint_reference(
+                    f"Plan.{arm}.joint_reference", a.joint_reference, m
+                ),
             )
         for step in self.steps:
             check_arm("PlanStep.arm", step.arm)
@@ -177,6 +210,38 @@ class Plan:
             quat = Slerp(self.times, Rotation.from_quat(a.quaternions.copy()))(tt).as_quat()
         return pos, quat, grip
 
+    @property
+    def has_joint_reference(self) -> bool:
+        """Whether the plan carries a demonstrated joint reference (for either arm)."""
+        return any(a.joint_reference is not None for a in self.arms.values())
+
+    def sample_joint_reference(self, arm: str, times: float | NDArray[np.float64]) -> FloatArray:
+        """The joint reference of ``arm`` at ``times``: ``(M, 7)`` rad (``(7,)`` for a scalar).
+
+        Linear interpolation between plan samples; a time that falls on a sample gives that
+        row exactly; NaN (no reference) is kept: a time next to a NaN row gives NaN. Times
+        outside the plan hold the first or last row.
+        """
+        a = self.arms[check_arm("arm", arm)]
+        if a.joint_reference is None:
+            raise ValidationError(
+                f"the plan has no joint reference for arm {arm!r} (its model was learned from "
+                "a demonstration without joint positions); re-learn from one with joint states"
+            )
+        tt = np.clip(np.asarray(times, dtype=np.float64), self.times[0], self.times[-1])
+        flat = np.atleast_1d(tt)
+        ref = a.joint_reference
+        if len(self.times) == 1:
+            out = np.repeat(ref[:1], len(flat), axis=0)
+        else:
+            i = np.clip(np.searchsorted(self.times, flat, side="right") - 1, 0,
+                        len(self.times) - 2)
+            f = ((flat - self.times[i]) / (self.times[i + 1] - self.times[i]))[:, None]
+            # (1 - f) a + f b: exact at both samples; NaN at either side stays NaN in between
+            out = np.where(f == 0.0, ref[i], np.where(f == 1.0, ref[i + 1],
+                                                       (1.0 - f) * ref[i] + f * ref[i + 1]))
+        return out[0] if np.ndim(tt) == 0 else out.reshape(*np.shape(tt), len(JOINT_SUFFIXES))
+
     # ------------------------------------------------------------------ files
     def _header(self) -> dict[str, Any]:
         return {
@@ -200,6 +265,9 @@ class Plan:
             )
             for k, name in enumerate(_COLS):
                 cols[f"{arm}_{name}"] = block[:, k]
+            if a.joint_reference is not None:
+                for k, name in enumerate(_REF_COLS):
+                    cols[f"{arm}_{name}"] = a.joint_reference[:, k]
         return cols
 
     def to_parquet(self, path: str | os.PathLike[str]) -> Path:
@@ -222,6 +290,7 @@ class Plan:
                     linear_velocities=np.column_stack([c["vx"], c["vy"], c["vz"]]),
                     angular_velocities=np.column_stack([c["wx"], c["wy"], c["wz"]]),
                     gripper_command=c["gripper"],
+                    joint_reference=_read_joint_reference(p, table, arm),
                 )
         except KeyError as exc:
             raise FileFormatError(f"{str(p)!r} lacks plan column {exc}") from exc
@@ -237,4 +306,21 @@ class Plan:
         )
 
 
-__all__ = ["PLAN_SCHEMA_VERSION", "ArmPlan", "Plan", "PlanStep"]
+def _read_joint_reference(
+    path: Path, table: Mapping[str, NDArray[Any]], arm: str
+) -> FloatArray | None:
+    """The ``{arm}_ref_*`` columns as ``(M, 7)``, None when the file has none (older plans)."""
+    names = [f"{arm}_{k}" for k in _REF_COLS]
+    present = [n for n in names if n in table]
+    if not present:
+        return None
+    if len(present) != len(names):
+        missing = [n for n in names if n not in table]
+        raise FileFormatError(
+            f"{str(path)!r} has part of the joint reference of the {arm} arm: {missing} are "
+            "missing; write the plan again"
+        )
+    return np.column_stack([np.asarray(table[n], dtype=np.float64) for n in names])
+
+
+__all__ = ["JOINT_SUFFIXES", "PLAN_SCHEMA_VERSION", "ArmPlan", "Plan", "PlanStep"]
