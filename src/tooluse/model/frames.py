@@ -1,0 +1,105 @@
+"""The frame policy: in which frame each learned segment lives, and why.
+
+* a motion whose goal is within ``return_tolerance`` (default 3 cm and 10 deg) of its
+  arm's demonstrated start pose (where the arm's first segment begins), and whose own
+  start is not, *returns the arm to its starting (neutral) pose*: it is learned in the
+  robot base frame and on replay goes to the arm's start pose of the plan
+  (``frame="start"``);
+* every other motion (and every hold) is learned in the action-point frame
+  (``action_from_ee`` with the demonstrated P), so on replay for P' its goal is
+  ``P' @ action_from_ee`` in full SE(3) and its path turns and moves with P'.
+
+Overrides (``learn(..., frames={"mp1.after": "action", 0: "base"})``): ``"action"``,
+``"base"`` (goal fixed in the base frame where it was demonstrated) and ``"start"`` (base
+frame, goal = the arm's start pose of the plan).
+
+A retreat after an interaction (``phase == "after"``) that is not learned in the action
+frame also gets a second DMP in the action frame, for the ``"follow-tool"`` return rule
+(:mod:`tooluse.model.return_rule`): :func:`follows_tool` says which segments.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, Literal
+
+from tooluse.errors import ValidationError
+from tooluse.frames import Pose
+from tooluse.model._kernels import _compose, _distance
+from tooluse.segment import Segmentation
+
+FrameName = Literal["action", "base", "start"]
+FRAMES: tuple[str, ...] = ("action", "base", "start")
+
+
+def check_overrides(
+    frames: Mapping[str | int, str] | None, seg: Segmentation
+) -> dict[str | int, str]:
+    """Validated per-segment frame overrides (by label or index)."""
+    overrides = dict(frames or {})
+    labels = {s.label for s in seg.segments}
+    for key, value in overrides.items():
+        if value not in FRAMES:
+            raise ValidationError(
+                f"frames[{key!r}] is {value!r}; use one of {list(FRAMES)}"
+            )
+        if not (key in labels or (isinstance(key, int) and 0 <= key < len(seg.segments))):
+            raise ValidationError(
+                f"frames names segment {key!r}, which does not exist; the segments are "
+                f"{[s.label for s in seg.segments]}"
+            )
+    return overrides
+
+
+def choose_frame(
+    kind: str,
+    label: str,
+    index: int,
+    home: Pose,
+    rec: Any,
+    i0: int,
+    i1: int,
+    return_tolerance: tuple[float, float],
+    overrides: Mapping[str | int, str],
+) -> tuple[str, str]:
+    """(frame, reason) of a segment from its samples ``i0..i1`` of recording ``rec``."""
+    pos_tol, ang_tol = return_tolerance
+    if kind == "hold":
+        frame, reason = "action", "hold: the arm stays where the previous motion left it"
+    else:
+        dg = _distance(home.position, home.quaternion, rec.positions[i1], rec.quaternions[i1])
+        d0 = _distance(home.position, home.quaternion, rec.positions[i0], rec.quaternions[i0])
+        returns = dg[0] <= pos_tol and dg[1] <= ang_tol and not (
+            d0[0] <= pos_tol and d0[1] <= ang_tol
+        )
+        if returns:
+            frame = "start"
+            reason = (f"goal within {dg[0] * 1000:.1f} mm / {math.degrees(dg[1]):.1f} deg "
+                      "of the arm's start pose: returns to start (base frame)")
+        else:
+            frame, reason = "action", "goal relative to the action point"
+    for key in (label, index):
+        if key in overrides:
+            frame, reason = overrides[key], "set by the user"
+    return frame, reason
+
+
+def in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:
+    """Sample ``i`` of ``rec`` in ``frame`` (the action frame, or the base frame)."""
+    p, q = rec.positions[i], rec.quaternions[i]
+    if frame == "action":
+        p, q = _compose(ap_inv.position, ap_inv.quaternion, p, q)
+    return Pose(p, q)
+
+
+def plan_frame(frame: str) -> str:
+    """The PlanStep frame of a segment frame: ``"action"`` or ``"base"``."""
+    return "action" if frame == "action" else "base"
+
+
+def follows_tool(kind: str, phase: str, frame: str) -> bool:
+    """Whether a segment gets the action-frame DMP of the ``"follow-tool"`` return rule:
+    a retreat after an interaction (``phase == "after"``) not already in the action frame
+    (one that is follows the tool by construction)."""
+    return kind == "motion" and phase == "after" and frame != "action"

@@ -1,0 +1,221 @@
+"""Learning a model from one demonstration: segmentation, frames, one pose DMP per motion.
+
+Each motion segment gets a :class:`~tooluse.dmp.PoseDMP` fitted to its poses in its frame
+(:mod:`tooluse.model.frames`) on its own time base (t = 0 at the segment start); with
+``n_basis="auto"`` the smallest of :data:`AUTO_N_BASIS` basis sizes that reproduces it within
+``fit_tolerance``. A retreat after an interaction that is not in the action frame is fitted
+a second time in the action frame, with the same basis size, for the ``"follow-tool"`` return
+rule, together with its hand's distance profile; every segment keeps its arm's demonstrated
+joints on the phase grid when the demonstration has them (:mod:`tooluse.model.joints`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse._schema import ARMS
+from tooluse.demo import Demonstration
+from tooluse.dmp import PoseDMP
+from tooluse.dmp.orientation import unchart_near
+from tooluse.errors import ModelError, ToolUseError, ValidationError
+from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
+from tooluse.model._kernels import _compose_rows
+from tooluse.model.frames import check_overrides, choose_frame, follows_tool, in_frame
+from tooluse.model.joints import arm_joint_columns, segment_joints
+from tooluse.model.methods import check_method
+from tooluse.model.return_rule import release_profile, resolve_release_clearance
+from tooluse.model.segments import LearnedSegment, ReturnFollow
+from tooluse.segment import Segmentation, SegmentOptions, segment
+
+if TYPE_CHECKING:
+    from tooluse.model.core import ToolUseModel
+
+#: A DMP needs this many samples; shorter motions are resampled (linear/slerp) to it.
+_MIN_FIT_SAMPLES = 5
+#: Basis sizes tried, in order, by ``n_basis="auto"``.
+AUTO_N_BASIS: tuple[int, ...] = (50, 100, 200, 400)
+#: Reproduction tolerance of ``n_basis="auto"``: max position error (m), max angle (rad).
+DEFAULT_FIT_TOLERANCE: tuple[float, float] = (0.5e-3, math.radians(0.25))
+#: (m, rad) within which a motion's goal counts as its arm's start pose.
+DEFAULT_RETURN_TOLERANCE: tuple[float, float] = (0.03, math.radians(10.0))
+
+
+def reproduction_error(
+    dmp: PoseDMP, times: FloatArray, positions: FloatArray, quaternions: FloatArray
+) -> tuple[float, float]:
+    """Max position (m) and angle (rad) error of ``dmp``'s rollout against the demo it fit.
+
+    The rollout (at the demo's mean step) is interpolated to the demo's times: linearly in
+    position, by slerp in orientation. A uniformly sampled demo is rolled out at its own
+    times, so nothing needs interpolating.
+    """
+    start, goal = dmp.position.model_, dmp.orientation
+    t_out, z, _, _ = dmp.rollout_linear(
+        start.start, goal.start_, start.goal, goal.goal_, start.duration, start.dt
+    )
+    tt = times - times[0]
+    q_out = unchart_near(goal.goal_, goal.start_, z[:, 3:])
+    if len(t_out) == len(tt) and bool(np.max(np.abs(t_out - tt)) <= 1e-9 * t_out[-1]):
+        pos, quat = z[:, :3], q_out
+    else:
+        pos = np.stack([np.interp(tt, t_out, z[:, k]) for k in range(3)], axis=1)
+        quat = Slerp(t_out, Rotation.from_quat(q_out))(
+            np.clip(tt, t_out[0], t_out[-1])
+        ).as_quat()
+    dpos = float(np.max(np.linalg.norm(pos - positions, axis=1)))
+    # angle of quat^-1 (x) q, robust near 0: 2 atan2(|vector part|, |scalar part|)
+    x1, y1, z1, w1 = quat.T
+    x2, y2, z2, w2 = quaternions.T
+    rx = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
+    ry = w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2
+    rz = w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2
+    rw = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    dang = float(np.max(2.0 * np.arctan2(np.sqrt(rx * rx + ry * ry + rz * rz), np.abs(rw))))
+    return dpos, dang
+
+
+def _fit_pose_dmp(
+    t: FloatArray,
+    pos: FloatArray,
+    quat: FloatArray,
+    n_basis: int | str,
+    tolerance: tuple[float, float],
+    **params: Any,
+) -> PoseDMP:
+    if n_basis != "auto":
+        return PoseDMP(n_basis=int(n_basis), **params).fit(t, pos, quat)
+    dmp = None
+    continuous = make_quaternions_continuous(quat)
+    for n in AUTO_N_BASIS:
+        dmp = PoseDMP(n_basis=n, **params).fit(t, pos, quat)
+        dpos, dang = reproduction_error(dmp, t, pos, continuous)
+        if dpos <= tolerance[0] and dang <= tolerance[1]:
+            break
+    assert dmp is not None
+    return dmp
+
+
+def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> tuple[
+    FloatArray, FloatArray, FloatArray
+]:
+    t = np.linspace(times[0], times[-1], n)
+    p = np.stack([np.interp(t, times, pos[:, k]) for k in range(3)], axis=1)
+    q = Slerp(times, Rotation.from_quat(quat.copy()))(t).as_quat()
+    return t, p, q
+
+
+def _fit(
+    label: str, t: FloatArray, pos: FloatArray, quat: FloatArray, n_basis: int | str,
+    fit_tolerance: tuple[float, float], params: dict[str, Any],
+) -> PoseDMP:
+    if len(t) < _MIN_FIT_SAMPLES:
+        t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
+    try:
+        return _fit_pose_dmp(t, pos, quat, n_basis, fit_tolerance, **params)
+    except ToolUseError as exc:
+        raise ModelError(f"cannot learn a DMP for segment {label}: {exc}") from exc
+
+
+def learn_model(
+    cls: type[ToolUseModel],
+    demo: Demonstration,
+    *,
+    method: str,
+    segmentation: Segmentation | None,
+    segment_options: SegmentOptions | None,
+    frames: Any,
+    return_tolerance: tuple[float, float],
+    n_basis: Any,
+    fit_tolerance: tuple[float, float],
+    basis: str,
+    K: float,
+    alpha: float,
+    release_clearance: float | None,
+) -> ToolUseModel:
+    """:meth:`ToolUseModel.learn` (see there for the arguments)."""
+    check_method(method)
+    clearance = resolve_release_clearance(release_clearance, demo.metadata)
+    seg = segmentation if segmentation is not None else segment(demo, segment_options)
+    overrides = check_overrides(frames, seg)
+    ap = demo.action_point()
+    ap_inv = ap.inverse()
+    # each arm's demonstrated start: where its first segment begins (an arm may settle
+    # or sag a little while the other one is taught), sample 0 for an arm never active
+    first_index = {a: next((x.start_index for x in seg.segments if x.arm == a), 0)
+                   for a in ARMS}
+    start_poses = {a: demo.arms[a].pose(first_index[a]) for a in ARMS}
+    if n_basis != "auto" and (not isinstance(n_basis, int) or n_basis < 1):
+        raise ValidationError(f"n_basis must be a positive integer or 'auto', got {n_basis!r}")
+    params: dict[str, Any] = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
+    if n_basis == "auto":
+        params["fit_tolerance"] = [float(fit_tolerance[0]), float(fit_tolerance[1])]
+    hyper = {"basis": basis, "K": K, "alpha": alpha}
+    joint_columns = {a: arm_joint_columns(demo, a) for a in ARMS}
+    learned: list[LearnedSegment] = []
+    for s in seg.segments:
+        rec = demo.arms[s.arm]
+        sl = slice(s.start_index, s.end_index + 1)
+        i0, i1 = s.start_index, s.end_index
+        frame, reason = choose_frame(s.kind, s.label, s.index, start_poses[s.arm], rec, i0, i1,
+                                     return_tolerance, overrides)
+        dmp, follow = None, None
+        start_f, goal_f = None, None
+        if s.kind == "motion" and method == "dmp":
+            t = demo.times[sl] - demo.times[s.start_index]
+            pos, quat = rec.positions[sl], rec.quaternions[sl]
+            if frame == "action":
+                pos, quat = _compose_rows(ap_inv.position, ap_inv.quaternion, pos, quat)
+            start_f, goal_f = Pose(pos[0], quat[0]), Pose(pos[-1], quat[-1])
+            dmp = _fit(s.label, t, pos, quat, n_basis, fit_tolerance, hyper)
+            if follows_tool(s.kind, s.phase, frame):
+                # the same motion in the action frame, with the same basis (at P' = P both
+                # DMPs then give the same rollout to round-off: the DMP is SE(3)-equivariant)
+                pa, qa = _compose_rows(ap_inv.position, ap_inv.quaternion, rec.positions[sl],
+                                       rec.quaternions[sl])
+                follow = ReturnFollow(
+                    dmp=_fit(s.label, t, pa, qa, dmp.position.n_basis, fit_tolerance, hyper),
+                    start=Pose(pa[0], qa[0]),
+                    goal=Pose(pa[-1], qa[-1]),
+                    distance=release_profile(t, pa),
+                )
+        learned.append(LearnedSegment(
+            index=len(learned),
+            label=s.label,
+            arm=s.arm,
+            kind=s.kind,
+            phase=s.phase,
+            primitive=s.primitive,
+            duration=s.duration,
+            gripper_command=s.gripper_command,
+            frame=frame,
+            frame_reason=reason,
+            start=start_f if start_f is not None else in_frame(frame, ap_inv, rec, i0),
+            goal=goal_f if goal_f is not None else in_frame(frame, ap_inv, rec, i1),
+            demo_t_start=s.t_start,
+            demo_t_end=s.t_end,
+            dmp=dmp,
+            follow=follow,
+            joints=segment_joints(demo, joint_columns[s.arm], i0, i1),
+        ))
+    return cls(
+        tool=demo.tool,
+        tool_arm=demo.tool_arm,
+        method=method,
+        segments=tuple(learned),
+        action_point=ap,
+        start_poses=start_poses,
+        initial_gripper=dict(seg.initial_gripper),
+        dmp_params=params if method == "dmp" else {},
+        segmentation={
+            "options": {k: getattr(seg.options, k) for k in seg.options.__dataclass_fields__},
+            "gripper_source": dict(seg.gripper_source),
+            "notes": list(seg.notes),
+        },
+        source=demo.source,
+        metadata={"demo_duration": demo.duration, "demo_samples": demo.n_samples},
+        release_clearance=clearance,
+    )

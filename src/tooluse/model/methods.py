@@ -1,0 +1,16 @@
+"""The replay methods: the paper's DMP model and the two Sequential-MPs baselines."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from tooluse.errors import ValidationError
+
+Method = Literal["dmp", "sequential-cartesian", "sequential-joint"]
+METHODS: tuple[str, ...] = ("dmp", "sequential-cartesian", "sequential-joint")
+
+
+def check_method(method: object) -> str:
+    if method not in METHODS:
+        raise ValidationError(f"method must be one of {list(METHODS)}, got {method!r}")
+    return str(method)
