@@ -1,0 +1,412 @@
+"""The collision model for planning: one kinematic copy of the scene, primitives only.
+
+The planner (collision-aware IK, :func:`tooluse.sim.plan_check.check_plan`, the teacher's
+clearance check) needs the geometry the simulator collides with, posed by joint angles
+alone, without physics. :func:`build_collision_model` derives it from the *same* scene
+description the simulator is built from (:func:`tooluse.sim.robot.build_robot_spec`, the
+scene's table, workpiece and tool), so it is never a hand-kept copy:
+
+* every collision geom of the simulated scene is kept as it is (Baxter's link cylinders,
+  the head spheres, the torso and pedestal boxes, both grippers with their fingers, the
+  table, the workpiece and the tool's primitives), and every visual mesh is dropped;
+* the held tool becomes a rigid child of the holding arm's grip body at
+  ``grip_from_tool`` (the simulator welds it there), so it moves with that arm;
+* the joints are the 14 arm joints, the 4 finger joints and the button's slide.
+
+Geoms are sorted into the scene's collision groups (:data:`tooluse.sim.scene.GROUPS`);
+the pairs the planner keeps apart, and by how much, are the named margins below. All
+distances are MuJoCo's signed ``mj_geomDistance`` (negative when penetrating).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from tooluse._schema import ARMS, check_arm, other_arm
+from tooluse.errors import SimulationError, ValidationError
+from tooluse.frames import FloatArray, Pose
+from tooluse.sim.robot import ARM_JOINTS, FINGER_JOINTS, GRIP_BODY, build_robot_spec
+
+#: m, an arm (links, gripper and a held tool) and Baxter's head, torso and pedestal.
+BODY_MARGIN = 0.02
+#: m, one arm (with its gripper and a held tool) and the other arm with its gripper.
+ARM_MARGIN = 0.02
+#: m, the button arm and the held tool outside the interaction (and always for the arm's
+#: links and gripper base: only the fingers may touch the tool, and only while pressing).
+TOOL_MARGIN = 0.01
+#: m, the pressing fingers and the tool's body (not its button) during the interaction.
+FINGER_TOOL_MARGIN = 0.003
+#: m, the arms and the table or workpiece.
+TABLE_MARGIN = 0.01
+#: m, the held tool and the table or workpiece (the tool's tip works just above P).
+TOOL_TABLE_MARGIN = 0.0
+#: m, pairs farther apart than their margin plus this are not constrained in a tick.
+DETECTION_DISTANCE = 0.06
+
+#: Where the button arm is in its press primitives: outside them, approaching or leaving
+#: the button (``before``/``after``), pressing (``during``).
+INTERACTION_PHASES = ("free", "approach", "press")
+#: Names of the pair classes, in the order they are reported.
+PAIR_CLASSES = ("body", "arm", "tool", "table", "tool_table")
+
+
+def _margin(pair_class: str) -> float:
+    return {
+        "body": BODY_MARGIN,
+        "arm": ARM_MARGIN,
+        "tool": TOOL_MARGIN,
+        "table": TABLE_MARGIN,
+        "tool_table": TOOL_TABLE_MARGIN,
+    }[pair_class]
+
+
+MARGINS: Mapping[str, float] = {c: _margin(c) for c in PAIR_CLASSES}
+
+
+@dataclass(frozen=True)
+class PairSet:
+    """Geom pairs of one class with the margin the planner keeps between them."""
+
+    pair_class: str
+    margin: float
+    pairs: tuple[tuple[int, int], ...]
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """The closest pair of one class: signed distance (m) and the two bodies."""
+
+    pair_class: str
+    distance: float
+    body_a: str
+    body_b: str
+    margin: float
+
+    @property
+    def violated(self) -> bool:
+        return self.distance < self.margin
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "pair_class": self.pair_class,
+            "distance": float(self.distance),
+            "body_a": self.body_a,
+            "body_b": self.body_b,
+            "margin": float(self.margin),
+        }
+
+
+@dataclass
+class CollisionModel:
+    """A kinematic copy of a scene's collision geometry (see the module docstring)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    tool_arm: str
+    has_tool: bool
+    #: collision group of every geom (None: not a collision geom)
+    geom_group: tuple[str | None, ...]
+    #: qpos addresses per arm (7,), and of the fingers (2,) per arm
+    arm_qpos: Mapping[str, np.ndarray]
+    arm_dof: Mapping[str, np.ndarray]
+    finger_qpos: Mapping[str, np.ndarray]
+    _pairs: dict[tuple[str, str], tuple[PairSet, ...]] = field(default_factory=dict, repr=False)
+
+    @property
+    def button_arm(self) -> str:
+        return other_arm(self.tool_arm)
+
+    def geoms(self, *groups: str, fingers: bool | None = None) -> list[int]:
+        """Collision geoms of ``groups``; ``fingers`` True/False keeps only/drops finger geoms."""
+        out = []
+        for g, group in enumerate(self.geom_group):
+            if group in groups:
+                if fingers is not None and self._is_finger(g) != fingers:
+                    continue
+                out.append(g)
+        return out
+
+    def _is_button(self, geom: int) -> bool:
+        name = self.model.body(int(self.model.geom_bodyid[geom])).name
+        return "button" in name
+
+    def _is_finger(self, geom: int) -> bool:
+        name = self.model.body(int(self.model.geom_bodyid[geom])).name
+        return "finger" in name
+
+    def moving_geoms(self, arm: str) -> list[int]:
+        """What moves with ``arm``: its links, its gripper and the tool if it holds it."""
+        groups = [f"{arm}_arm", f"{arm}_gripper"]
+        if self.has_tool and arm == self.tool_arm:
+            groups.append("tool")
+        return self.geoms(*groups)
+
+    def pair_sets(self, arm: str, phase: str = "free") -> tuple[PairSet, ...]:
+        """The pairs kept apart while ``arm`` moves (the other arm stands still).
+
+        ``phase`` is where the button arm is in its press primitives
+        (:data:`INTERACTION_PHASES`): ``"free"`` outside them; ``"approach"`` (before and
+        after the press) lets its fingers touch the button and come within
+        :data:`FINGER_TOOL_MARGIN` of the tool's body, and the two grippers within
+        :data:`TOOL_MARGIN` of each other instead of :data:`ARM_MARGIN`; ``"press"``
+        (the hold) also lets the fingers close on the tool's body around the button. The
+        arm's links and gripper body always keep :data:`TOOL_MARGIN` from the tool.
+        """
+        check_arm("arm", arm)
+        if phase not in INTERACTION_PHASES:
+            raise ValidationError(
+                f"phase must be one of {list(INTERACTION_PHASES)}, got {phase!r}"
+            )
+        key = (arm, phase)
+        if key not in self._pairs:
+            self._pairs[key] = self._build_pairs(arm, phase)
+        return self._pairs[key]
+
+    def _build_pairs(self, arm: str, phase: str) -> tuple[PairSet, ...]:
+        interaction = phase != "free"
+        other = other_arm(arm)
+        links = self.geoms(f"{arm}_arm")
+        gripper = self.geoms(f"{arm}_gripper")
+        other_links = self.geoms(f"{other}_arm")
+        other_gripper = self.geoms(f"{other}_gripper")
+        tool = self.geoms("tool") if self.has_tool else []
+        holds = self.has_tool and arm == self.tool_arm
+        moving = links + gripper + (tool if holds else [])
+        table = self.geoms("table", "workpiece")
+        m = self.model
+        sets = [
+            PairSet("body", BODY_MARGIN, tuple(_product(m, moving, self.geoms("torso")))),
+            PairSet("table", TABLE_MARGIN, tuple(_product(m, links + gripper, table))),
+        ]
+        if holds:
+            sets.append(PairSet("tool_table", TOOL_TABLE_MARGIN, tuple(_product(m, tool, table))))
+        # the two arms; while the button arm presses, the grippers may come as close as the
+        # tool's margin (the button sits where the other hand holds the tool)
+        near = _product(m, gripper, other_gripper) if interaction else []
+        far = sorted(set(_product(m, links + gripper, other_links + other_gripper)) - set(near))
+        sets.append(PairSet("arm", ARM_MARGIN, tuple(far)))
+        if near:
+            sets.append(PairSet("arm", TOOL_MARGIN, tuple(near)))
+        # the button arm and the held tool, whichever of the two arms moves; only the
+        # pressing fingers may touch it, and only in the interaction
+        if tool:
+            presser = self.button_arm
+            near_tool = self.geoms(f"{presser}_arm", f"{presser}_gripper",
+                                   fingers=False if interaction else None)
+            sets.append(PairSet("tool", TOOL_MARGIN, tuple(_product(m, near_tool, tool))))
+            if phase == "approach":
+                fingers = self.geoms(f"{presser}_gripper", fingers=True)
+                body = [g for g in tool if not self._is_button(g)]
+                sets.append(PairSet("tool", FINGER_TOOL_MARGIN,
+                                    tuple(_product(m, fingers, body))))
+        return tuple(s for s in sets if s.pairs)
+
+    # ------------------------------------------------------------------ posing
+    def set_state(
+        self,
+        q: Mapping[str, FloatArray],
+        openings: Mapping[str, float] | None = None,
+    ) -> None:
+        """Pose the model: ``q[arm]`` (7,) joint angles, gripper openings 0..1 (default open
+        for an arm without a tool, closed on the tool for the tool arm)."""
+        from tooluse.sim.robot import finger_positions
+
+        d = self.data
+        for arm in ARMS:
+            if arm in q:
+                d.qpos[self.arm_qpos[arm]] = np.asarray(q[arm], dtype=np.float64)
+            if openings is not None and arm in openings:
+                d.qpos[self.finger_qpos[arm]] = finger_positions(float(openings[arm]))
+        mujoco.mj_kinematics(self.model, d)
+
+    def clearances(
+        self,
+        arm: str | None = None,
+        phase: str = "free",
+        pair_classes: Sequence[str] | None = None,
+    ) -> list[Clearance]:
+        """Closest pair per class in the current pose (:meth:`set_state`).
+
+        ``arm`` None: the union over both arms' pair sets (what a whole-robot check needs).
+        Pairs farther than their margin plus :data:`DETECTION_DISTANCE` report that bound.
+        """
+        arms = ARMS if arm is None else (check_arm("arm", arm),)
+        best: dict[str, Clearance] = {}
+        fromto = np.empty(6)
+        seen: set[tuple[int, int]] = set()
+        for a in arms:
+            for ps in self.pair_sets(a, phase):
+                if pair_classes is not None and ps.pair_class not in pair_classes:
+                    continue
+                cap = ps.margin + DETECTION_DISTANCE
+                for g1, g2 in ps.pairs:
+                    if (g1, g2) in seen:
+                        continue
+                    seen.add((g1, g2))
+                    dist = float(mujoco.mj_geomDistance(self.model, self.data, g1, g2, cap,
+                                                        fromto))
+                    c = best.get(ps.pair_class)
+                    if c is None or dist < c.distance:
+                        best[ps.pair_class] = Clearance(
+                            ps.pair_class, dist, self._body_name(g1), self._body_name(g2),
+                            ps.margin,
+                        )
+        return [best[c] for c in PAIR_CLASSES if c in best]
+
+    def _body_name(self, geom: int) -> str:
+        return str(self.model.body(int(self.model.geom_bodyid[geom])).name)
+
+
+def _product(model: mujoco.MjModel, a: Sequence[int], b: Sequence[int]) -> list[tuple[int, int]]:
+    """Pairs of geoms from ``a`` x ``b`` that can collide (as mink filters them: not on one
+    rigid body, not parent and child, contype/conaffinity compatible)."""
+    weld = model.body_weldid
+    parent = model.body_parentid
+    out = set()
+    for g1 in a:
+        for g2 in b:
+            if g1 == g2:
+                continue
+            b1, b2 = int(model.geom_bodyid[g1]), int(model.geom_bodyid[g2])
+            w1, w2 = int(weld[b1]), int(weld[b2])
+            if w1 == w2:
+                continue
+            if w1 == int(weld[parent[w2]]) or w2 == int(weld[parent[w1]]):
+                continue
+            ok = (model.geom_contype[g1] & model.geom_conaffinity[g2]) or (
+                model.geom_contype[g2] & model.geom_conaffinity[g1]
+            )
+            if ok:
+                out.add((min(g1, g2), max(g1, g2)))
+    return sorted(out)
+
+
+def _strip_visuals(spec: mujoco.MjSpec) -> None:
+    for geom in list(spec.geoms):
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH or not (geom.contype or geom.conaffinity):
+            spec.delete(geom)
+    for mesh in list(spec.meshes):
+        spec.delete(mesh)
+    for geom in spec.geoms:
+        geom.material = ""
+    for material in list(spec.materials):
+        spec.delete(material)
+    for texture in list(spec.textures):
+        spec.delete(texture)
+    for actuator in list(spec.actuators):
+        spec.delete(actuator)
+    for exclude in list(spec.excludes):
+        spec.delete(exclude)
+    for camera in list(spec.cameras):
+        spec.delete(camera)
+    for light in list(spec.lights):
+        spec.delete(light)
+
+
+def build_collision_model(scene: object) -> CollisionModel:
+    """The planning copy of ``scene`` (a :class:`tooluse.sim.scene.Scene`)."""
+    from tooluse.sim.scene import Scene, SceneOptions
+
+    if not isinstance(scene, Scene):
+        raise ValidationError(f"scene must be a tooluse.sim.scene.Scene, got {scene!r}")
+    opt = scene.options
+    plain = SceneOptions(**{**opt.__dict__, "marker_texture": None})
+    return _collision_model_cached(scene.tool, scene.tool_arm, scene.action_point, plain,
+                                   scene.tool_spec)
+
+
+def _collision_model_cached(
+    tool: str | None, tool_arm: str, action_point: Pose, options: object, tool_spec: object
+) -> CollisionModel:
+    key = (tool, tool_arm, tuple(np.round(action_point.position, 12)),
+           tuple(np.round(action_point.quaternion, 12)), options, id(tool_spec))
+    hit = _CACHE.get(key)
+    if hit is not None:
+        return _fresh(hit)
+    cm = _build(tool, tool_arm, action_point, options, tool_spec)
+    if len(_CACHE) >= 8:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = cm
+    return _fresh(cm)
+
+
+_CACHE: dict[tuple[object, ...], CollisionModel] = {}
+
+
+def _fresh(cm: CollisionModel) -> CollisionModel:
+    """A copy that shares the compiled model and pair sets but has its own data."""
+    data = mujoco.MjData(cm.model)
+    data.qpos[:] = cm.data.qpos
+    mujoco.mj_kinematics(cm.model, data)
+    return CollisionModel(cm.model, data, cm.tool_arm, cm.has_tool, cm.geom_group, cm.arm_qpos,
+                          cm.arm_dof, cm.finger_qpos, cm._pairs)
+
+
+def _build(
+    tool: str | None, tool_arm: str, action_point: Pose, options: object, tool_spec: object
+) -> CollisionModel:
+    from tooluse.sim.robot import NEUTRAL_Q
+    from tooluse.sim.scene import TOOL_PREFIX, _add_environment, _classify_bodies
+
+    spec = build_robot_spec()
+    _add_environment(spec, action_point, options)  # type: ignore[arg-type]
+    if tool is not None:
+        from tooluse.sim import tools
+
+        ts = tool_spec if tool_spec is not None else tools.tool_spec(tool, tool_arm)
+        tools.add_tool(spec, spec.body(GRIP_BODY[tool_arm]), tool,
+                       ts.grip_from_tool, prefix=TOOL_PREFIX,  # type: ignore[attr-defined]
+                       freejoint=False)
+    _strip_visuals(spec)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise SimulationError(f"the collision model for tool {tool!r} does not compile: {exc}") \
+            from exc
+    data = mujoco.MjData(model)
+    body_group = _classify_bodies(model)
+    geom_group = tuple(
+        body_group[int(model.geom_bodyid[g])]
+        if (model.geom_contype[g] or model.geom_conaffinity[g]) else None
+        for g in range(model.ngeom)
+    )
+
+    def qadr(joint: str) -> int:
+        return int(model.joint(joint).qposadr[0])
+
+    arm_qpos = {a: np.array([qadr(j) for j in ARM_JOINTS[a]]) for a in ARMS}
+    arm_dof = {a: np.array([int(model.joint(j).dofadr[0]) for j in ARM_JOINTS[a]]) for a in ARMS}
+    finger_qpos = {a: np.array([qadr(j) for j in FINGER_JOINTS[a]]) for a in ARMS}
+    cm = CollisionModel(model, data, tool_arm, tool is not None, geom_group, arm_qpos, arm_dof,
+                        finger_qpos)
+    from tooluse.sim.robot import finger_positions
+
+    for arm in ARMS:
+        data.qpos[arm_qpos[arm]] = NEUTRAL_Q[arm]
+        data.qpos[finger_qpos[arm]] = finger_positions(
+            0.0 if (tool is not None and arm == tool_arm) else 1.0
+        )
+    mujoco.mj_kinematics(model, data)
+    return cm
+
+
+__all__ = [
+    "ARM_MARGIN",
+    "BODY_MARGIN",
+    "DETECTION_DISTANCE",
+    "FINGER_TOOL_MARGIN",
+    "INTERACTION_PHASES",
+    "MARGINS",
+    "PAIR_CLASSES",
+    "TABLE_MARGIN",
+    "TOOL_MARGIN",
+    "TOOL_TABLE_MARGIN",
+    "Clearance",
+    "CollisionModel",
+    "PairSet",
+    "build_collision_model",
+]
