@@ -11,11 +11,24 @@ towards the neutral pose, :class:`mink.ConfigurationLimit` and (for control tick
   the last iterations so it does not bias the pose error.
 * :meth:`ArmIK.track` does a few warm-started iterations per control tick with joint
   velocity limits (the executor's controller).
+
+Collision-aware IK (``ArmIK(arm, collision=build_collision_model(scene))``): the problem is
+posed on the scene's collision model (:mod:`tooluse.sim.collision`: both arms, both
+grippers, the held tool, head, torso, table and workpiece as primitives) with every degree
+of freedom but the arm's 7 frozen exactly (:class:`mink.DofFreezingTask` as an equality
+constraint), so the QP still has the arm's 7 free variables. One
+:class:`mink.CollisionAvoidanceLimit` per pair class keeps its margin (velocity damper:
+pairs within ``margin + DETECTION_DISTANCE`` may approach by at most ``gain`` of their
+remaining clearance per step). :meth:`ArmIK.set_world` poses the other arm and the
+fingers; :meth:`ArmIK.set_interaction` switches to the pairs of an interaction phase;
+:meth:`ArmIK.set_posture` sets the posture target (the demonstrated joints, else neutral).
+An infeasible QP raises :class:`IKInfeasible`; the executor holds the arm and records it.
 """
 
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import mink
@@ -23,12 +36,18 @@ import mujoco
 import numpy as np
 
 from tooluse._schema import ARMS, check_arm
-from tooluse.errors import ValidationError
+from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
+from tooluse.sim.collision import DETECTION_DISTANCE, CollisionModel, PairSet
 from tooluse.sim.robot import ARM_JOINTS, GRIP_SITE, NEUTRAL_Q, build_robot_spec
 
 #: Baxter's joint velocity limits (rad/s), s0..w2.
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
+#: Gain of the collision velocity damper (mink's default): the fraction of a pair's
+#: remaining clearance it may close in one step.
+COLLISION_GAIN = 0.85
+#: m, the most a pair inside its margin is pushed apart in one step.
+COLLISION_PUSH = 0.002
 #: Tolerances for "reached": 1 mm and 1 degree.
 POSITION_TOLERANCE = 1e-3
 ORIENTATION_TOLERANCE = float(np.deg2rad(1.0))
@@ -81,8 +100,16 @@ def _to_se3(pose: Pose) -> mink.SE3:
     return mink.SE3(np.concatenate([[q[3], q[0], q[1], q[2]], pose.position]))
 
 
+class IKInfeasible(SimulationError):
+    """The collision-aware IK problem has no solution (the constraints contradict)."""
+
+
 class ArmIK:
-    """mink IK for one arm: grip-site pose targets -> 7 joint angles."""
+    """mink IK for one arm: grip-site pose targets -> 7 joint angles.
+
+    With ``collision`` (a :class:`~tooluse.sim.collision.CollisionModel`) the IK avoids
+    collisions (see the module docstring); without it, it is the plain 7-joint IK.
+    """
 
     def __init__(
         self,
@@ -93,9 +120,11 @@ class ArmIK:
         posture_cost: float = 1e-2,
         damping: float = 1e-6,
         velocity_limits: FloatArray | None = None,
+        collision: CollisionModel | None = None,
     ) -> None:
         self.arm = check_arm("arm", arm)
-        self.model = arm_model(arm)
+        self.collision = collision
+        self.model = arm_model(arm) if collision is None else collision.model
         self.configuration = mink.Configuration(self.model)
         self.frame_task = mink.FrameTask(
             GRIP_SITE[arm],
@@ -105,7 +134,6 @@ class ArmIK:
             lm_damping=1e-6,
         )
         self.posture_task = mink.PostureTask(self.model, cost=posture_cost)
-        self.posture_task.set_target(np.asarray(NEUTRAL_Q[arm], dtype=np.float64))
         self.damping = damping
         self.config_limit = mink.ConfigurationLimit(self.model)
         vel = VELOCITY_LIMITS if velocity_limits is None else np.asarray(velocity_limits)
@@ -113,11 +141,90 @@ class ArmIK:
             self.model, {j: float(v) for j, v in zip(ARM_JOINTS[arm], vel, strict=True)}
         )
         self._site_id = self.model.site(GRIP_SITE[arm]).id
+        # joint angles of the whole model; this arm's 7 are the variables
+        if collision is None:
+            self._idx = np.arange(7)
+            self._full = NEUTRAL_Q[arm].astype(np.float64)
+            self._constraints: list[mink.Task] = []
+        else:
+            self._idx = np.asarray(collision.arm_qpos[arm])
+            self._full = collision.data.qpos.copy()
+            dofs = set(int(d) for d in collision.arm_dof[arm])
+            frozen = [d for d in range(self.model.nv) if d not in dofs]
+            self._constraints = [mink.DofFreezingTask(self.model, dof_indices=frozen)]
+        self._collision_limits: dict[str, list[mink.Limit]] = {}
+        self._interaction = "free"
+        self.set_posture(None)
+
+    # ---------------------------------------------------------------- the world
+    def set_world(
+        self, q: Mapping[str, FloatArray], openings: Mapping[str, float] | None = None
+    ) -> None:
+        """Pose what does not move in this arm's problem: the other arm's joints (and this
+        arm's, used as the default seed) and the gripper openings (collision IK only)."""
+        if self.collision is None:
+            return
+        cm = self.collision
+        for arm, qa in q.items():
+            self._full[cm.arm_qpos[arm]] = qa
+        if openings:
+            from tooluse.sim.robot import finger_positions
+
+            for arm, o in openings.items():
+                self._full[cm.finger_qpos[arm]] = finger_positions(float(o))
+
+    def set_interaction(self, phase: str) -> None:
+        """Use the pairs of an interaction phase (``"free"``, ``"approach"``, ``"press"``;
+        see :meth:`~tooluse.sim.collision.CollisionModel.pair_sets`)."""
+        self._interaction = phase
+
+    def set_posture(self, q_ref: FloatArray | None) -> None:
+        """Posture target of the arm's 7 joints (None or NaN: neutral)."""
+        ref = NEUTRAL_Q[self.arm] if q_ref is None else np.asarray(q_ref, dtype=np.float64)
+        if ref.shape != (7,):
+            raise ValidationError(f"posture target must have shape (7,), got {ref.shape}")
+        if not np.all(np.isfinite(ref)):
+            ref = NEUTRAL_Q[self.arm]
+        full = self._full.copy()
+        full[self._idx] = ref
+        self.posture_task.set_target(full)
+
+    def _limits(self, with_velocity: bool) -> list[mink.Limit]:
+        out: list[mink.Limit] = [self.config_limit]
+        if with_velocity:
+            out.append(self.velocity_limit)
+        if self.collision is not None:
+            key = self._interaction
+            if key not in self._collision_limits:
+                self._collision_limits[key] = [
+                    _PairLimit(self.model, self.collision.pair_sets(self.arm, key))
+                ]
+            out.extend(self._collision_limits[key])
+        return out
+
+    def _set_q(self, q: FloatArray) -> None:
+        self._full[self._idx] = q
+        self.configuration.update(self._full)
+
+    def _q(self) -> FloatArray:
+        return np.asarray(self.configuration.q[self._idx]).copy()
+
+    def _solve_qp(self, tasks: list[mink.Task], dt: float, limits: list[mink.Limit]) -> FloatArray:
+        try:
+            v = mink.solve_ik(self.configuration, tasks, dt, solver="daqp",
+                              damping=self.damping, limits=limits,
+                              constraints=self._constraints or None)
+        except mink.NoSolutionFound as exc:
+            raise IKInfeasible(
+                f"the {self.arm} arm's collision-aware IK has no solution ({exc}): its "
+                "margins contradict its joint or velocity limits in this pose"
+            ) from exc
+        return np.asarray(v)
 
     # ---------------------------------------------------------------- kinematics
     def fk(self, q: FloatArray) -> Pose:
         """Grip-site pose (base frame) for joint angles ``q`` (7,)."""
-        self.configuration.update(np.asarray(q, dtype=np.float64))
+        self._set_q(np.asarray(q, dtype=np.float64))
         return self._site_pose()
 
     def _site_pose(self) -> Pose:
@@ -131,10 +238,16 @@ class ArmIK:
         return self._site_pose().distance_to(target)
 
     def _iterate(self, dt: float, limits: list, with_posture: bool) -> None:
-        tasks = [self.frame_task, self.posture_task] if with_posture else [self.frame_task]
-        v = mink.solve_ik(
-            self.configuration, tasks, dt, solver="daqp", damping=self.damping, limits=limits
+        tasks: list[mink.Task] = (
+            [self.frame_task, self.posture_task] if with_posture else [self.frame_task]
         )
+        if self.collision is None:
+            v = mink.solve_ik(
+                self.configuration, tasks, dt, solver="daqp", damping=self.damping,
+                limits=limits,
+            )
+        else:
+            v = self._solve_qp(tasks, dt, limits)
         self.configuration.integrate_inplace(v, dt)
 
     # ---------------------------------------------------------------- solving
@@ -154,22 +267,33 @@ class ArmIK:
         q0 = NEUTRAL_Q[self.arm] if seed is None else np.asarray(seed, dtype=np.float64)
         if q0.shape != (7,):
             raise ValidationError(f"IK seed must have shape (7,), got {q0.shape}")
-        lo, hi = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
-        self.configuration.update(np.clip(q0, lo, hi))
+        lo, hi = self._joint_range()
+        self._set_q(np.clip(q0, lo, hi))
         self.frame_task.set_target(_to_se3(target))
-        limits = [self.config_limit]
-        best_q, best = self.configuration.q.copy(), self._errors(target)
+        limits = self._limits(with_velocity=False)
+        best_q, best = self._q(), self._errors(target)
         it = 0
         for it in range(1, max_iterations + 1):
             # the posture task keeps the arm near neutral while far from the goal, then
             # steps aside so it cannot bias the final pose error
-            self._iterate(1.0, limits, with_posture=it <= max_iterations // 2 and best[0] > 0.02)
+            try:
+                self._iterate(1.0, limits,
+                              with_posture=it <= max_iterations // 2 and best[0] > 0.02)
+            except IKInfeasible:
+                break  # the best so far stands; its error says how far off it is
             err = self._errors(target)
             if err[0] + 0.05 * err[1] < best[0] + 0.05 * best[1]:
-                best_q, best = self.configuration.q.copy(), err
+                best_q, best = self._q(), err
             if err[0] <= position_tolerance and err[1] <= orientation_tolerance:
                 break
         return IKResult(best_q, best[0], best[1], it)
+
+    def _joint_range(self) -> tuple[FloatArray, FloatArray]:
+        rng = self.model.jnt_range
+        if self.collision is None:
+            return rng[:, 0], rng[:, 1]
+        ids = [self.model.joint(j).id for j in ARM_JOINTS[self.arm]]
+        return rng[ids, 0], rng[ids, 1]
 
     def solve_robust(
         self, target: Pose, seed: FloatArray | None = None, restarts: int = 6
@@ -179,7 +303,7 @@ class ArmIK:
         best = self.solve(target, seed)
         if best.converged:
             return best
-        lo, hi = self.model.jnt_range[:, 0], self.model.jnt_range[:, 1]
+        lo, hi = self._joint_range()
         seeds = [NEUTRAL_Q[self.arm]] if seed is not None else []
         rng = np.random.default_rng(12345)  # fixed: the same restarts every time
         seeds += [
@@ -207,35 +331,125 @@ class ArmIK:
         iterations: int = 1,
     ) -> FloatArray:
         """:meth:`track` for a target given as arrays (no Pose validation: the hot path)."""
-        self.configuration.update(np.asarray(q, dtype=np.float64))
         w = quat_xyzw
         self.frame_task.set_target(
             mink.SE3(np.array([w[3], w[0], w[1], w[2], position[0], position[1], position[2]]))
         )
-        limits = [self.config_limit, self.velocity_limit]
-        start = self.configuration.q.copy()
         bound = VELOCITY_LIMITS * dt
+        if self.collision is None:
+            self.configuration.update(np.asarray(q, dtype=np.float64))
+            limits = [self.config_limit, self.velocity_limit]
+            start = self.configuration.q.copy()
+            for _ in range(iterations):
+                v = mink.solve_ik(
+                    self.configuration,
+                    [self.frame_task, self.posture_task],
+                    dt,
+                    solver="daqp",
+                    damping=self.damping,
+                    limits=limits,
+                )
+                q_next = self.configuration.q + v * dt  # hinge joints only: nq == nv
+                self.configuration.update(start + np.clip(q_next - start, -bound, bound))
+            return self.configuration.q.copy()
+        start = np.asarray(q, dtype=np.float64).copy()
+        self._set_q(start)
+        limits = self._limits(with_velocity=True)
+        dofs = self.collision.arm_dof[self.arm]
         for _ in range(iterations):
-            v = mink.solve_ik(
-                self.configuration,
-                [self.frame_task, self.posture_task],
-                dt,
-                solver="daqp",
-                damping=self.damping,
-                limits=limits,
-            )
-            q_next = self.configuration.q + v * dt  # hinge joints only: nq == nv
-            self.configuration.update(start + np.clip(q_next - start, -bound, bound))
-        return self.configuration.q.copy()
+            v = self._solve_qp([self.frame_task, self.posture_task], dt, limits)
+            q_next = self._q() + v[dofs] * dt
+            self._set_q(start + np.clip(q_next - start, -bound, bound))
+        return self._q()
 
     def site_arrays(self) -> tuple[FloatArray, FloatArray]:
         """Grip-site position (3,) and rotation matrix (3, 3) of the current configuration."""
         data = self.configuration.data
         return data.site_xpos[self._site_id].copy(), data.site_xmat[self._site_id].reshape(3, 3)
 
+    def fk_arrays(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Grip-site position (3,) and rotation matrix (3, 3) for joint angles ``q`` (7,)."""
+        self._set_q(np.asarray(q, dtype=np.float64))
+        return self.site_arrays()
+
     def current_error(self, target: Pose) -> tuple[float, float]:
         """Pose error (m, rad) of the configuration left by the last solve/track call."""
         return self._errors(target)
+
+
+class _PairLimit(mink.Limit):
+    """Collision avoidance on explicit geom pairs, each with its own margin.
+
+    A velocity damper like :class:`mink.CollisionAvoidanceLimit`'s (the same rows: the
+    closest points may close at most ``gain`` of the clearance beyond the margin in one
+    step), for all pair classes in one limit. The bound is on the QP's variable, the step
+    ``dq`` (mink 1.3's limit divides it by ``dt`` as if it were a velocity, which at 100 Hz
+    lets a pair close 100x its clearance per step). One bounding-sphere
+    pre-filter over every pair, then ``mj_geomDistance`` for the pairs that may be within
+    ``margin + DETECTION_DISTANCE``, and one row per such pair only.
+    """
+
+    def __init__(self, model: mujoco.MjModel, pair_sets: tuple[PairSet, ...]) -> None:
+        pairs = [p for ps in pair_sets for p in ps.pairs]
+        margins = [ps.margin for ps in pair_sets for _ in ps.pairs]
+        self.model = model
+        arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        self._g1, self._g2 = arr[:, 0].copy(), arr[:, 1].copy()
+        self._margin = np.asarray(margins, dtype=np.float64)
+        self._reach = self._margin + DETECTION_DISTANCE
+        rbound = model.geom_rbound
+        self._bounded = (rbound[self._g1] > 0) & (rbound[self._g2] > 0)
+        self._rsum = rbound[self._g1] + rbound[self._g2] + self._reach
+        # pairs with a plane (the floor): the other geom's centre height over the plane
+        plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        on_plane = plane[self._g1] & ~plane[self._g2]
+        self._plane_k = np.flatnonzero(on_plane)
+        self._plane_geom = self._g1[self._plane_k]
+        self._plane_other = self._g2[self._plane_k]
+        self._plane_reach = rbound[self._plane_other] + self._reach[self._plane_k]
+        self._fromto = np.empty(6)
+        self._jac1 = np.empty((3, model.nv))
+        self._jac2 = np.empty((3, model.nv))
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        model, data = self.model, configuration.data
+        xpos = data.geom_xpos
+        diff = xpos[self._g1] - xpos[self._g2]
+        near = ~self._bounded | (np.einsum("ij,ij->i", diff, diff) <= self._rsum**2)
+        if len(self._plane_k):
+            normal = data.geom_xmat[self._plane_geom][:, [2, 5, 8]]
+            rel = xpos[self._plane_other] - xpos[self._plane_geom]
+            near[self._plane_k] = np.einsum("ij,ij->i", normal, rel) <= self._plane_reach
+        rows, bounds = [], []
+        fromto, jac1, jac2 = self._fromto, self._jac1, self._jac2
+        body = model.geom_bodyid
+        for k in np.flatnonzero(near).tolist():
+            g1, g2 = int(self._g1[k]), int(self._g2[k])
+            reach = float(self._reach[k])
+            dist = mujoco.mj_geomDistance(model, data, g1, g2, reach, fromto)
+            if dist >= reach - 1e-12:
+                continue
+            normal = fromto[3:] - fromto[:3]
+            norm = float(np.linalg.norm(normal))
+            if norm < 1e-12:
+                continue  # touching exactly: no direction to push along
+            normal /= norm
+            mujoco.mj_jac(model, data, jac2, None, fromto[3:], body[g2])
+            mujoco.mj_jac(model, data, jac1, None, fromto[:3], body[g1])
+            row = normal @ (jac2 - jac1)
+            margin = float(self._margin[k])
+            sign = -1.0 if dist >= 0 else 1.0
+            rows.append(sign * row)
+            # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
+            # closing distance of one step, whatever dt is
+            # inside the margin the bound turns negative: the pair must separate again (by
+            # at most COLLISION_PUSH per step), so the curvature of the surfaces cannot
+            # let a pair creep in step by step along the constraint
+            bounds.append(max(COLLISION_GAIN * (dist - margin), -COLLISION_PUSH))
+        if not rows:
+            return mink.Constraint()
+        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
 
 
 def _score(result: IKResult) -> float:
@@ -276,10 +490,13 @@ def reachability(
 
 __all__ = [
     "ARMS",
+    "COLLISION_GAIN",
+    "COLLISION_PUSH",
     "ORIENTATION_TOLERANCE",
     "POSITION_TOLERANCE",
     "VELOCITY_LIMITS",
     "ArmIK",
+    "IKInfeasible",
     "IKResult",
     "arm_model",
     "reachability",
