@@ -34,13 +34,24 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from tooluse._schema import ARMS
+from tooluse._schema import ARMS, other_arm
 from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray, Pose
-from tooluse.plan import Plan, PlanStep
+from tooluse.plan import Plan
+from tooluse.sim.collision import build_collision_model
 from tooluse.sim.episode import Collision, Episode
 from tooluse.sim.ik import ArmIK
-from tooluse.sim.robot import ARM_KP, ARM_KV, finger_positions, opening_from_fingers
+from tooluse.sim.plan_check import (
+    PlanCheck,
+    PlanRejected,
+    Sweep,
+    TickSchedule,
+    evaluate_sweep,
+    interaction_phase,
+    schedule,
+    sweep,
+)
+from tooluse.sim.robot import ARM_KP, ARM_KV, NEUTRAL_Q, finger_positions, opening_from_fingers
 from tooluse.sim.scene import TIMESTEP, Scene
 
 
@@ -58,6 +69,42 @@ class ExecutorOptions:
     settle_joint_speed: float = 0.05  #: rad/s
     #: std (rad) of a seeded perturbation of the start joints (0: start exactly neutral)
     initial_joint_noise: float = 0.0
+    #: collision-aware IK on the scene's collision model (False: plain 7-joint IK)
+    collision_avoidance: bool = True
+    #: posture target of the IK: "demonstration" (the plan's demonstrated joints where it
+    #: has them, else neutral) or "neutral"
+    posture: str = "demonstration"
+    #: sweep the plan with the collision model before moving and reject it if it would
+    #: collide or cannot be tracked (collision-aware IK only)
+    check_plan: bool = True
+
+    def __post_init__(self) -> None:
+        if self.posture not in ("demonstration", "neutral"):
+            raise ValidationError(
+                f"ExecutorOptions.posture must be 'demonstration' or 'neutral', got "
+                f"{self.posture!r}"
+            )
+
+    @classmethod
+    def paper(cls, **overrides: object) -> ExecutorOptions:
+        """The paper-faithful execution: plain IK towards neutral, no plan check."""
+        base: dict[str, object] = {"collision_avoidance": False, "posture": "neutral",
+                                   "check_plan": False}
+        base.update(overrides)
+        return cls(**base)  # type: ignore[arg-type]
+
+    @classmethod
+    def for_execution(cls, execution: str, **overrides: object) -> ExecutorOptions:
+        """Options of a named execution: ``"aware"`` (default) or ``"paper"``."""
+        if execution == "paper":
+            return cls.paper(**overrides)
+        if execution == "aware":
+            return cls(**overrides)  # type: ignore[arg-type]
+        raise ValidationError(f"execution must be 'aware' or 'paper', got {execution!r}")
+
+
+#: The named executions: collision- and demonstration-aware (default), paper-faithful.
+EXECUTIONS: tuple[str, ...] = ("aware", "paper")
 
 
 @dataclass(frozen=True)
@@ -89,6 +136,18 @@ def _pose_at(plan: Plan, arm: str, t: float) -> Pose:
     return Pose(np.asarray(pos), np.asarray(quat))
 
 
+def make_solvers(scene: Scene | None, options: ExecutorOptions | None = None) -> dict[str, ArmIK]:
+    """One IK per arm: collision-aware on ``scene``'s collision model, or plain."""
+    opt = options or ExecutorOptions()
+    if opt.collision_avoidance:
+        if scene is None:
+            raise ValidationError(
+                "collision-aware IK needs the scene; pass it, or use ExecutorOptions.paper()"
+            )
+        return {arm: ArmIK(arm, collision=build_collision_model(scene)) for arm in ARMS}
+    return {arm: ArmIK(arm) for arm in ARMS}
+
+
 def check_reachable(
     scene: Scene | None,
     plan: Plan,
@@ -99,27 +158,48 @@ def check_reachable(
 
     Poses are visited in time order and each arm's IK is seeded with its previous key
     pose's solution (starting from neutral), so the solutions form one consistent branch.
-    Raises :class:`UnreachableError` for the first pose whose best solution is more than
-    ``reach_position_tolerance`` / ``reach_orientation_tolerance`` off.
+    With collision-aware IK each solution keeps the collision margins with the other arm
+    at its latest key solution. Raises :class:`UnreachableError` for the first pose whose
+    best solution is more than ``reach_position_tolerance`` /
+    ``reach_orientation_tolerance`` off.
     """
-    del scene  # the arm kinematics do not depend on the scene
     opt = options or ExecutorOptions()
-    iks = solvers or {arm: ArmIK(arm) for arm in ARMS}
+    iks = solvers or make_solvers(scene, opt)
     seeds: dict[str, FloatArray | None] = {arm: None for arm in ARMS}
+    button = other_arm(plan.tool_arm)
     out = []
     for t, arm, index, label, which in _key_poses(plan):
         pose = _pose_at(plan, arm, t)
-        result = iks[arm].solve_robust(pose, seeds[arm])
+        ik = iks[arm]
+        if ik.collision is not None:
+            other = other_arm(arm)
+            q_other = seeds[other] if seeds[other] is not None else NEUTRAL_Q[other]
+            # the grippers as commanded within this step (a boundary sample would give the
+            # next step's command, e.g. closed at the end of the approach to a press)
+            grips = {a: float(plan.sample(a, t)[2]) for a in ARMS}
+            grips[arm] = float(plan.steps[index].gripper_command)
+            ik.set_world({other: np.asarray(q_other)}, grips)
+            phase = interaction_phase(plan.steps[index], button)
+            ik.set_interaction(phase)
+        result = ik.solve_robust(pose, seeds[arm])
         if (
             result.position_error > opt.reach_position_tolerance
             or result.orientation_error > opt.reach_orientation_tolerance
         ):
             p = np.round(pose.position, 3).tolist()
             q = np.round(pose.quaternion, 3).tolist()
+            margins = ""
+            if ik.collision is not None:
+                cm = ik.collision
+                cm.set_state({arm: result.q, other: np.asarray(q_other)}, grips)
+                tight = min(cm.clearances(arm, phase), key=lambda c: c.distance - c.margin)
+                margins = (f" while keeping its collision margins (closest: {tight.body_a} and "
+                           f"{tight.body_b} at {tight.distance * 1000:.1f} mm, margin "
+                           f"{tight.margin * 1000:.0f} mm)")
             raise UnreachableError(
                 f"the {arm} arm cannot reach the {which} pose of step {index} ({label!r}, "
-                f"t={t:.2f} s): position {p} m, quaternion xyzw {q} in the base frame; the "
-                f"best IK solution is {result.position_error * 1000:.1f} mm and "
+                f"t={t:.2f} s){margins}: position {p} m, quaternion xyzw {q} in the base "
+                f"frame; the best IK solution is {result.position_error * 1000:.1f} mm and "
                 f"{np.rad2deg(result.orientation_error):.1f} deg off (limits "
                 f"{opt.reach_position_tolerance * 1000:.0f} mm, "
                 f"{np.rad2deg(opt.reach_orientation_tolerance):.0f} deg); move the action "
@@ -133,9 +213,26 @@ def check_reachable(
     return out
 
 
-def _min_jerk(tau: float) -> float:
-    s = float(np.clip(tau, 0.0, 1.0))
-    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+def check_plan(
+    scene: Scene,
+    plan: Plan,
+    options: ExecutorOptions | None = None,
+    *,
+    timeout: float | None = None,
+) -> PlanCheck:
+    """Sweep ``plan`` kinematically with the collision model before any motion.
+
+    Runs :func:`check_reachable` (raises :class:`UnreachableError`), then the executor's
+    own command sweep (:func:`tooluse.sim.plan_check.sweep`) and judges it
+    (:func:`~tooluse.sim.plan_check.evaluate_sweep`). Returns the :class:`PlanCheck`;
+    ``check.raise_if_rejected()`` raises :class:`~tooluse.sim.plan_check.PlanRejected`.
+    """
+    opt = options or ExecutorOptions()
+    if not opt.collision_avoidance:
+        opt = ExecutorOptions(**{**opt.__dict__, "collision_avoidance": True})
+    prepared = _prepare(scene, plan, opt, timeout)
+    assert prepared.check is not None
+    return prepared.check
 
 
 def _mat_to_xyzw(mat: FloatArray) -> FloatArray:
@@ -301,27 +398,21 @@ def _compensate_payload(scene: Scene, jacp: FloatArray) -> None:
     data.qfrc_applied[dofs] = jacp[:, dofs].T @ (-mass * model.opt.gravity)
 
 
-def _step_at(steps: tuple[PlanStep, ...], t: float) -> int:
-    for i, step in enumerate(steps):
-        if step.t_start <= t < step.t_end:
-            return i
-    return -1
+@dataclass
+class _Prepared:
+    """Everything decided before the robot moves: schedule, commands and their check."""
+
+    options: ExecutorOptions
+    dt: float
+    n_sub: int
+    budget: float
+    schedule: TickSchedule
+    sweep: Sweep
+    check: PlanCheck | None
 
 
-def execute(
-    scene: Scene,
-    plan: Plan,
-    *,
-    seed: int = 0,
-    timeout: float | None = None,
-    options: ExecutorOptions | None = None,
-) -> Episode:
-    """Run ``plan`` on ``scene`` (reset first) and return the recorded :class:`Episode`.
-
-    Raises :class:`UnreachableError` before any motion if a key pose is out of reach.
-    ``timeout`` is the total time budget (s); default: plan duration + settle time.
-    """
-    opt = options or ExecutorOptions()
+def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | None,
+             q_start: Mapping[str, FloatArray] | None = None) -> _Prepared:
     if scene.tool is not None and plan.tool != scene.tool:
         raise ValidationError(
             f"the plan is for tool {plan.tool!r} but the scene holds {scene.tool!r}; build "
@@ -339,23 +430,63 @@ def execute(
             f"control_rate {opt.control_rate} Hz must divide the physics rate "
             f"{1 / TIMESTEP:.0f} Hz; use e.g. 100 Hz"
         )
-    iks = {arm: ArmIK(arm) for arm in ARMS}
-    keys = check_reachable(scene, plan, opt, iks)
-    del keys
-
+    iks = make_solvers(scene, opt)
+    # reach is the arm's question alone (plain IK, as the paper's planner asks it); the
+    # collision margins are judged along the path by the sweep, which tracks it
+    # continuously instead of jumping between key poses
+    plain = iks if not opt.collision_avoidance else {arm: ArmIK(arm) for arm in ARMS}
+    check_reachable(scene, plan, opt, plain)
     budget = plan.duration + opt.settle_time if timeout is None else float(timeout)
     if budget <= 0:
         raise ValidationError(f"timeout must be positive, got {budget}")
     n_max = int(np.floor(budget / dt + 1e-9)) + 1
-    t0 = float(plan.times[0])
+    sched = schedule(plan, n_max, dt)
+    starts = dict(q_start) if q_start is not None else {
+        arm: np.asarray(scene.neutral_q[arm], dtype=np.float64) for arm in ARMS
+    }
+    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations,
+                   posture=opt.collision_avoidance and opt.posture == "demonstration")
+    check = None
+    if opt.collision_avoidance:
+        check = evaluate_sweep(plan, sched, result, build_collision_model(scene))
+    return _Prepared(opt, dt, n_sub, budget, sched, result, check)
 
+
+def execute(
+    scene: Scene,
+    plan: Plan,
+    *,
+    seed: int = 0,
+    timeout: float | None = None,
+    options: ExecutorOptions | None = None,
+) -> Episode:
+    """Run ``plan`` on ``scene`` (reset first) and return the recorded :class:`Episode`.
+
+    Raises :class:`UnreachableError` before any motion if a key pose is out of reach, and
+    (collision-aware execution with ``check_plan``) :class:`PlanRejected` if the plan's
+    sweep predicts a collision or cannot be tracked. ``timeout`` is the total time budget
+    (s); default: plan duration + settle time.
+    """
+    opt = options or ExecutorOptions()
     scene.reset()
     model, data, names = scene.model, scene.data, scene.names
     rng = np.random.default_rng(seed)
-    q_cmd = {arm: data.qpos[names.arm_qpos[arm]].copy() for arm in ARMS}
+    q0 = {arm: data.qpos[names.arm_qpos[arm]].copy() for arm in ARMS}
     if opt.initial_joint_noise > 0:
         for arm in ARMS:
-            q_cmd[arm] = q_cmd[arm] + rng.normal(0.0, opt.initial_joint_noise, 7)
+            q0[arm] = q0[arm] + rng.normal(0.0, opt.initial_joint_noise, 7)
+    prep = _prepare(scene, plan, opt, timeout, q0)
+    if prep.check is not None and opt.check_plan:
+        prep.check.raise_if_rejected()
+    dt, n_sub, sched = prep.dt, prep.n_sub, prep.schedule
+    n_max = len(sched.tick_times)
+    t0 = sched.t0
+    targets = sched.targets
+    commands = prep.sweep.commands
+
+    q_cmd = {arm: q0[arm].copy() for arm in ARMS}
+    if opt.initial_joint_noise > 0:
+        for arm in ARMS:
             data.qpos[names.arm_qpos[arm]] = q_cmd[arm]
     _, _, g0 = plan.sample(scene.button_arm, t0)
     data.qpos[names.finger_qpos[scene.button_arm]] = finger_positions(float(g0))
@@ -363,21 +494,6 @@ def execute(
 
     ff = ARM_KV / ARM_KP
     ctrl_lo, ctrl_hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-    # every tick's targets at once (one slerp per arm), and the schedule per tick
-    tick_times: FloatArray = t0 + dt * np.arange(n_max, dtype=np.float64)
-    targets = {}
-    for arm in ARMS:
-        pos, quat, grip = plan.sample(arm, tick_times)
-        targets[arm] = (np.asarray(pos), np.asarray(quat), np.asarray(grip))
-    target_mats = {
-        arm: np.stack([_quat_to_mat(q) for q in targets[arm][1]]) for arm in ARMS
-    }
-    step_index = np.array([_step_at(plan.steps, float(tp)) for tp in tick_times], dtype=np.int64)
-    joint_step = {arm: np.full(n_max, -1, dtype=np.int64) for arm in ARMS}
-    for i, s in enumerate(plan.steps):
-        if s.interpolation == "joint":
-            inside = (tick_times >= s.t_start) & (tick_times < s.t_end)
-            joint_step[s.arm][inside] = i
     t_last = float(plan.times[-1])
     final = {arm: plan.sample(arm, t_last) for arm in ARMS}
     final_p = {arm: np.asarray(final[arm][0]) for arm in ARMS}
@@ -387,42 +503,10 @@ def execute(
     jacp = np.zeros((3, model.nv))
     if weld_on:
         _compensate_payload(scene, jacp)
-    reached = {arm: False for arm in ARMS}
-    joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
     recorder = _Recorder(scene, n_max)
-    weld_on = names.weld >= 0
     timed_out = True
     for k in range(n_max):
-        tp = float(tick_times[k])
-        q_new: dict[str, FloatArray] = {}
-        for arm in ARMS:
-            pos, quat = targets[arm][0][k], targets[arm][1][k]
-            js = int(joint_step[arm][k])
-            if js >= 0:
-                s = plan.steps[js]
-                if js not in joint_segments:
-                    end = iks[arm].solve_robust(_pose_at(plan, arm, s.t_end), q_cmd[arm])
-                    joint_segments[js] = (q_cmd[arm].copy(), end.q)
-                q_from, q_to = joint_segments[js]
-                tau = (tp - s.t_start) / max(s.t_end - s.t_start, 1e-9)
-                q_new[arm] = q_from + _min_jerk(tau) * (q_to - q_from)
-                reached[arm] = False
-                continue
-            unchanged = k > 0 and joint_step[arm][k - 1] < 0 and (
-                float(np.max(np.abs(targets[arm][0][k - 1] - pos))) < 1e-12
-                and float(np.max(np.abs(targets[arm][1][k - 1] - quat))) < 1e-12
-            )
-            if unchanged and reached[arm]:
-                q_new[arm] = q_cmd[arm]
-                continue
-            ik = iks[arm]
-            q_new[arm] = ik.track_arrays(pos, quat, q_cmd[arm], dt, opt.ik_iterations)
-            cur_p, cur_m = ik.site_arrays()
-            reached[arm] = (
-                float(np.linalg.norm(cur_p - pos)) < 1e-4
-                and _rotation_angle(cur_m, target_mats[arm][k]) < 1e-3
-            )
-
+        tp = float(sched.tick_times[k])
         recorder.record(tp - t0)
 
         # finished? (after the plan's end: settled at the final targets)
@@ -443,11 +527,12 @@ def execute(
                 break
 
         for arm in ARMS:
-            qd = (q_new[arm] - q_cmd[arm]) / dt
+            q_new = commands[arm][k]
+            qd = (q_new - q_cmd[arm]) / dt
             acts = names.arm_actuators[arm]
-            data.ctrl[acts] = np.clip(q_new[arm] + ff * qd, ctrl_lo[acts], ctrl_hi[acts])
+            data.ctrl[acts] = np.clip(q_new + ff * qd, ctrl_lo[acts], ctrl_hi[acts])
             data.ctrl[names.finger_actuators[arm]] = finger_positions(targets[arm][2][k])
-            q_cmd[arm] = q_new[arm]
+            q_cmd[arm] = q_new
         if weld_on and targets[scene.tool_arm][2][k] > 0.5:
             data.eq_active[names.weld] = 0  # the tool arm let go of the tool
             weld_on = False
@@ -457,15 +542,32 @@ def execute(
         for _ in range(n_sub):
             mujoco.mj_step(model, data)
 
-    metadata = {
+    metadata: dict[str, object] = {
         "seed": int(seed),
         "control_rate": opt.control_rate,
         "physics_rate": 1.0 / TIMESTEP,
-        "time_budget": budget,
+        "time_budget": prep.budget,
         "tool_released": not weld_on and names.weld >= 0,
         "warnings": scene.warnings(),
     }
-    return recorder.episode(plan, timed_out, metadata, targets, step_index)
+    if opt.collision_avoidance:
+        metadata["execution"] = {
+            "collision_avoidance": True,
+            "posture": opt.posture,
+            "check_plan": opt.check_plan,
+            "ik_infeasible": [{"time": t, "arm": a} for t, a in prep.sweep.infeasible],
+            "plan_check": None if prep.check is None else prep.check.to_dict(),
+        }
+    return recorder.episode(plan, timed_out, metadata, targets, sched.step_index)
 
 
-__all__ = ["ExecutorOptions", "KeyPose", "check_reachable", "execute"]
+__all__ = [
+    "EXECUTIONS",
+    "ExecutorOptions",
+    "KeyPose",
+    "PlanRejected",
+    "check_plan",
+    "check_reachable",
+    "execute",
+    "make_solvers",
+]

@@ -19,8 +19,9 @@ Failure reasons, in the order they are reported (the first that applies):
 ``collision`` (see :func:`find_collisions`), ``tool_dropped`` (the tool drifted from its
 grasp by more than :attr:`Tolerances.slip`), ``timeout`` (the executor ran out of time),
 then the first failed stage: ``not_positioned``, ``button_missed``, ``not_released``,
-``not_neutral``. ``unreachable`` is for plans rejected before any motion
-(:meth:`Outcome.unreachable`).
+``not_neutral``. ``unreachable`` and ``predicted_collision`` are for plans rejected
+before any motion (:meth:`Outcome.unreachable`; the second by the collision-aware plan
+check, :func:`tooluse.sim.executor.check_plan`).
 
 All tolerances are fixed here, before any experiment, and documented in ``docs/tools.md``.
 """
@@ -41,6 +42,7 @@ from tooluse.frames import Pose
 STAGES = ("positioned", "pressed", "released", "neutral")
 FAILURE_REASONS = (
     "unreachable",
+    "predicted_collision",
     "collision",
     "tool_dropped",
     "timeout",
