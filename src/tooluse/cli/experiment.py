@@ -59,6 +59,15 @@ def experiment(
             "'kinematic' (arms posed for the picture only) or 'none' (from neutral)."
         ),
     ] = "simulated",
+    execution: Annotated[
+        str,
+        typer.Option(
+            help="'aware' (collision-aware IK following the demonstrated joints, a return "
+            "that follows the tool, the plan checked before moving) or 'paper' (the "
+            "paper-faithful configuration: plain IK, base-frame return); results of "
+            "'paper' go to <results>/<protocol>-paper-execution/."
+        ),
+    ] = "aware",
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -89,6 +98,7 @@ def experiment(
         console=console,
         perception=perception or None,
         look=look,
+        execution=execution,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

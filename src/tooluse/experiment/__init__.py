@@ -33,7 +33,7 @@ from tooluse.experiment.scenarios import (
     paper_protocol,
     run_seed_sequence,
 )
-from tooluse.experiment.trial import TRIALS, TrialFn, TrialSetup, sim_available
+from tooluse.experiment.trial import EXECUTIONS, TRIALS, TrialFn, TrialSetup, sim_available
 
 PROTOCOLS = ("paper", "extended")
 
@@ -73,11 +73,11 @@ def teach_seed(master_seed: int, tool: str) -> int:
     return int(run_seed_sequence(master_seed, f"teach/{tool}").generate_state(1)[0])
 
 
-def _teach_to(tool: str, tool_arm: str, seed: int, path: str) -> str:
+def _teach_to(tool: str, tool_arm: str, seed: int, path: str, execution: str = "aware") -> str:
     """Worker entry: teach one tool and store its demonstration."""
     from tooluse.experiment.trial import teach_demonstration
 
-    teach_demonstration(tool, tool_arm, seed).to_parquet(path)
+    teach_demonstration(tool, tool_arm, seed, execution).to_parquet(path)
     return path
 
 
@@ -87,6 +87,7 @@ def prepare_demonstrations(
     tool_arm: str,
     master_seed: int,
     workers: int | None = None,
+    execution: str = "aware",
 ) -> Path:
     """Teach each tool once at its seen configuration; store ``demos/<tool>.parquet``.
 
@@ -105,13 +106,14 @@ def prepare_demonstrations(
     n = min(len(todo), workers or default_workers())
     if n <= 1:
         for tool in todo:
-            _teach_to(tool, tool_arm, teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)))
+            _teach_to(tool, tool_arm, teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)),
+                      execution)
         return demo_dir
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = [
             pool.submit(_teach_to, tool, tool_arm, teach_seed(master_seed, tool),
-                        str(demo_path(demo_dir, tool)))
+                        str(demo_path(demo_dir, tool)), execution)
             for tool in todo
         ]
         for future in futures:
@@ -201,8 +203,15 @@ def run_protocol(
     console: Any = None,
     perception: str | None = None,
     look: str = "simulated",
+    execution: str = "aware",
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
+
+    ``execution`` is how plans are made and executed: ``"aware"`` (default: collision-aware
+    IK following the demonstrated joints, the return that follows the tool, the plan
+    checked before moving, a teacher executed the same way) or ``"paper"`` (the
+    paper-faithful configuration: plain IK towards neutral, the base-frame return);
+    ``"paper"`` results go to ``<results_dir>/<protocol>-paper-execution/``.
 
     ``perception`` ("truth", "noise" or "camera"; None: ``truth`` for the paper protocol,
     ``noise`` for the extended one) is how the planner gets P; ``look`` ("simulated",
@@ -222,14 +231,17 @@ def run_protocol(
         check_perception(perception)
     if look not in ("simulated", "kinematic", "none"):
         raise ValidationError(f"look must be 'simulated', 'kinematic' or 'none', got {look!r}")
+    if execution not in EXECUTIONS:
+        raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got {execution!r}")
     name, trial_fn, notes = resolve_trial(trial)
-    out = Path(results_dir) / protocol
+    out = Path(results_dir) / (protocol if execution == "aware" else f"{protocol}-paper-execution")
     methods = (baseline, "dmp")
-    setup = TrialSetup(teach_seed=master_seed, options={"look": look})
+    trial_options = {"look": look, "execution": execution}
+    setup = TrialSetup(teach_seed=master_seed, options=trial_options)
     if name == "sim":
-        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers)
+        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers, execution)
         setup = TrialSetup(
-            demo_dir=str(demo_dir), teach_seed=master_seed, options={"look": look}
+            demo_dir=str(demo_dir), teach_seed=master_seed, options=trial_options
         )
     accept = None
     if name == "sim" and protocol == "extended":
@@ -254,7 +266,7 @@ def run_protocol(
     wanted = {s.key for s in specs}
     rows = [r for r in load_results(out) if r["key"] in wanted]
     files: dict[str, Path] = {"runs": write_combined(out)}
-    extra: dict[str, Any] = {"trial": name}
+    extra: dict[str, Any] = {"trial": name, "execution": execution}
     if setup.demo_dir is not None:
         extra["demonstrations"] = demonstration_verdicts(Path(setup.demo_dir), tools)
         for tool, verdict in extra["demonstrations"].items():

@@ -28,6 +28,7 @@ STAGES: tuple[str, ...] = ("positioned", "pressed", "released", "neutral")
 #: Failure reasons the monitor can give (plus "error" for an exception inside a run).
 FAILURE_REASONS: tuple[str, ...] = (
     "unreachable",
+    "predicted_collision",
     "collision",
     "button_missed",
     "not_positioned",
@@ -170,11 +171,23 @@ def demo_path(demo_dir: str | os.PathLike[str], tool: str) -> Path:
     return Path(demo_dir) / f"{tool}.parquet"
 
 
-def teach_demonstration(tool: str, tool_arm: str, seed: int) -> Any:
+#: The named executions (:data:`tooluse.sim.executor.EXECUTIONS`, stated here so that the
+#: experiment imports no MuJoCo until a simulated run needs it).
+EXECUTIONS: tuple[str, ...] = ("aware", "paper")
+
+
+def _execution(setup: TrialSetup) -> str:
+    execution = str(setup.options.get("execution", "aware"))
+    if execution not in EXECUTIONS:
+        raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got {execution!r}")
+    return execution
+
+
+def teach_demonstration(tool: str, tool_arm: str, seed: int, execution: str = "aware") -> Any:
     """The scripted teacher's one demonstration at the seen configuration."""
     teacher = importlib.import_module("tooluse.sim.teacher")
     seen = _seen(tool, tool_arm)
-    return teacher.teach(tool, seen, tool_arm=tool_arm, seed=seed)
+    return teacher.teach(tool, seen, tool_arm=tool_arm, seed=seed, execution=execution)
 
 
 def _seen(tool: str, tool_arm: str) -> Any:
@@ -184,19 +197,22 @@ def _seen(tool: str, tool_arm: str) -> Any:
 
 
 def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
-    key = ("demo", spec.tool, spec.tool_arm, setup.demo_dir, setup.teach_seed)
+    execution = _execution(setup)
+    key = ("demo", spec.tool, spec.tool_arm, setup.demo_dir, setup.teach_seed, execution)
     if key not in _CACHE:
         if setup.demo_dir is not None and demo_path(setup.demo_dir, spec.tool).exists():
             from tooluse.demo import Demonstration
 
             _CACHE[key] = Demonstration.from_parquet(demo_path(setup.demo_dir, spec.tool))
         else:
-            _CACHE[key] = teach_demonstration(spec.tool, spec.tool_arm, setup.teach_seed)
+            _CACHE[key] = teach_demonstration(spec.tool, spec.tool_arm, setup.teach_seed,
+                                              execution)
     return _CACHE[key]
 
 
 def learn_model(spec: RunSpec, setup: TrialSetup) -> Any:
-    key = ("model", spec.tool, spec.tool_arm, spec.method, setup.demo_dir, setup.teach_seed)
+    key = ("model", spec.tool, spec.tool_arm, spec.method, setup.demo_dir, setup.teach_seed,
+           _execution(setup))
     if key not in _CACHE:
         model_mod = importlib.import_module("tooluse.model")
         demo = load_demonstration_for(spec, setup)
@@ -257,21 +273,26 @@ def run_sim(
     else:
         perceived = spec.perceived_action_point()
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
+    execution = _execution(setup)
+    plan_kw = _return_rule_kw(model, execution)
     if spec.moving:
         plan = moving_plan(
-            model, perceived, final_p, start_poses=starts, duration_scale=spec.tau,
+            model, perceived, final_p, start_poses=starts, duration_scale=spec.tau, **plan_kw,
         )
     else:
-        plan = model.plan(perceived, starts, spec.tau)
+        plan = model.plan(perceived, starts, spec.tau, **plan_kw)
     artifacts.plan = plan
+    options = executor.ExecutorOptions.for_execution(execution)
     try:
-        executor.check_reachable(scene, plan)
+        executor.check_reachable(scene, plan, executor.ExecutorOptions.paper())
+        episode = executor.execute(scene, plan, seed=spec.executor_seed(), options=options)
     except UnreachableError as exc:
+        reason = getattr(exc, "reason", "unreachable")
         outcome = monitor.Outcome.unreachable(str(exc))
         result = _from_outcome(outcome, 0.0, {"message": str(exc), **extra})
+        result.failure_reason = reason
         result.perceived, result.true_action_point = perceived, true_p
         return result, artifacts
-    episode = executor.execute(scene, plan, seed=spec.executor_seed())
     if keep:
         artifacts.episode = episode
     outcome = monitor.evaluate(episode)
@@ -279,6 +300,21 @@ def run_sim(
     result = _from_outcome(outcome, duration, extra)
     result.perceived, result.true_action_point = perceived, true_p
     return result, artifacts
+
+
+def _return_rule_kw(model: Any, execution: str) -> dict[str, Any]:
+    """``plan()``'s return rule for an execution: the base-frame return for the paper's,
+    the return that follows the tool otherwise (where the model supports it)."""
+    import inspect
+
+    if "return_rule" not in inspect.signature(model.plan).parameters:
+        return {}
+    if execution == "paper":
+        return {"return_rule": "base"}
+    supports = getattr(model, "supports_return_rule", None)
+    if callable(supports) and not supports("follow-tool"):
+        return {"return_rule": "base"}
+    return {"return_rule": "follow-tool"}
 
 
 def _marker_options() -> Any:
@@ -312,6 +348,7 @@ def moving_plan(
     start_poses: dict[str, Any],
     duration_scale: float = 1.0,
     switch_fraction: float = MOVE_SWITCH_FRACTION,
+    **plan_kw: Any,
 ) -> Any:
     """A plan for an action point that jumps from ``p0`` to ``p1`` during the tool arm's
     first motion (at ``switch_fraction`` of it), as a tracker update would report it.
@@ -330,8 +367,8 @@ def moving_plan(
     from tooluse.frames import Pose
     from tooluse.plan import Plan, PlanStep
 
-    plan0 = model.plan(p0, start_poses, duration_scale)
-    plan1 = model.plan(p1, start_poses, duration_scale)
+    plan0 = model.plan(p0, start_poses, duration_scale, **plan_kw)
+    plan1 = model.plan(p1, start_poses, duration_scale, **plan_kw)
     times = np.asarray(plan0.times)
     if len(times) != len(plan1.times) or not np.allclose(times, plan1.times):
         raise ValidationError("the plans for the two action points have different time bases")
@@ -445,7 +482,7 @@ def sim_trial(spec: RunSpec, setup: TrialSetup) -> TrialResult:
         if keep:
             save_artifacts(spec, art, setup)
     except UnreachableError as exc:
-        return _failed("unreachable", str(exc))
+        return _failed(str(getattr(exc, "reason", "unreachable")), str(exc))
     except ToolUseError as exc:
         return _failed("error", f"{type(exc).__name__}: {exc}")
     return result

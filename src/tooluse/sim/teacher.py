@@ -386,9 +386,14 @@ def teach_run(
     tool_arm: str = "right",
     seed: int = 0,
     speed: float = 1.0,
+    execution: str = "aware",
 ) -> TeachingResult:
-    """Demonstrate ``tool`` at ``action_point`` on the simulated Baxter (see :func:`teach`)."""
-    from tooluse.sim.executor import execute
+    """Demonstrate ``tool`` at ``action_point`` on the simulated Baxter (see :func:`teach`).
+
+    ``execution``: how the teacher's motions are executed, ``"aware"`` (collision-aware IK)
+    or ``"paper"`` (plain IK, today's demonstrations bit for bit).
+    """
+    from tooluse.sim.executor import ExecutorOptions, execute
     from tooluse.sim.monitor import evaluate
     from tooluse.sim.scene import build_scene
 
@@ -396,7 +401,8 @@ def teach_run(
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
     script = teaching_script(tool, action_point, neutral, tool_arm=tool_arm, seed=seed,
                              speed=speed)
-    episode = execute(scene, script.plan, seed=seed)
+    options = ExecutorOptions.for_execution(execution, check_plan=False)
+    episode = execute(scene, script.plan, seed=seed, options=options)
     outcome = evaluate(episode, scene.tool_spec)
     meta = {
         "teacher_seed": int(seed),
@@ -415,6 +421,7 @@ def teach(
     tool_arm: str = "right",
     seed: int = 0,
     speed: float = 1.0,
+    execution: str = "aware",
 ) -> Demonstration:
     """A scripted kinesthetic demonstration of ``tool`` at ``action_point`` (100 Hz).
 
@@ -422,7 +429,8 @@ def teach(
     the real robot would record. The monitor's verdict on the run is kept in
     ``demonstration.metadata["monitor"]``.
     """
-    return teach_run(tool, action_point, tool_arm=tool_arm, seed=seed, speed=speed).demonstration
+    return teach_run(tool, action_point, tool_arm=tool_arm, seed=seed, speed=speed,
+                     execution=execution).demonstration
 
 
 __all__ = [
