@@ -55,7 +55,10 @@ def _unit_quaternions(name: str, q: FloatArray) -> FloatArray:
     off = np.abs(n - 1.0)
     if np.any(off > QUATERNION_NORM_TOLERANCE):
         check_quaternions(name, q)  # raises with the index and the fix
-    return np.asarray(q / np.where(off > 1e-12, n, 1.0)[:, None])
+    renorm = off > 1e-12
+    if not np.any(renorm):  # the usual case (plans from a model): nothing to divide
+        return q
+    return np.asarray(q / np.where(renorm, n, 1.0)[:, None])
 
 
 @dataclass(frozen=True)
