@@ -318,16 +318,18 @@ def _follow_tool(
     assert f is not None and model.release_clearance is not None
     sp, sq = _compose(inv_p, inv_q, here_p, here_q)
     g = f.goal
+    w, dw = model._release_weight(s.index).on_grid(len(t))
+    # A is needed only while w > 0: a prefix, since w never increases
+    n = int(np.count_nonzero(w > 0.0))
     ta, z, zd, _ = f.dmp.rollout_linear(sp, sq, g.position, g.quaternion, duration, dt)
     if len(ta) != len(t):  # the same duration and dt give the same grid
         raise ModelError(f"segment {s.label}: the two rollouts of the return differ in length")
-    e = z[:, 3:]
-    pos = ap_p + z[:, :3] @ ap_rot.T
+    e = z[:n, 3:]
+    pos = ap_p + z[:n, :3] @ ap_rot.T
     pos[0] = here_p
-    a = _Rollout(pos, zd[:, :3] @ ap_rot.T)
+    a = _Rollout(pos, zd[:n, :3] @ ap_rot.T)
     pending.append(_Pending(a, g.quaternion, hemisphere(g.quaternion, e[0], sq), True, e,
-                            zd[:, 3:], here_q))
-    w, dw = model._release_weight(s.index)(t / t[-1])
+                            zd[:n, 3:], here_q))
     return _Blend(chunk, t, w, dw / duration, a, base)
 
 
@@ -337,7 +339,7 @@ def _apply_blend(chunk: _Chunk, b: _Blend) -> None:
     assert base.quat is not None and base.omega is not None
     pos, vel, quat, omega = blend(b.t, b.w, b.wdot, (a.pos, a.vel, a.quat, a.omega),
                                   (base.pos, base.vel, base.quat, base.omega))
-    pos[0] = base.pos[0]  # where the arm is, exactly
+    pos[0] = base.pos[0]  # where the arm is, exactly (w = 1 there: it is a's, the same)
     chunk.pos, chunk.vel, chunk.quat, chunk.omega = pos, vel, quat, omega
 
 

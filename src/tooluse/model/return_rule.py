@@ -37,10 +37,8 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from tooluse.baseline import min_jerk
-from tooluse.dmp.orientation import quat_exp, quat_log
 from tooluse.errors import ValidationError
 from tooluse.frames import FloatArray
-from tooluse.model._kernels import _CONJ, _qmul_rows
 from tooluse.model.phase import PHASE_SAMPLES, phase_grid, resample
 
 ReturnRule = Literal["follow-tool", "base"]
@@ -102,8 +100,12 @@ class ReleaseWeight:
     """``w(s)`` and ``dw/ds`` of one segment's distance profile for a clearance ``r``.
 
     ``d(s)`` is interpolated by a monotone cubic (PCHIP: C1, no overshoot, so ``w`` is smooth
-    and never increases); the grid values are reproduced exactly.
+    and never increases); the grid values are reproduced exactly. :meth:`on_grid` caches the
+    weights per number of samples (they do not depend on P'), as the DMPs cache their forced
+    response.
     """
+
+    _CACHE_SIZE = 8
 
     def __init__(self, distance: FloatArray, release_clearance: float) -> None:
         self.distance = distance
@@ -111,8 +113,10 @@ class ReleaseWeight:
         self._d = PchipInterpolator(phase_grid(len(distance)), distance)
         #: the hand never gets 2 r away: w is ramped to 0 over the end of the segment
         self.forced = bool(distance[-1] < 2.0 * self.r)
+        self._cache: dict[int, tuple[FloatArray, FloatArray]] = {}
 
     def __call__(self, u: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``w`` and ``dw/ds`` at phases ``u`` in [0, 1]."""
         d = self._d(u)
         dd = self._d(u, 1)
         m, dm = min_jerk((d - self.r) / self.r)  # clipped to [0, 1], dm = 0 outside
@@ -126,37 +130,87 @@ class ReleaseWeight:
             w = w * taper
         return np.asarray(w), np.asarray(dw)
 
+    def on_grid(self, n: int) -> tuple[FloatArray, FloatArray]:
+        """:meth:`__call__` at ``n`` equally spaced phases from 0 to 1 (cached, read-only)."""
+        hit = self._cache.get(n)
+        if hit is None:
+            if len(self._cache) >= self._CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))
+            w, dw = self(np.linspace(0.0, 1.0, n))
+            w.setflags(write=False)
+            dw.setflags(write=False)
+            hit = self._cache[n] = (w, dw)
+        return hit
 
-def _rotate_rows(q: FloatArray, v: FloatArray) -> FloatArray:
-    """Rotate rows ``v`` ``(N, 3)`` by unit xyzw quaternions ``q`` ``(N, 4)``."""
-    u, w = q[:, :3], q[:, 3:]
-    t = 2.0 * np.cross(u, v)
-    out: FloatArray = v + w * t + np.cross(u, t)
-    return out
 
+def _slerp_rates(
+    qb: FloatArray, qa: FloatArray, ob: FloatArray, oa: FloatArray, w: FloatArray,
+    wdot: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """``q = qb (x) Exp(w phi)``, ``phi = Log(qb^-1 (x) qa)`` (the short way), and its exact
+    spatial angular velocity.
 
-def _left_jacobian_apply(phi: FloatArray, v: FloatArray, inverse: bool = False) -> FloatArray:
-    """``J_l(phi) v`` (or ``J_l(phi)^-1 v``) for rotation vectors ``phi`` (rows): the left
-    Jacobian maps the rate of ``phi`` to the spatial angular velocity of ``Exp(phi)``."""
-    theta2 = np.sum(phi * phi, axis=1)
-    theta = np.sqrt(theta2)
-    small = theta < 1e-4
-    safe = np.where(small, 1.0, theta)
-    c1 = np.cross(phi, v)
-    c2 = np.cross(phi, c1)
-    if inverse:
-        s = np.sin(safe)
-        tiny = small | (np.abs(s) < 1e-12)
-        c = np.where(
-            tiny, 1.0 / 12.0 + theta2 / 720.0,
-            1.0 / (safe * safe) - (1.0 + np.cos(safe)) / (2.0 * safe * np.where(tiny, 1.0, s)),
-        )
-        out: FloatArray = v - 0.5 * c1 + c[:, None] * c2
-        return out
-    a = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
-    b = np.where(small, 1.0 / 6.0 - theta2 / 120.0, (safe - np.sin(safe)) / (safe * safe * safe))
-    out = v + a[:, None] * c1 + b[:, None] * c2
-    return out
+    With ``J_l`` the left Jacobian of SO(3), ``omega = ob + R_b J_l(w phi) (wdot phi + w phi')``
+    and ``phi' = J_l(phi)^-1 R_b^T (oa - ob)``. ``J_l(w phi) phi = phi``, and ``J_l(w phi)
+    J_l(phi)^-1`` is one polynomial ``I + A K + B K^2`` in ``K = [phi / theta]x``, so with
+    ``psi = R_b phi`` (angle ``theta``) and ``d = oa - ob``:
+    ``omega = ob + wdot psi + w (d + (A / theta) psi x d + (B / theta^2) psi x (psi x d))``.
+    Rows of ``(m, 4)`` / ``(m, 3)`` arrays, on component vectors (the blend runs in every
+    plan: few numpy operations).
+    """
+    bx, by, bz, bw = qb.T
+    ax, ay, az, aw = qa.T
+    # r = conj(qb) (x) qa, in the hemisphere w >= 0
+    rx = bw * ax - bx * aw - by * az + bz * ay
+    ry = bw * ay + bx * az - by * aw - bz * ax
+    rz = bw * az - bx * ay + by * ax - bz * aw
+    rw = bw * aw + bx * ax + by * ay + bz * az
+    sgn = np.where(rw < 0.0, -1.0, 1.0)
+    sn = np.sqrt(rx * rx + ry * ry + rz * rz)
+    theta = 2.0 * np.arctan2(sn, rw * sgn)
+    # the blended orientation qb (x) Exp(w phi), Exp(w phi) = (sin(w theta / 2) r_v / |r_v|,
+    # cos(w theta / 2)) with r_v the vector part of r
+    wt = w * theta
+    small = sn < 1e-12
+    e = np.where(small, w * sgn, np.sin(0.5 * wt) * sgn / np.where(small, 1.0, sn))
+    ex, ey, ez, ew = rx * e, ry * e, rz * e, np.cos(0.5 * wt)
+    quat = np.stack([
+        bw * ex + bx * ew + by * ez - bz * ey,
+        bw * ey - bx * ez + by * ew + bz * ex,
+        bw * ez + bx * ey - by * ex + bz * ew,
+        bw * ew - bx * ex - by * ey - bz * ez,
+    ], axis=1)
+    # psi = R_b phi = (2 theta / |r_v|) R_b r_v (sign-corrected), rotated as v + 2 w t + u x t
+    k = np.where(small, 2.0 * sgn, theta * sgn / np.where(small, 1.0, sn))
+    vx, vy, vz = rx * k, ry * k, rz * k
+    tx, ty, tz = 2.0 * (by * vz - bz * vy), 2.0 * (bz * vx - bx * vz), 2.0 * (bx * vy - by * vx)
+    sx = vx + bw * tx + by * tz - bz * ty
+    sy = vy + bw * ty + bz * tx - bx * tz
+    sz = vz + bw * tz + bx * ty - by * tx
+    # J_l(s n) = I + a1 K + b1 K^2 (s = w theta), J_l(theta n)^-1 = I + a2 K + b2 K^2;
+    # with K^3 = -K their product is I + A K + B K^2
+    flat = theta < 1e-4
+    th = np.where(flat, 1.0, theta)
+    wts = np.where(flat, 1.0, wt)
+    a1 = np.where(wt < 1e-4, 0.5 * wt, (1.0 - np.cos(wts)) / np.where(wt < 1e-4, 1.0, wts))
+    b1 = np.where(wt < 1e-4, wt * wt / 6.0, 1.0 - np.sin(wts) / np.where(wt < 1e-4, 1.0, wts))
+    half = 0.5 * th
+    a2 = -0.5 * theta
+    b2 = np.where(flat, theta * theta / 12.0, 1.0 - half * np.cos(half) / np.sin(half))
+    big_a = a1 + a2 - a1 * b2 - a2 * b1
+    big_b = b1 + b2 + a1 * a2 - b1 * b2
+    # alpha = A / theta, beta = B / theta^2, their limits as theta -> 0
+    alpha = np.where(flat, 0.5 * (w - 1.0), big_a / th)
+    beta = np.where(flat, w * w / 6.0 + 1.0 / 12.0 - 0.25 * w, big_b / (th * th))
+    dx, dy, dz = oa[:, 0] - ob[:, 0], oa[:, 1] - ob[:, 1], oa[:, 2] - ob[:, 2]
+    cx, cy, cz = sy * dz - sz * dy, sz * dx - sx * dz, sx * dy - sy * dx
+    ccx, ccy, ccz = sy * cz - sz * cy, sz * cx - sx * cz, sx * cy - sy * cx
+    omega = np.stack([
+        ob[:, 0] + wdot * sx + w * (dx + alpha * cx + beta * ccx),
+        ob[:, 1] + wdot * sy + w * (dy + alpha * cy + beta * ccy),
+        ob[:, 2] + wdot * sz + w * (dz + alpha * cz + beta * ccz),
+    ], axis=1)
+    return quat, omega
 
 
 def blend(
@@ -167,8 +221,9 @@ def blend(
     b: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Blend rollouts ``a`` and ``b`` (positions, linear velocities, quaternions, angular
-    velocities, base frame, on the times ``t``) with weight ``w`` on ``a`` and its rate
-    ``wdot`` (1/s).
+    velocities, base frame) with weight ``w`` on ``a`` and its rate ``wdot`` (1/s), both
+    given on the times ``t`` of ``b``; ``a`` may be cut to the rows where ``w > 0`` (``w``
+    never increases, so that is a prefix).
 
     Positions ``w pa + (1 - w) pb``, velocities ``w va + (1 - w) vb + wdot (pa - pb)``;
     orientations ``q = qb (x) Exp(w phi)`` with ``phi = Log(qb^-1 (x) qa)`` (slerp from b to
@@ -176,21 +231,25 @@ def blend(
     ``wb + R_b J_l(w phi) (wdot phi + w J_l(phi)^-1 R_b^T (wa - wb))``: the exact derivatives
     of the blended path, no finite differences. Rows with ``w = 1`` are ``a``'s and rows
     with ``w = 0`` are ``b``'s, bit for bit (``a``'s quaternion sign-flipped into ``b``'s
-    hemisphere where they disagree).
+    hemisphere where they disagree). ``w = 1`` implies ``dw/dt = 0`` (see
+    :class:`ReleaseWeight`).
     """
     pa, va, qa, oa = a
     pb, vb, qb, ob = b
-    ww = w[:, None]
-    pos = ww * pa + (1.0 - ww) * pb
-    vel = ww * va + (1.0 - ww) * vb + wdot[:, None] * (pa - pb)
-    qa = np.where((np.einsum("ij,ij->i", qa, qb) < 0.0)[:, None], -qa, qa)  # b's hemisphere
-    phi = quat_log(_qmul_rows(qb * _CONJ, qa))
-    v = ww * phi
-    quat = _qmul_rows(qb, quat_exp(v))
-    rel_rate = _left_jacobian_apply(phi, _rotate_rows(qb * _CONJ, oa - ob), inverse=True)
-    omega = ob + _rotate_rows(qb, _left_jacobian_apply(v, wdot[:, None] * phi + ww * rel_rate))
-    one, zero = w == 1.0, w == 0.0
-    quat[one], quat[zero] = qa[one], qb[zero]
-    omega[one & (wdot == 0.0)] = oa[one & (wdot == 0.0)]
-    omega[zero & (wdot == 0.0)] = ob[zero & (wdot == 0.0)]
+    n = len(pa)
+    # w never increases: rows [0, k) have w = 1 (and dw = 0), [k, n) blend, [n, N) have w = 0
+    k = int(np.count_nonzero(w == 1.0))
+    if np.any(w[n:] != 0.0) or np.any(w[:k] != 1.0) or len(t) != len(pb):
+        raise ValueError("blend: w must not increase, a must cover every row where w > 0")
+    pos, vel, quat, omega = pb.copy(), vb.copy(), qb.copy(), ob.copy()
+    flip = np.einsum("ij,ij->i", qa, qb[:n]) < 0.0
+    qa = np.where(flip[:, None], -qa, qa)  # b's hemisphere
+    pos[:k], vel[:k], quat[:k], omega[:k] = pa[:k], va[:k], qa[:k], oa[:k]
+    if n > k:
+        mid = slice(k, n)
+        ww, wd = w[mid, None], wdot[mid, None]
+        pam, pbm, qbm = pa[mid], pb[mid], qb[mid]
+        pos[mid] = ww * pam + (1.0 - ww) * pbm
+        vel[mid] = ww * va[mid] + (1.0 - ww) * vb[mid] + wd * (pam - pbm)
+        quat[mid], omega[mid] = _slerp_rates(qbm, qa[mid], ob[mid], oa[mid], w[mid], wdot[mid])
     return pos, vel, quat, omega
