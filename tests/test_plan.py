@@ -24,6 +24,11 @@ def plans_equal(a: Plan, b: Plan) -> bool:
                   "gripper_command"):
             if not np.array_equal(getattr(a.arms[arm], f), getattr(b.arms[arm], f)):
                 return False
+        ja, jb = a.arms[arm].joint_reference, b.arms[arm].joint_reference
+        if (ja is None) != (jb is None) or (
+            ja is not None and not np.array_equal(ja, jb, equal_nan=True)
+        ):
+            return False
     return (a.steps, a.method, a.tool, a.tool_arm, dict(a.metadata)) == (
         b.steps, b.method, b.tool, b.tool_arm, dict(b.metadata)
     ) and a.action_point.distance_to(b.action_point) == (0.0, 0.0)
