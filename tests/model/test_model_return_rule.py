@@ -168,9 +168,10 @@ def test_the_return_follows_the_tool_then_goes_home(shift, yaw) -> None:
     pos, quat, _ = follow.sample(seg.arm, t)
     assert np.linalg.norm(pos - want_p, axis=1).max() < 1e-3
     assert np.degrees(angle(quat, want_q).max()) < 0.5
-    # ... which the base-frame rollout alone does not do: it leaves the tool's motion early
+    # ... which the base-frame rollout alone does not do: next to the button it is already
+    # heading for the old path (measured 100-135 mm off for these moves)
     bpos, _, _ = base.sample(seg.arm, t)
-    assert np.linalg.norm(bpos - want_p, axis=1).max() > 5e-3
+    assert np.linalg.norm(bpos - want_p, axis=1).max() > 0.05
     # starts exactly where the arm is and ends exactly where the base return ends: the
     # arm's start pose
     a, b = follow.arms[seg.arm], base.arms[seg.arm]

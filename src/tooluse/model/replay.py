@@ -45,7 +45,7 @@ from tooluse.model._kernels import (
 from tooluse.model.joints import NO_REFERENCE
 from tooluse.model.methods import check_method
 from tooluse.model.phase import evaluate
-from tooluse.model.return_rule import blend, check_return_rule
+from tooluse.model.return_rule import blend, check_return_rule, weight_support
 from tooluse.model.segments import LearnedSegment
 from tooluse.plan import ArmPlan, Plan, PlanStep
 
@@ -320,7 +320,7 @@ def _follow_tool(
     g = f.goal
     w, dw = model._release_weight(s.index).on_grid(len(t))
     # A is needed only while w > 0: a prefix, since w never increases
-    n = int(np.count_nonzero(w > 0.0))
+    _, n = weight_support(w)
     ta, z, zd, _ = f.dmp.rollout_linear(sp, sq, g.position, g.quaternion, duration, dt)
     if len(ta) != len(t):  # the same duration and dt give the same grid
         raise ModelError(f"segment {s.label}: the two rollouts of the return differ in length")

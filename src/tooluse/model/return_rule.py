@@ -143,6 +143,17 @@ class ReleaseWeight:
         return hit
 
 
+def weight_support(w: FloatArray) -> tuple[int, int]:
+    """``(k, n)``: ``w == 1`` on rows ``[0, k)`` (the leading run) and ``w == 0`` on rows
+    ``[n, N)`` (the trailing run); only rows ``[k, n)`` need blending, and A only rows
+    ``[0, n)``."""
+    below = np.flatnonzero(w != 1.0)
+    positive = np.flatnonzero(w != 0.0)
+    k = int(below[0]) if below.size else len(w)
+    n = int(positive[-1]) + 1 if positive.size else 0
+    return min(k, n), n
+
+
 def _slerp_rates(
     qb: FloatArray, qa: FloatArray, ob: FloatArray, oa: FloatArray, w: FloatArray,
     wdot: FloatArray,
@@ -229,18 +240,17 @@ def blend(
     orientations ``q = qb (x) Exp(w phi)`` with ``phi = Log(qb^-1 (x) qa)`` (slerp from b to
     a, the short way), angular velocities (spatial)
     ``wb + R_b J_l(w phi) (wdot phi + w J_l(phi)^-1 R_b^T (wa - wb))``: the exact derivatives
-    of the blended path, no finite differences. Rows with ``w = 1`` are ``a``'s and rows
-    with ``w = 0`` are ``b``'s, bit for bit (``a``'s quaternion sign-flipped into ``b``'s
-    hemisphere where they disagree). ``w = 1`` implies ``dw/dt = 0`` (see
-    :class:`ReleaseWeight`).
+    of the blended path, no finite differences. The leading rows with ``w = 1`` are ``a``'s
+    and the trailing rows with ``w = 0`` are ``b``'s, bit for bit (``a``'s quaternion
+    sign-flipped into ``b``'s hemisphere where they disagree); there ``dw/dt = 0`` (see
+    :class:`ReleaseWeight`), and every row between is blended by the formulas.
     """
     pa, va, qa, oa = a
     pb, vb, qb, ob = b
-    n = len(pa)
-    # w never increases: rows [0, k) have w = 1 (and dw = 0), [k, n) blend, [n, N) have w = 0
-    k = int(np.count_nonzero(w == 1.0))
-    if np.any(w[n:] != 0.0) or np.any(w[:k] != 1.0) or len(t) != len(pb):
-        raise ValueError("blend: w must not increase, a must cover every row where w > 0")
+    k, n = weight_support(w)  # rows [0, k): w = 1, [k, n): blended, [n, N): w = 0
+    if len(pa) < n or len(t) != len(pb) or len(w) != len(pb):
+        raise ValueError("blend: a must cover every row where w > 0, b and w every row of t")
+    pa, va, qa, oa = pa[:n], va[:n], qa[:n], oa[:n]
     pos, vel, quat, omega = pb.copy(), vb.copy(), qb.copy(), ob.copy()
     flip = np.einsum("ij,ij->i", qa, qb[:n]) < 0.0
     qa = np.where(flip[:, None], -qa, qa)  # b's hemisphere
