@@ -42,8 +42,8 @@ TOOL_MARGIN = 0.01
 FINGER_TOOL_MARGIN = 0.003
 #: m, the arms and the table or workpiece.
 TABLE_MARGIN = 0.01
-#: m, the held tool and the table or workpiece (the tool's tip works just above P).
-TOOL_TABLE_MARGIN = 0.0
+#: m, the held tool and the table or workpiece (the tool's tip works 1-2 cm above P).
+TOOL_TABLE_MARGIN = 0.003
 #: m, pairs farther apart than their margin plus this are not constrained in a tick.
 DETECTION_DISTANCE = 0.06
 
@@ -261,6 +261,30 @@ class CollisionModel:
         return str(self.model.body(int(self.model.geom_bodyid[geom])).name)
 
 
+def tool_radius(spec: object) -> float:
+    """Radius (m) of the smallest sphere about the button's rest position that holds the
+    whole tool: every corner of every part's bounding box, in the tool frame.
+
+    This is the tool's extent as seen from where the button arm presses it; the teacher
+    records it as the demonstration's ``release_clearance`` (the return that follows the
+    tool follows it while the hand is within this distance of where it pressed).
+    """
+    from scipy.spatial.transform import Rotation
+
+    button = np.asarray(spec.button.rest_position, dtype=np.float64)  # type: ignore[attr-defined]
+    far = 0.0
+    for part in spec.parts:  # type: ignore[attr-defined]
+        if part.kind == "box":
+            half = np.asarray(part.size[:3], dtype=np.float64)
+        else:  # cylinder: radius, half length along its z
+            half = np.array([part.size[0], part.size[0], part.size[1]], dtype=np.float64)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        w, x, y, z = part.quat_wxyz
+        corners = Rotation.from_quat([x, y, z, w]).apply(signs * half) + np.asarray(part.position)
+        far = max(far, float(np.max(np.linalg.norm(corners - button, axis=1))))
+    return far
+
+
 def _product(model: mujoco.MjModel, a: Sequence[int], b: Sequence[int]) -> list[tuple[int, int]]:
     """Pairs of geoms from ``a`` x ``b`` that can collide (as mink filters them: not on one
     rigid body, not parent and child, contype/conaffinity compatible)."""
@@ -409,4 +433,5 @@ __all__ = [
     "CollisionModel",
     "PairSet",
     "build_collision_model",
+    "tool_radius",
 ]

@@ -46,6 +46,10 @@ VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
 #: Gain of the collision velocity damper (mink's default): the fraction of a pair's
 #: remaining clearance it may close in one step.
 COLLISION_GAIN = 0.85
+#: rad, the largest joint step of one iteration of a collision-aware position query, and
+#: how many more iterations it gets than a plain one.
+SOLVE_STEP = 0.05
+SOLVE_ITERATION_FACTOR = 4
 #: m, the most a pair inside its margin is pushed apart in one step.
 COLLISION_PUSH = 0.002
 #: Tolerances for "reached": 1 mm and 1 degree.
@@ -271,6 +275,13 @@ class ArmIK:
         self._set_q(np.clip(q0, lo, hi))
         self.frame_task.set_target(_to_se3(target))
         limits = self._limits(with_velocity=False)
+        if self.collision is not None:
+            # a position query with margins walks there in small steps: a full Gauss-Newton
+            # step would jump across an obstacle before its pair is even detected
+            dofs = self.collision.arm_dof[self.arm]
+            step = np.full(7, SOLVE_STEP)
+            limits = [*limits, _BoxLimit(self.model.nv, dofs, -step, step)]
+            max_iterations = max_iterations * SOLVE_ITERATION_FACTOR
         best_q, best = self._q(), self._errors(target)
         it = 0
         for it in range(1, max_iterations + 1):
@@ -377,6 +388,21 @@ class ArmIK:
         return self._errors(target)
 
 
+class _BoxLimit(mink.Limit):
+    """``lower <= dq[dofs] <= upper`` for some DOFs of the QP's step."""
+
+    def __init__(self, nv: int, dofs: np.ndarray, lower: FloatArray, upper: FloatArray) -> None:
+        n = len(dofs)
+        g = np.zeros((2 * n, nv))
+        g[np.arange(n), dofs] = 1.0
+        g[n + np.arange(n), dofs] = -1.0
+        self._constraint = mink.Constraint(G=g, h=np.concatenate([upper, -lower]))
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        return self._constraint
+
+
 class _PairLimit(mink.Limit):
     """Collision avoidance on explicit geom pairs, each with its own margin.
 
@@ -432,14 +458,22 @@ class _PairLimit(mink.Limit):
                 continue
             normal = fromto[3:] - fromto[:3]
             norm = float(np.linalg.norm(normal))
+            # MuJoCo's closest points run from g1 to g2 while apart, the other way round
+            # while penetrating
+            sign = -1.0 if dist >= 0 else 1.0
             if norm < 1e-12:
-                continue  # touching exactly: no direction to push along
-            normal /= norm
+                # touching exactly: no closest-point direction; push along the line
+                # between the geoms' centres so the pair is never left unconstrained
+                normal = xpos[g2] - xpos[g1]
+                norm = float(np.linalg.norm(normal))
+                sign = -1.0
+                if norm < 1e-12:
+                    continue
+            normal = normal / norm
             mujoco.mj_jac(model, data, jac2, None, fromto[3:], body[g2])
             mujoco.mj_jac(model, data, jac1, None, fromto[:3], body[g1])
             row = normal @ (jac2 - jac1)
             margin = float(self._margin[k])
-            sign = -1.0 if dist >= 0 else 1.0
             rows.append(sign * row)
             # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
             # closing distance of one step, whatever dt is
