@@ -39,6 +39,10 @@ from tooluse.sim.ik import ArmIK, IKInfeasible
 TRACK_POSITION_TOLERANCE = 0.01
 #: rad, the same for orientation (5 deg).
 TRACK_ORIENTATION_TOLERANCE = float(np.deg2rad(5.0))
+#: m, the button arm's pressing margins ("approach") apply only while its target is this
+#: close to a press pose: about the length of the Rethink gripper's fingers (the fingers
+#: cannot reach the tool's body from farther away).
+FINGER_ZONE = 0.06
 #: Clearances are evaluated every this many control ticks (and at every step boundary).
 CLEARANCE_STRIDE = 2
 
@@ -179,10 +183,21 @@ def sweep(
     for k in range(n):
         if inter[k] != "free" and abs(float(grip[k]) - rest) > 0.5:
             inter[k] = "press"
+    # the fingers come near the tool only close to the press: farther than FINGER_ZONE
+    # from every press pose the button arm keeps the ordinary ("free") margins
+    pos = sched.targets[button][0]
+    starts = [k for k in range(n) if inter[k] == "press" and (k == 0 or inter[k - 1] != "press")]
+    if starts:
+        press = pos[starts]
+        far = np.min(np.linalg.norm(pos[:, None, :] - press[None, :, :], axis=2), axis=1)
+        for k in range(n):
+            if inter[k] == "approach" and far[k] > FINGER_ZONE:
+                inter[k] = "free"
     reached = {arm: False for arm in ARMS}
     joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
     infeasible: list[tuple[float, str]] = []
     collision = any(ik.collision is not None for ik in iks.values())
+
     last_inter: dict[str, str | None] = {arm: None for arm in ARMS}
     for k in range(n):
         tp = float(sched.tick_times[k])
@@ -364,6 +379,7 @@ def evaluate_sweep(
 
 __all__ = [
     "CLEARANCE_STRIDE",
+    "FINGER_ZONE",
     "TRACK_ORIENTATION_TOLERANCE",
     "TRACK_POSITION_TOLERANCE",
     "PlanCheck",
