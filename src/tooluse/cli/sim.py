@@ -25,6 +25,13 @@ ActionPoint = Annotated[
     typer.Option("--action-point", help="Action point P: X Y Z in Baxter's base frame (m)."),
 ]
 Yaw = Annotated[float, typer.Option("--yaw", help="Rotation of P about the base z axis (deg).")]
+Execution = Annotated[
+    str,
+    typer.Option(
+        help="'aware' (collision-aware IK, demonstrated posture, return that follows the "
+        "tool, plan checked before moving) or 'paper' (plain IK, base-frame return)."
+    ),
+]
 
 
 def register(app: typer.Typer) -> None:
@@ -69,6 +76,7 @@ def run(
     ] = None,
     duration_scale: Annotated[float, typer.Option(help="Scale motion durations.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
+    execution: Execution = "aware",
 ) -> None:
     """Plan MODEL for P, execute it on the simulated Baxter and print the stage outcome.
 
@@ -76,9 +84,11 @@ def run(
     """
     from tooluse.errors import UnreachableError
     from tooluse.model import ToolUseModel
-    from tooluse.sim.executor import execute
+    from tooluse.sim.executor import ExecutorOptions, execute
     from tooluse.sim.monitor import Outcome, evaluate
     from tooluse.sim.scene import build_scene
+
+    options = ExecutorOptions.for_execution(execution)
 
     if action_point is None:
         raise ValidationError("--action-point X Y Z is required (metres, base frame)")
@@ -86,13 +96,14 @@ def run(
     model = ToolUseModel.load(model_path)
     scene = build_scene(model.tool, model.tool_arm, p)
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
-    plan = model.plan(p, starts, duration_scale, method=method)
+    plan = model.plan(p, starts, duration_scale, method=method,
+                      return_rule="base" if execution == "paper" else None)
     console = _console()
     episode = None
     try:
-        episode = execute(scene, plan, seed=seed)
+        episode = execute(scene, plan, seed=seed, options=options)
     except UnreachableError as exc:
-        outcome = Outcome.unreachable(str(exc))
+        outcome = Outcome.unreachable(str(exc), getattr(exc, "reason", "unreachable"))
     else:
         outcome = evaluate(episode, scene.tool_spec)
     _print_outcome(console, outcome, plan.method)
@@ -136,6 +147,7 @@ def teach(
     tool_arm: Annotated[str, typer.Option(help="Arm holding the tool.")] = "right",
     seed: Annotated[int, typer.Option(help="Seed of the teacher's variation.")] = 0,
     speed: Annotated[float, typer.Option(help="Teacher speed factor.")] = 1.0,
+    execution: Execution = "aware",
 ) -> None:
     """Record a scripted kinesthetic demonstration on the simulated Baxter."""
     from tooluse._schema import check_arm
@@ -147,7 +159,7 @@ def teach(
         p = teacher.seen_action_point(tool, tool_arm)
     else:
         p = _pose(action_point, yaw)
-    demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed, speed=speed)
+    demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed, speed=speed, execution=execution)
     demo.to_parquet(output)
     console = _console()
     duration = float(demo.times[-1] - demo.times[0])

@@ -287,10 +287,8 @@ def run_sim(
         executor.check_reachable(scene, plan, executor.ExecutorOptions.paper())
         episode = executor.execute(scene, plan, seed=spec.executor_seed(), options=options)
     except UnreachableError as exc:
-        reason = getattr(exc, "reason", "unreachable")
-        outcome = monitor.Outcome.unreachable(str(exc))
+        outcome = monitor.Outcome.unreachable(str(exc), getattr(exc, "reason", "unreachable"))
         result = _from_outcome(outcome, 0.0, {"message": str(exc), **extra})
-        result.failure_reason = reason
         result.perceived, result.true_action_point = perceived, true_p
         return result, artifacts
     if keep:
@@ -305,16 +303,9 @@ def run_sim(
 def _return_rule_kw(model: Any, execution: str) -> dict[str, Any]:
     """``plan()``'s return rule for an execution: the base-frame return for the paper's,
     the return that follows the tool otherwise (where the model supports it)."""
-    import inspect
-
-    if "return_rule" not in inspect.signature(model.plan).parameters:
-        return {}
-    if execution == "paper":
-        return {"return_rule": "base"}
-    supports = getattr(model, "supports_return_rule", None)
-    if callable(supports) and not supports("follow-tool"):
-        return {"return_rule": "base"}
-    return {"return_rule": "follow-tool"}
+    # None: the model's default, which is "follow-tool" for a model that has the retreat's
+    # action-frame DMP (every model learned by this version) and "base" for old files
+    return {"return_rule": "base" if execution == "paper" else None}
 
 
 def _marker_options() -> Any:

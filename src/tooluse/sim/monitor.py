@@ -115,9 +115,15 @@ class Outcome:
         object.__setattr__(self, "details", {k: float(v) for k, v in self.details.items()})
 
     @classmethod
-    def unreachable(cls, message: str = "") -> Outcome:
-        """A plan rejected before any motion (no stage reached)."""
-        return cls(False, dict.fromkeys(STAGES, False), "unreachable", {}, message)
+    def unreachable(cls, message: str = "", reason: str = "unreachable") -> Outcome:
+        """A plan rejected before any motion (no stage reached): ``reason`` is
+        ``"unreachable"`` or ``"predicted_collision"``."""
+        if reason not in ("unreachable", "predicted_collision"):
+            raise ValidationError(
+                f"a plan rejected before motion fails as 'unreachable' or "
+                f"'predicted_collision', got {reason!r}"
+            )
+        return cls(False, dict.fromkeys(STAGES, False), reason, {}, message)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -192,6 +198,48 @@ def find_collisions(
         for c in collisions
         if is_collision(str(c.group_a), str(c.group_b), float(c.depth), tool_arm, tolerances)
     ]
+
+
+#: m, a contact holds an arm off when its grip site is this far from the target.
+BLOCKED_DISTANCE = 0.005
+#: s, how long after a contact starts the arm's error is looked at.
+BLOCKED_WINDOW = 0.25
+
+
+def blocked_contacts(
+    episode: Any, tolerances: Tolerances = Tolerances()
+) -> list[dict[str, Any]]:
+    """Contacts that do not count as collisions but hold an arm off its target.
+
+    A diagnostic (success does not depend on it): every recorded contact between bodies
+    that must not touch (:func:`is_collision` would count it if it were deeper) during
+    which, within :data:`BLOCKED_WINDOW` of its start, the grip site of an arm involved is
+    more than :data:`BLOCKED_DISTANCE` from its target. An elbow resting on the head under
+    the 1 mm threshold shows up here.
+    """
+    targets = getattr(episode, "target_positions", None)
+    if not targets:
+        return []
+    times = np.asarray(episode.times, dtype=np.float64)
+    out = []
+    for c in getattr(episode, "collisions", ()):
+        ga, gb = str(c.group_a), str(c.group_b)
+        if not is_collision(ga, gb, float("inf"), episode.tool_arm, tolerances):
+            continue
+        if is_collision(ga, gb, float(c.depth), episode.tool_arm, tolerances):
+            continue
+        arms = {a for a in (_side(ga), _side(gb)) if a is not None}
+        if "tool" in (ga, gb):
+            arms.add(episode.tool_arm)
+        window = (times >= float(c.time)) & (times <= float(c.time) + BLOCKED_WINDOW)
+        for arm in sorted(arms):
+            err = np.linalg.norm(np.asarray(episode.ee_positions[arm])[window]
+                                 - np.asarray(targets[arm])[window], axis=1)
+            if err.size and float(err.max()) > BLOCKED_DISTANCE:
+                out.append({"time": float(c.time), "body_a": c.body_a, "body_b": c.body_b,
+                            "depth": float(c.depth), "arm": arm,
+                            "held_off": float(err.max())})
+    return out
 
 
 # ----------------------------------------------------------------------------- evaluation
@@ -277,6 +325,7 @@ def evaluate(episode: Any, spec: Any = None, tolerances: Tolerances = Tolerances
     details["max_slip"] = float(slip.max()) if slip.size else 0.0
     hits = find_collisions(getattr(episode, "collisions", ()), episode.tool_arm, tol)
     details["collisions"] = float(len(hits))
+    details["blocked_contacts"] = float(len(blocked_contacts(episode, tol)))
     if hits:
         details["max_collision_depth"] = float(max(float(c.depth) for c in hits))
 
@@ -305,10 +354,13 @@ def evaluate(episode: Any, spec: Any = None, tolerances: Tolerances = Tolerances
 
 
 __all__ = [
+    "BLOCKED_DISTANCE",
+    "BLOCKED_WINDOW",
     "FAILURE_REASONS",
     "STAGES",
     "Outcome",
     "Tolerances",
+    "blocked_contacts",
     "evaluate",
     "find_collisions",
     "is_collision",
