@@ -404,14 +404,65 @@ def teach_run(
     options = ExecutorOptions.for_execution(execution, check_plan=False)
     episode = execute(scene, script.plan, seed=seed, options=options)
     outcome = evaluate(episode, scene.tool_spec)
+    from tooluse.sim.collision import tool_radius
+
     meta = {
         "teacher_seed": int(seed),
         "teacher_speed": float(speed),
         "teacher_steps": [s.to_dict() for s in script.plan.steps],
         "monitor": outcome.to_dict(),
+        "teacher_execution": execution,
+        # the tool's extent about its button: how far the hand must withdraw from where
+        # it pressed before the return stops following the tool (docs/model.md)
+        "release_clearance": tool_radius(scene.tool_spec),
+        "clearances": demonstration_clearances(scene, episode, script),
     }
     demo = episode_to_demonstration(episode, script, meta)
     return TeachingResult(demo, episode, outcome, script)
+
+
+#: Clearances of a demonstration are measured every this many samples (100 Hz).
+CLEARANCE_STRIDE = 5
+
+
+def demonstration_clearances(scene: Any, episode: Any, script: TeachingScript) -> dict[str, Any]:
+    """The closest pair of every class over the demonstration, with the arms posed at the
+    recorded joint angles in the collision model, and each joint's closest approach to its
+    limits: ``{"pairs": {class: {distance, body_a, body_b, time, phase}}, "joint_limit":
+    {distance, joint, time}}`` (m, rad, s)."""
+    from tooluse.sim.collision import build_collision_model
+    from tooluse.sim.plan_check import interaction_phase
+    from tooluse.sim.robot import ARM_JOINTS
+
+    cm = build_collision_model(scene)
+    plan = script.plan
+    button = other_arm(plan.tool_arm)
+    times = np.asarray(episode.times)
+    pairs: dict[str, dict[str, Any]] = {}
+    for k in range(0, len(times), CLEARANCE_STRIDE):
+        t = float(times[k])
+        step = next((s for s in plan.steps if s.arm == button and s.t_start <= t < s.t_end),
+                    None)
+        phase = interaction_phase(step, button)
+        if phase != "free" and abs(float(episode.gripper_command[button][k])
+                                   - float(episode.gripper_command[button][0])) > 0.5:
+            phase = "press"
+        cm.set_state({a: episode.joint_positions[a][k] for a in ARMS},
+                     {a: float(episode.gripper_opening[a][k]) for a in ARMS})
+        for c in cm.clearances(None, phase):
+            if c.pair_class not in pairs or c.distance < pairs[c.pair_class]["distance"]:
+                pairs[c.pair_class] = {**c.to_dict(), "time": t, "phase": phase}
+    limit: dict[str, Any] = {"distance": float("inf"), "joint": "", "time": 0.0}
+    for arm in ARMS:
+        ids = [cm.model.joint(j).id for j in ARM_JOINTS[arm]]
+        lo, hi = cm.model.jnt_range[ids, 0], cm.model.jnt_range[ids, 1]
+        q = np.asarray(episode.joint_positions[arm])
+        room = np.minimum(q - lo, hi - q)
+        kk, jj = np.unravel_index(int(np.argmin(room)), room.shape)
+        if float(room[kk, jj]) < limit["distance"]:
+            limit = {"distance": float(room[kk, jj]), "joint": ARM_JOINTS[arm][int(jj)],
+                     "time": float(times[int(kk)])}
+    return {"pairs": pairs, "joint_limit": limit}
 
 
 def teach(
