@@ -149,7 +149,7 @@ def test_plan_for_another_tool_is_rejected(scene) -> None:
 
 @given(st.floats(0.0, 1.0), st.floats(0.0, 1.0))
 def test_min_jerk_is_monotone_from_0_to_1(a: float, b: float) -> None:
-    from tooluse.sim.executor import _min_jerk
+    from tooluse.sim.plan_check import _min_jerk
 
     assert _min_jerk(0.0) == 0.0 and _min_jerk(1.0) == 1.0
     lo, hi = sorted((a, b))

@@ -113,20 +113,16 @@ def test_aware_ik_never_goes_below_its_margins_near_the_head(
     _, ticks = _track(ik, judge, pos, quat)
     for k, t in enumerate(ticks):
         for c in t.values():
-            if c.pair_class == "tool_table":
-                continue  # its 0 margin loses the damper: see the xfail test below
             assert c.distance >= c.margin - 1e-3, (
                 f"tick {k}: {c.body_a} and {c.body_b} at {c.distance * 1000:.1f} mm, "
                 f"{c.pair_class} margin {c.margin * 1000:.0f} mm"
             )
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "_PairLimit drops a pair's row when its closest points coincide (distance exactly 0, "
-    "'touching exactly: no direction'); TOOL_TABLE_MARGIN is 0, so the damper drives the "
-    "drill onto the table, the row vanishes and one 10 ms step sinks it 14.5 mm in"
-))
 def test_aware_ik_keeps_the_tool_out_of_the_table(scene, head_target) -> None:
+    """Regression: _PairLimit dropped a pair's row when its closest points coincided
+    (distance exactly 0); with a 0 margin the damper drove the drill onto the table, the
+    row vanished and one 10 ms step sank it 14.5 mm in."""
     ik, judge = _aware(scene)
     goal = Pose(np.array([0.5, 0.0, 0.0]), head_target.quaternion)  # the tool below the top
     pos, quat = _path(scene.neutral_pose("right"), goal, 100, 150)
@@ -135,14 +131,10 @@ def test_aware_ik_keeps_the_tool_out_of_the_table(scene, head_target) -> None:
     assert tool_table.min() >= -1e-3, f"{tool_table.min() * 1000:.1f} mm"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "ArmIK.solve (dt=1, no velocity limit) takes its first step straight through the head "
-    "(-15 cm): at neutral the elbow-head pair is exactly at margin + DETECTION_DISTANCE "
-    "(8 cm), so no damper row is added, and one unbounded step crosses the whole band; "
-    "it then returns the best-pose-error iterate, 8.6 mm from the head (margin 20 mm) and "
-    "15 cm off the target. sweep() uses solve_robust for joint-step end poses."
-))
 def test_solve_keeps_the_margin_that_plain_solve_breaks(scene, head_target) -> None:
+    """Regression: ArmIK.solve (dt=1, no step bound) took its first step straight through
+    the head (-15 cm): at neutral the elbow-head pair is exactly at margin +
+    DETECTION_DISTANCE, so no damper row was added and one unbounded step crossed the band."""
     ik, judge = _aware(scene)
     result = ik.solve(head_target, NEUTRAL_Q["right"], max_iterations=200)
     judge.set_state({"left": NEUTRAL_Q["left"], "right": result.q}, OPENINGS)

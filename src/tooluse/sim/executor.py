@@ -46,6 +46,8 @@ from tooluse.sim.plan_check import (
     PlanRejected,
     Sweep,
     TickSchedule,
+    _quat_to_mat,
+    _rotation_angle,
     evaluate_sweep,
     interaction_phase,
     schedule,
@@ -365,21 +367,6 @@ class _Recorder:
             target_quaternions={a: targets[a][1][:n].copy() for a in ARMS},
             metadata=metadata,
         )
-
-
-def _rotation_angle(mat_a: FloatArray, mat_b: FloatArray) -> float:
-    """Angle (rad) of the rotation between two 3x3 rotation matrices (flattened ok)."""
-    a = np.asarray(mat_a).reshape(3, 3)
-    b = np.asarray(mat_b).reshape(3, 3)
-    c = (np.trace(a.T @ b) - 1.0) / 2.0
-    return float(np.arccos(np.clip(c, -1.0, 1.0)))
-
-
-def _quat_to_mat(quat_xyzw: FloatArray) -> FloatArray:
-    mat = np.empty(9)
-    q = quat_xyzw
-    mujoco.mju_quat2Mat(mat, np.array([q[3], q[0], q[1], q[2]]))
-    return mat.reshape(3, 3)
 
 
 def _compensate_payload(scene: Scene, jacp: FloatArray) -> None:

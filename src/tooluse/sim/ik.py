@@ -17,10 +17,11 @@ posed on the scene's collision model (:mod:`tooluse.sim.collision`: both arms, b
 grippers, the held tool, head, torso, table and workpiece as primitives) with every degree
 of freedom but the arm's 7 frozen exactly (:class:`mink.DofFreezingTask` as an equality
 constraint), so the QP still has the arm's 7 free variables. One
-:class:`mink.CollisionAvoidanceLimit` per pair class keeps its margin (velocity damper:
-pairs within ``margin + DETECTION_DISTANCE`` may approach by at most ``gain`` of their
-remaining clearance per step). :meth:`ArmIK.set_world` poses the other arm and the
-fingers; :meth:`ArmIK.set_interaction` switches to the pairs of an interaction phase;
+limit keeps every pair's margin (a velocity damper like mink's
+:class:`~mink.CollisionAvoidanceLimit`: pairs within ``margin + DETECTION_DISTANCE`` may
+close their clearance beyond the margin at most at ``clearance / COLLISION_TIME_CONSTANT``).
+:meth:`ArmIK.set_world` poses the other arm and the fingers;
+:meth:`ArmIK.set_interaction` switches to the pairs of an interaction phase;
 :meth:`ArmIK.set_posture` sets the posture target (the demonstrated joints, else neutral).
 An infeasible QP raises :class:`IKInfeasible`; the executor holds the arm and records it.
 """
@@ -43,9 +44,11 @@ from tooluse.sim.robot import ARM_JOINTS, GRIP_SITE, NEUTRAL_Q, build_robot_spec
 
 #: Baxter's joint velocity limits (rad/s), s0..w2.
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
-#: Gain of the collision velocity damper (mink's default): the fraction of a pair's
-#: remaining clearance it may close in one step.
-COLLISION_GAIN = 0.85
+#: s, time constant of the collision velocity damper: a pair may close the clearance
+#: beyond its margin at most at ``(distance - margin) / COLLISION_TIME_CONSTANT``, so an
+#: arm slows down exponentially as it nears a margin instead of stopping dead at it (a
+#: dead stop at 2 rad/s is more than the position servos follow).
+COLLISION_TIME_CONSTANT = 0.2
 #: rad, the largest joint step of one iteration of a collision-aware position query, and
 #: how many more iterations it gets than a plain one.
 SOLVE_STEP = 0.05
@@ -450,6 +453,7 @@ class _PairLimit(mink.Limit):
         rows, bounds = [], []
         fromto, jac1, jac2 = self._fromto, self._jac1, self._jac2
         body = model.geom_bodyid
+        gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
         for k in np.flatnonzero(near).tolist():
             g1, g2 = int(self._g1[k]), int(self._g2[k])
             reach = float(self._reach[k])
@@ -480,7 +484,7 @@ class _PairLimit(mink.Limit):
             # inside the margin the bound turns negative: the pair must separate again (by
             # at most COLLISION_PUSH per step), so the curvature of the surfaces cannot
             # let a pair creep in step by step along the constraint
-            bounds.append(max(COLLISION_GAIN * (dist - margin), -COLLISION_PUSH))
+            bounds.append(max(gain * (dist - margin), -COLLISION_PUSH))
         if not rows:
             return mink.Constraint()
         return mink.Constraint(G=np.array(rows), h=np.array(bounds))
@@ -524,8 +528,8 @@ def reachability(
 
 __all__ = [
     "ARMS",
-    "COLLISION_GAIN",
     "COLLISION_PUSH",
+    "COLLISION_TIME_CONSTANT",
     "ORIENTATION_TOLERANCE",
     "POSITION_TOLERANCE",
     "VELOCITY_LIMITS",

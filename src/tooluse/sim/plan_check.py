@@ -110,6 +110,7 @@ class TickSchedule:
 
 
 def _quat_to_mat(q: FloatArray) -> FloatArray:
+    """Rotation matrix (3, 3) of an xyzw quaternion (MuJoCo's conversion)."""
     import mujoco
 
     mat = np.empty(9)
@@ -243,7 +244,11 @@ def sweep(
             try:
                 q_new[arm] = ik.track_arrays(pos, quat, q_cmd[arm], sched.dt, iterations)
             except IKInfeasible:
-                infeasible.append((tp - sched.t0, arm))
+                # an arm that holds still while the other one intrudes on a margin cannot
+                # be blamed for it (the intrusion shows in the clearances); an arm that
+                # moves and cannot keep its margins makes the plan infeasible
+                if not unchanged:
+                    infeasible.append((tp - sched.t0, arm))
                 q_new[arm] = q_cmd[arm]
                 ik.fk_arrays(q_cmd[arm])
             cur_p, cur_m = ik.site_arrays()
