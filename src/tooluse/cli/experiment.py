@@ -43,6 +43,11 @@ def experiment(
     points: Annotated[
         int, typer.Option(help="Extended: action points per tool (0 = the default, 40).")
     ] = 0,
+    nominal_only: Annotated[
+        bool,
+        typer.Option(help="Extended: only the nominal condition (no marker noise, tau 1, "
+                     "P still) on every point."),
+    ] = False,
     video: Annotated[bool, typer.Option(help="Write one video per tool (sim only).")] = True,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
     perception: Annotated[
@@ -80,6 +85,8 @@ def experiment(
     console = Console()
     chosen = [t.strip() for t in tools.split(",") if t.strip()]
     design = ExtendedDesign().scaled(points) if points > 0 else None
+    if nominal_only:
+        design = (design or ExtendedDesign()).nominal_only()
     start = time.perf_counter()
     result = run_protocol(
         protocol,

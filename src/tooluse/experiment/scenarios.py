@@ -458,6 +458,11 @@ class ExtendedDesign:
                 f"0..n_points, got {subsets} with n_points={self.n_points}"
             )
 
+    def nominal_only(self) -> ExtendedDesign:
+        """The same points with the nominal condition only (no noise, tau 1, P still)."""
+        return replace(self, noise_levels=(self.noise_levels[0],), taus=(), n_tau_points=0,
+                       n_moving_points=0)
+
     def scaled(self, n_points: int) -> ExtendedDesign:
         """The same design with ``n_points`` points (the subsets scaled alike)."""
         f = n_points / self.n_points
