@@ -283,8 +283,7 @@ def run_sim(
         plan = model.plan(perceived, starts, spec.tau, **plan_kw)
     artifacts.plan = plan
     options = executor.ExecutorOptions.for_execution(execution)
-    try:
-        executor.check_reachable(scene, plan, executor.ExecutorOptions.paper())
+    try:  # execute checks reach (and, collision-aware, the whole plan) before moving
         episode = executor.execute(scene, plan, seed=spec.executor_seed(), options=options)
     except UnreachableError as exc:
         outcome = monitor.Outcome.unreachable(str(exc), getattr(exc, "reason", "unreachable"))

@@ -76,6 +76,46 @@ class PairSet:
     pairs: tuple[tuple[int, int], ...]
 
 
+class PairArrays:
+    """The pairs of some pair sets as arrays, with a cheap pre-filter.
+
+    :meth:`candidates` marks the pairs that may be within ``margin +
+    DETECTION_DISTANCE`` in a pose: bounding spheres for bounded geoms, the other geom's
+    height over the plane for pairs with a plane (the floor). Only those need the exact
+    ``mj_geomDistance``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, pair_sets: Sequence[PairSet]) -> None:
+        pairs = [p for ps in pair_sets for p in ps.pairs]
+        arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        self.g1, self.g2 = arr[:, 0].copy(), arr[:, 1].copy()
+        self.margin = np.array([ps.margin for ps in pair_sets for _ in ps.pairs], dtype=float)
+        self.pair_class = [ps.pair_class for ps in pair_sets for _ in ps.pairs]
+        self.reach = self.margin + DETECTION_DISTANCE
+        rbound = model.geom_rbound
+        self._bounded = (rbound[self.g1] > 0) & (rbound[self.g2] > 0)
+        self._rsum = rbound[self.g1] + rbound[self.g2] + self.reach
+        plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
+        self._plane_k = np.flatnonzero(plane[self.g1] & ~plane[self.g2])
+        self._plane_geom = self.g1[self._plane_k]
+        self._plane_other = self.g2[self._plane_k]
+        self._plane_reach = rbound[self._plane_other] + self.reach[self._plane_k]
+
+    def __len__(self) -> int:
+        return len(self.g1)
+
+    def candidates(self, data: mujoco.MjData) -> np.ndarray:
+        """Boolean mask of the pairs that may be within their ``reach`` in ``data``'s pose."""
+        xpos = data.geom_xpos
+        diff = xpos[self.g1] - xpos[self.g2]
+        near = ~self._bounded | (np.einsum("ij,ij->i", diff, diff) <= self._rsum**2)
+        if len(self._plane_k):
+            normal = data.geom_xmat[self._plane_geom][:, [2, 5, 8]]
+            rel = xpos[self._plane_other] - xpos[self._plane_geom]
+            near[self._plane_k] = np.einsum("ij,ij->i", normal, rel) <= self._plane_reach
+        return np.asarray(near)
+
+
 @dataclass(frozen=True)
 class Clearance:
     """The closest pair of one class: signed distance (m) and the two bodies."""
@@ -115,6 +155,7 @@ class CollisionModel:
     arm_dof: Mapping[str, np.ndarray]
     finger_qpos: Mapping[str, np.ndarray]
     _pairs: dict[tuple[str, str], tuple[PairSet, ...]] = field(default_factory=dict, repr=False)
+    _arrays: dict[tuple[object, ...], PairArrays] = field(default_factory=dict, repr=False)
 
     @property
     def button_arm(self) -> str:
@@ -232,29 +273,41 @@ class CollisionModel:
         """Closest pair per class in the current pose (:meth:`set_state`).
 
         ``arm`` None: the union over both arms' pair sets (what a whole-robot check needs).
-        Pairs farther than their margin plus :data:`DETECTION_DISTANCE` report that bound.
+        A class whose pairs are all farther than their margin plus
+        :data:`DETECTION_DISTANCE` reports that bound.
         """
         arms = ARMS if arm is None else (check_arm("arm", arm),)
+        key = (arms, phase, tuple(pair_classes) if pair_classes is not None else None)
+        arrays = self._arrays.get(key)
+        if arrays is None:
+            seen: set[tuple[int, int]] = set()
+            sets = []
+            for a in arms:
+                for ps in self.pair_sets(a, phase):
+                    if pair_classes is not None and ps.pair_class not in pair_classes:
+                        continue
+                    fresh = tuple(p for p in ps.pairs if p not in seen)
+                    seen.update(fresh)
+                    if fresh:
+                        sets.append(PairSet(ps.pair_class, ps.margin, fresh))
+            arrays = self._arrays[key] = PairArrays(self.model, sets)
         best: dict[str, Clearance] = {}
         fromto = np.empty(6)
-        seen: set[tuple[int, int]] = set()
-        for a in arms:
-            for ps in self.pair_sets(a, phase):
-                if pair_classes is not None and ps.pair_class not in pair_classes:
-                    continue
-                cap = ps.margin + DETECTION_DISTANCE
-                for g1, g2 in ps.pairs:
-                    if (g1, g2) in seen:
-                        continue
-                    seen.add((g1, g2))
-                    dist = float(mujoco.mj_geomDistance(self.model, self.data, g1, g2, cap,
-                                                        fromto))
-                    c = best.get(ps.pair_class)
-                    if c is None or dist < c.distance:
-                        best[ps.pair_class] = Clearance(
-                            ps.pair_class, dist, self._body_name(g1), self._body_name(g2),
-                            ps.margin,
-                        )
+        near = arrays.candidates(self.data)
+        for k in range(len(arrays)):
+            cls = arrays.pair_class[k]
+            cap = float(arrays.reach[k])
+            if near[k]:
+                dist = float(mujoco.mj_geomDistance(self.model, self.data, int(arrays.g1[k]),
+                                                    int(arrays.g2[k]), cap, fromto))
+            elif cls in best:
+                continue
+            else:
+                dist = cap
+            c = best.get(cls)
+            if c is None or dist < c.distance:
+                best[cls] = Clearance(cls, dist, self._body_name(int(arrays.g1[k])),
+                                      self._body_name(int(arrays.g2[k])), float(arrays.margin[k]))
         return [best[c] for c in PAIR_CLASSES if c in best]
 
     def _body_name(self, geom: int) -> str:
@@ -367,7 +420,7 @@ def _fresh(cm: CollisionModel) -> CollisionModel:
     data.qpos[:] = cm.data.qpos
     mujoco.mj_kinematics(cm.model, data)
     return CollisionModel(cm.model, data, cm.tool_arm, cm.has_tool, cm.geom_group, cm.arm_qpos,
-                          cm.arm_dof, cm.finger_qpos, cm._pairs)
+                          cm.arm_dof, cm.finger_qpos, cm._pairs, cm._arrays)
 
 
 def _build(
@@ -431,6 +484,7 @@ __all__ = [
     "TOOL_TABLE_MARGIN",
     "Clearance",
     "CollisionModel",
+    "PairArrays",
     "PairSet",
     "build_collision_model",
     "tool_radius",

@@ -39,7 +39,7 @@ import numpy as np
 from tooluse._schema import ARMS, check_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
-from tooluse.sim.collision import DETECTION_DISTANCE, CollisionModel, PairSet
+from tooluse.sim.collision import CollisionModel, PairArrays, PairSet
 from tooluse.sim.robot import ARM_JOINTS, GRIP_SITE, NEUTRAL_Q, build_robot_spec
 
 #: Baxter's joint velocity limits (rad/s), s0..w2.
@@ -203,9 +203,10 @@ class ArmIK:
         if self.collision is not None:
             key = self._interaction
             if key not in self._collision_limits:
-                self._collision_limits[key] = [
-                    _PairLimit(self.model, self.collision.pair_sets(self.arm, key))
-                ]
+                self._collision_limits[key] = [_PairLimit(
+                    self.model, self.collision.pair_sets(self.arm, key),
+                    self.collision.arm_dof[self.arm],
+                )]
             out.extend(self._collision_limits[key])
         return out
 
@@ -418,24 +419,19 @@ class _PairLimit(mink.Limit):
     ``margin + DETECTION_DISTANCE``, and one row per such pair only.
     """
 
-    def __init__(self, model: mujoco.MjModel, pair_sets: tuple[PairSet, ...]) -> None:
-        pairs = [p for ps in pair_sets for p in ps.pairs]
-        margins = [ps.margin for ps in pair_sets for _ in ps.pairs]
+    def __init__(self, model: mujoco.MjModel, pair_sets: tuple[PairSet, ...],
+                 free_dofs: np.ndarray) -> None:
         self.model = model
-        arr = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-        self._g1, self._g2 = arr[:, 0].copy(), arr[:, 1].copy()
-        self._margin = np.asarray(margins, dtype=np.float64)
-        self._reach = self._margin + DETECTION_DISTANCE
-        rbound = model.geom_rbound
-        self._bounded = (rbound[self._g1] > 0) & (rbound[self._g2] > 0)
-        self._rsum = rbound[self._g1] + rbound[self._g2] + self._reach
-        # pairs with a plane (the floor): the other geom's centre height over the plane
-        plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
-        on_plane = plane[self._g1] & ~plane[self._g2]
-        self._plane_k = np.flatnonzero(on_plane)
-        self._plane_geom = self._g1[self._plane_k]
-        self._plane_other = self._g2[self._plane_k]
-        self._plane_reach = rbound[self._plane_other] + self._reach[self._plane_k]
+        self._pairs = PairArrays(model, pair_sets)
+        # which bodies the free DOFs move (the subtree below them); every other body has a
+        # zero Jacobian on them, as the other DOFs are frozen by an equality constraint
+        free = {int(d) for d in free_dofs}
+        moves = np.zeros(model.nbody, dtype=bool)
+        for b in range(1, model.nbody):
+            first, n = int(model.body_dofadr[b]), int(model.body_dofnum[b])
+            own = any(d in free for d in range(first, first + n))
+            moves[b] = own or bool(moves[int(model.body_parentid[b])])
+        self._moves = moves
         self._fromto = np.empty(6)
         self._jac1 = np.empty((3, model.nv))
         self._jac2 = np.empty((3, model.nv))
@@ -444,19 +440,16 @@ class _PairLimit(mink.Limit):
                                 dt: float) -> mink.Constraint:
         model, data = self.model, configuration.data
         xpos = data.geom_xpos
-        diff = xpos[self._g1] - xpos[self._g2]
-        near = ~self._bounded | (np.einsum("ij,ij->i", diff, diff) <= self._rsum**2)
-        if len(self._plane_k):
-            normal = data.geom_xmat[self._plane_geom][:, [2, 5, 8]]
-            rel = xpos[self._plane_other] - xpos[self._plane_geom]
-            near[self._plane_k] = np.einsum("ij,ij->i", normal, rel) <= self._plane_reach
+        pairs = self._pairs
+        near = pairs.candidates(data)
         rows, bounds = [], []
         fromto, jac1, jac2 = self._fromto, self._jac1, self._jac2
         body = model.geom_bodyid
         gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
+        moves = self._moves
         for k in np.flatnonzero(near).tolist():
-            g1, g2 = int(self._g1[k]), int(self._g2[k])
-            reach = float(self._reach[k])
+            g1, g2 = int(pairs.g1[k]), int(pairs.g2[k])
+            reach = float(pairs.reach[k])
             dist = mujoco.mj_geomDistance(model, data, g1, g2, reach, fromto)
             if dist >= reach - 1e-12:
                 continue
@@ -474,10 +467,15 @@ class _PairLimit(mink.Limit):
                 if norm < 1e-12:
                     continue
             normal = normal / norm
-            mujoco.mj_jac(model, data, jac2, None, fromto[3:], body[g2])
-            mujoco.mj_jac(model, data, jac1, None, fromto[:3], body[g1])
-            row = normal @ (jac2 - jac1)
-            margin = float(self._margin[k])
+            b1, b2 = int(body[g1]), int(body[g2])
+            row = np.zeros(model.nv)
+            if moves[b2]:
+                mujoco.mj_jac(model, data, jac2, None, fromto[3:], b2)
+                row += normal @ jac2
+            if moves[b1]:
+                mujoco.mj_jac(model, data, jac1, None, fromto[:3], b1)
+                row -= normal @ jac1
+            margin = float(pairs.margin[k])
             rows.append(sign * row)
             # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
             # closing distance of one step, whatever dt is
@@ -488,7 +486,6 @@ class _PairLimit(mink.Limit):
         if not rows:
             return mink.Constraint()
         return mink.Constraint(G=np.array(rows), h=np.array(bounds))
-
 
 def _score(result: IKResult) -> float:
     return result.position_error + 0.05 * result.orientation_error

@@ -44,7 +44,7 @@ TRACK_ORIENTATION_TOLERANCE = float(np.deg2rad(5.0))
 #: cannot reach the tool's body from farther away).
 FINGER_ZONE = 0.06
 #: Clearances are evaluated every this many control ticks (and at every step boundary).
-CLEARANCE_STRIDE = 2
+CLEARANCE_STRIDE = 4
 
 _INTERACTION = re.compile(r"\.(before|during|after)(/|$)")
 
