@@ -54,17 +54,18 @@ INTERACTION_PHASES = ("free", "approach", "press")
 PAIR_CLASSES = ("body", "arm", "tool", "table", "tool_table")
 
 
-def _margin(pair_class: str) -> float:
-    return {
-        "body": BODY_MARGIN,
-        "arm": ARM_MARGIN,
-        "tool": TOOL_MARGIN,
-        "table": TABLE_MARGIN,
-        "tool_table": TOOL_TABLE_MARGIN,
-    }[pair_class]
-
-
-MARGINS: Mapping[str, float] = {c: _margin(c) for c in PAIR_CLASSES}
+#: The margins by name (what :meth:`CollisionModel.with_margins` can change):
+#: ``arm_press`` is the grippers' margin while pressing, ``finger_tool`` the fingers' to the
+#: tool's body near the press.
+MARGINS: Mapping[str, float] = {
+    "body": BODY_MARGIN,
+    "arm": ARM_MARGIN,
+    "arm_press": TOOL_MARGIN,
+    "tool": TOOL_MARGIN,
+    "finger_tool": FINGER_TOOL_MARGIN,
+    "table": TABLE_MARGIN,
+    "tool_table": TOOL_TABLE_MARGIN,
+}
 
 
 @dataclass(frozen=True)
@@ -156,6 +157,26 @@ class CollisionModel:
     finger_qpos: Mapping[str, np.ndarray]
     _pairs: dict[tuple[str, str], tuple[PairSet, ...]] = field(default_factory=dict, repr=False)
     _arrays: dict[tuple[object, ...], PairArrays] = field(default_factory=dict, repr=False)
+    margins: Mapping[str, float] = field(default_factory=lambda: dict(MARGINS))
+
+    def with_margins(self, **margins: float) -> CollisionModel:
+        """A copy (same geometry, own pose) whose named margins (:data:`MARGINS`) differ."""
+        unknown = set(margins) - set(MARGINS)
+        if unknown:
+            raise ValidationError(
+                f"unknown margin names {sorted(unknown)}; use some of {sorted(MARGINS)}"
+            )
+        for name, value in margins.items():
+            if not (np.isfinite(value) and -0.01 <= value <= 0.2):
+                raise ValidationError(
+                    f"margin {name!r} is {value!r}; pass metres between -0.01 and 0.2"
+                )
+        data = mujoco.MjData(self.model)
+        data.qpos[:] = self.data.qpos
+        mujoco.mj_kinematics(self.model, data)
+        return CollisionModel(self.model, data, self.tool_arm, self.has_tool, self.geom_group,
+                              self.arm_qpos, self.arm_dof, self.finger_qpos,
+                              margins={**self.margins, **margins})
 
     @property
     def button_arm(self) -> str:
@@ -219,30 +240,31 @@ class CollisionModel:
         moving = links + gripper + (tool if holds else [])
         table = self.geoms("table", "workpiece")
         m = self.model
+        mg = self.margins
         sets = [
-            PairSet("body", BODY_MARGIN, tuple(_product(m, moving, self.geoms("torso")))),
-            PairSet("table", TABLE_MARGIN, tuple(_product(m, links + gripper, table))),
+            PairSet("body", mg["body"], tuple(_product(m, moving, self.geoms("torso")))),
+            PairSet("table", mg["table"], tuple(_product(m, links + gripper, table))),
         ]
         if holds:
-            sets.append(PairSet("tool_table", TOOL_TABLE_MARGIN, tuple(_product(m, tool, table))))
+            sets.append(PairSet("tool_table", mg["tool_table"], tuple(_product(m, tool, table))))
         # the two arms; while the button arm presses, the grippers may come as close as the
         # tool's margin (the button sits where the other hand holds the tool)
         near = _product(m, gripper, other_gripper) if interaction else []
         far = sorted(set(_product(m, links + gripper, other_links + other_gripper)) - set(near))
-        sets.append(PairSet("arm", ARM_MARGIN, tuple(far)))
+        sets.append(PairSet("arm", mg["arm"], tuple(far)))
         if near:
-            sets.append(PairSet("arm", TOOL_MARGIN, tuple(near)))
+            sets.append(PairSet("arm", mg["arm_press"], tuple(near)))
         # the button arm and the held tool, whichever of the two arms moves; only the
         # pressing fingers may touch it, and only in the interaction
         if tool:
             presser = self.button_arm
             near_tool = self.geoms(f"{presser}_arm", f"{presser}_gripper",
                                    fingers=False if interaction else None)
-            sets.append(PairSet("tool", TOOL_MARGIN, tuple(_product(m, near_tool, tool))))
+            sets.append(PairSet("tool", mg["tool"], tuple(_product(m, near_tool, tool))))
             if phase == "approach":
                 fingers = self.geoms(f"{presser}_gripper", fingers=True)
                 body = [g for g in tool if not self._is_button(g)]
-                sets.append(PairSet("tool", FINGER_TOOL_MARGIN,
+                sets.append(PairSet("tool", mg["finger_tool"],
                                     tuple(_product(m, fingers, body))))
         return tuple(s for s in sets if s.pairs)
 
@@ -420,7 +442,7 @@ def _fresh(cm: CollisionModel) -> CollisionModel:
     data.qpos[:] = cm.data.qpos
     mujoco.mj_kinematics(cm.model, data)
     return CollisionModel(cm.model, data, cm.tool_arm, cm.has_tool, cm.geom_group, cm.arm_qpos,
-                          cm.arm_dof, cm.finger_qpos, cm._pairs, cm._arrays)
+                          cm.arm_dof, cm.finger_qpos, cm._pairs, cm._arrays, dict(cm.margins))
 
 
 def _build(

@@ -38,7 +38,7 @@ from tooluse._schema import ARMS, other_arm
 from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.plan import Plan
-from tooluse.sim.collision import build_collision_model
+from tooluse.sim.collision import CollisionModel, build_collision_model
 from tooluse.sim.episode import Collision, Episode
 from tooluse.sim.ik import ArmIK
 from tooluse.sim.plan_check import (
@@ -79,6 +79,11 @@ class ExecutorOptions:
     #: sweep the plan with the collision model before moving and reject it if it would
     #: collide or cannot be tracked (collision-aware IK only)
     check_plan: bool = True
+    #: collision-aware IK: named margins that differ from the collision model's defaults
+    #: (:data:`tooluse.sim.collision.MARGINS`), as (name, metres) pairs
+    margins: tuple[tuple[str, float], ...] = ()
+    #: collision-aware IK: rad kept from every joint limit
+    joint_limit_margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -146,8 +151,14 @@ def make_solvers(scene: Scene | None, options: ExecutorOptions | None = None) ->
             raise ValidationError(
                 "collision-aware IK needs the scene; pass it, or use ExecutorOptions.paper()"
             )
-        return {arm: ArmIK(arm, collision=build_collision_model(scene)) for arm in ARMS}
+        return {arm: ArmIK(arm, collision=_collision_model(scene, opt),
+                           joint_limit_margin=opt.joint_limit_margin) for arm in ARMS}
     return {arm: ArmIK(arm) for arm in ARMS}
+
+
+def _collision_model(scene: Scene, opt: ExecutorOptions) -> CollisionModel:
+    cm = build_collision_model(scene)
+    return cm.with_margins(**dict(opt.margins)) if opt.margins else cm
 
 
 def check_reachable(
@@ -435,7 +446,7 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
                    posture=opt.collision_avoidance and opt.posture == "demonstration")
     check = None
     if opt.collision_avoidance:
-        check = evaluate_sweep(plan, sched, result, build_collision_model(scene))
+        check = evaluate_sweep(plan, sched, result, _collision_model(scene, opt))
     return _Prepared(opt, dt, n_sub, budget, sched, result, check)
 
 

@@ -128,6 +128,7 @@ class ArmIK:
         damping: float = 1e-6,
         velocity_limits: FloatArray | None = None,
         collision: CollisionModel | None = None,
+        joint_limit_margin: float = 0.0,
     ) -> None:
         self.arm = check_arm("arm", arm)
         self.collision = collision
@@ -142,7 +143,12 @@ class ArmIK:
         )
         self.posture_task = mink.PostureTask(self.model, cost=posture_cost)
         self.damping = damping
+        if not (np.isfinite(joint_limit_margin) and 0.0 <= joint_limit_margin < 0.5):
+            raise ValidationError(
+                f"joint_limit_margin must be between 0 and 0.5 rad, got {joint_limit_margin!r}"
+            )
         self.config_limit = mink.ConfigurationLimit(self.model)
+        self.joint_limit_margin = float(joint_limit_margin)
         vel = VELOCITY_LIMITS if velocity_limits is None else np.asarray(velocity_limits)
         self.velocity_limit = mink.VelocityLimit(
             self.model, {j: float(v) for j, v in zip(ARM_JOINTS[arm], vel, strict=True)}
@@ -198,6 +204,11 @@ class ArmIK:
 
     def _limits(self, with_velocity: bool) -> list[mink.Limit]:
         out: list[mink.Limit] = [self.config_limit]
+        if self.joint_limit_margin > 0 and self.collision is not None:
+            lo, hi = self._joint_range()
+            out.append(_JointMarginLimit(self.model.nv, self.collision.arm_dof[self.arm],
+                                         self._idx, lo + self.joint_limit_margin,
+                                         hi - self.joint_limit_margin))
         if with_velocity:
             out.append(self.velocity_limit)
         if self.collision is not None:
@@ -405,6 +416,29 @@ class _BoxLimit(mink.Limit):
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
         return self._constraint
+
+
+class _JointMarginLimit(mink.Limit):
+    """Keep the arm's joints within ``[lower, upper]`` (its range less a margin), with the
+    collision margins' damping; a joint inside the margin band may not move further
+    towards its limit."""
+
+    def __init__(self, nv: int, dofs: np.ndarray, qpos: np.ndarray, lower: FloatArray,
+                 upper: FloatArray) -> None:
+        n = len(dofs)
+        self._g = np.zeros((2 * n, nv))
+        self._g[np.arange(n), dofs] = 1.0
+        self._g[n + np.arange(n), dofs] = -1.0
+        self._qpos, self._lower, self._upper = qpos, lower, upper
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        q = configuration.q[self._qpos]
+        # damped like the collision margins: a joint slows down as it nears its band
+        gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
+        up = np.maximum(self._upper - q, 0.0) * gain
+        down = np.maximum(q - self._lower, 0.0) * gain
+        return mink.Constraint(G=self._g, h=np.concatenate([up, down]))
 
 
 class _PairLimit(mink.Limit):

@@ -61,6 +61,47 @@ def interaction_phase(step: PlanStep | None, button_arm: str) -> str:
     return "press" if match.group(1) == "during" else "approach"
 
 
+def interaction_phases(
+    steps: tuple[PlanStep, ...] | list[PlanStep],
+    button_arm: str,
+    times: FloatArray,
+    positions: FloatArray,
+    gripper: FloatArray,
+) -> list[str]:
+    """The interaction phase at each of ``times`` from the button arm's grip-site
+    ``positions`` (N, 3) and gripper commands (N,) there.
+
+    Within the button arm's press primitives (:func:`interaction_phase`; between two steps
+    the last one started counts), the phase is ``"press"`` wherever its gripper is commanded
+    away from its rest opening (the first sample's) and ``"approach"`` elsewhere, but only
+    within :data:`FINGER_ZONE` of a press pose: farther away the fingers cannot reach the
+    tool, and the ordinary (``"free"``) margins hold.
+    """
+    n = len(times)
+    ordered = sorted(steps, key=lambda st: st.t_start)
+    phase = ["free"] * n
+    j, current = 0, None
+    for k in range(n):
+        t = float(times[k])
+        while j < len(ordered) and ordered[j].t_start <= t + 1e-12:
+            current = ordered[j]
+            j += 1
+        phase[k] = interaction_phase(current, button_arm)
+    rest = float(gripper[0])
+    for k in range(n):
+        if phase[k] != "free" and abs(float(gripper[k]) - rest) > 0.5:
+            phase[k] = "press"
+    pos = np.asarray(positions)
+    starts = [k for k in range(n) if phase[k] == "press" and (k == 0 or phase[k - 1] != "press")]
+    if starts:
+        press = pos[starts]
+        far = np.min(np.linalg.norm(pos[:, None, :] - press[None, :, :], axis=2), axis=1)
+        for k in range(n):
+            if phase[k] == "approach" and far[k] > FINGER_ZONE:
+                phase[k] = "free"
+    return phase
+
+
 class PlanRejected(UnreachableError):
     """A plan rejected before any motion; ``reason`` is ``predicted_collision`` or
     ``unreachable``."""
@@ -175,25 +216,8 @@ def sweep(
     out = {arm: np.empty((n, 7)) for arm in ARMS}
     perr = {arm: np.zeros(n) for arm in ARMS}
     rerr = {arm: np.zeros(n) for arm in ARMS}
-    bsteps = sched.arm_step[button]
-    inter = [interaction_phase(plan.steps[int(b)] if b >= 0 else None, button) for b in bsteps]
-    # the press is where the button arm's gripper is commanded away from its rest opening
-    # (closing on, or opening against, the button), whatever the step boundaries say
-    rest = float(sched.targets[button][2][0])
-    grip = sched.targets[button][2]
-    for k in range(n):
-        if inter[k] != "free" and abs(float(grip[k]) - rest) > 0.5:
-            inter[k] = "press"
-    # the fingers come near the tool only close to the press: farther than FINGER_ZONE
-    # from every press pose the button arm keeps the ordinary ("free") margins
-    pos = sched.targets[button][0]
-    starts = [k for k in range(n) if inter[k] == "press" and (k == 0 or inter[k - 1] != "press")]
-    if starts:
-        press = pos[starts]
-        far = np.min(np.linalg.norm(pos[:, None, :] - press[None, :, :], axis=2), axis=1)
-        for k in range(n):
-            if inter[k] == "approach" and far[k] > FINGER_ZONE:
-                inter[k] = "free"
+    inter = interaction_phases(plan.steps, button, sched.tick_times, sched.targets[button][0],
+                               sched.targets[button][2])
     reached = {arm: False for arm in ARMS}
     joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
     infeasible: list[tuple[float, str]] = []
@@ -393,6 +417,7 @@ __all__ = [
     "TickSchedule",
     "evaluate_sweep",
     "interaction_phase",
+    "interaction_phases",
     "schedule",
     "sweep",
 ]

@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation
 
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
 from tooluse.demo import ArmRecording, Demonstration
-from tooluse.errors import ValidationError
+from tooluse.errors import DemonstrationError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.plan import ArmPlan, Plan, PlanStep
 from tooluse.sim.tools import ToolSpec, tool_spec
@@ -401,12 +401,17 @@ def teach_run(
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
     script = teaching_script(tool, action_point, neutral, tool_arm=tool_arm, seed=seed,
                              speed=speed)
-    options = ExecutorOptions.for_execution(execution, check_plan=False)
+    if execution == "aware":
+        options = ExecutorOptions(check_plan=False, margins=TEACHER_MARGINS,
+                                  joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
+    else:
+        options = ExecutorOptions.for_execution(execution)
     episode = execute(scene, script.plan, seed=seed, options=options)
     outcome = evaluate(episode, scene.tool_spec)
     from tooluse.sim.collision import tool_radius
 
-    meta = {
+    clearances = demonstration_clearances(scene, episode, script)
+    meta: dict[str, Any] = {
         "teacher_seed": int(seed),
         "teacher_speed": float(speed),
         "teacher_steps": [s.to_dict() for s in script.plan.steps],
@@ -415,8 +420,18 @@ def teach_run(
         # the tool's extent about its button: how far the hand must withdraw from where
         # it pressed before the return stops following the tool (docs/model.md)
         "release_clearance": tool_radius(scene.tool_spec),
-        "clearances": demonstration_clearances(scene, episode, script),
+        "clearances": clearances,
     }
+    broken = clearance_violations(clearances)
+    if broken and execution == "aware":
+        raise DemonstrationError(
+            f"the scripted demonstration of {tool} at P = "
+            f"{np.round(action_point.position, 3).tolist()} (seed {seed}) does not keep a "
+            "careful teacher's clearances: " + "; ".join(broken) + ". Teach it at another "
+            "action point, or with execution='paper' to record it as it is"
+        )
+    meta["human_clearance"] = {"kept": not broken, "violations": broken,
+                               "required": dict(HUMAN_CLEARANCE)}
     demo = episode_to_demonstration(episode, script, meta)
     return TeachingResult(demo, episode, outcome, script)
 
@@ -425,33 +440,51 @@ def teach_run(
 CLEARANCE_STRIDE = 5
 
 
+#: What the scripted teacher keeps, as a careful person would (m, rad): every arm link
+#: from the head, torso and pedestal; the two arms (grippers included) from each other and
+#: the button arm from the tool, except near the press (:data:`FINGER_ZONE`); every joint
+#: from its limits. :func:`teach_run` refuses a demonstration that breaks one of them.
+HUMAN_CLEARANCE: dict[str, float] = {"body": 0.03, "arm": 0.03, "tool": 0.02,
+                                     "joint_limit": 0.1}
+#: The margins the teacher's own (collision-aware) execution keeps: the clearances above
+#: plus what the position servos may deviate from their commands.
+TEACHER_MARGINS: tuple[tuple[str, float], ...] = (
+    ("body", 0.035), ("arm", 0.035), ("tool", 0.025),
+)
+#: rad, the joint-limit margin of the teacher's execution.
+TEACHER_JOINT_LIMIT_MARGIN = 0.12
+
+
 def demonstration_clearances(scene: Any, episode: Any, script: TeachingScript) -> dict[str, Any]:
     """The closest pair of every class over the demonstration, with the arms posed at the
     recorded joint angles in the collision model, and each joint's closest approach to its
-    limits: ``{"pairs": {class: {distance, body_a, body_b, time, phase}}, "joint_limit":
-    {distance, joint, time}}`` (m, rad, s)."""
+    limits: ``{"pairs": {class: {distance, body_a, body_b, time, phase}}, "free": {...}
+    (the same outside the press zone), "joint_limit": {distance, joint, time}}`` (m, rad, s).
+    """
     from tooluse.sim.collision import build_collision_model
-    from tooluse.sim.plan_check import interaction_phase
+    from tooluse.sim.plan_check import interaction_phases
     from tooluse.sim.robot import ARM_JOINTS
 
     cm = build_collision_model(scene)
     plan = script.plan
     button = other_arm(plan.tool_arm)
     times = np.asarray(episode.times)
+    phases = interaction_phases(plan.steps, button, times,
+                                np.asarray(episode.ee_positions[button]),
+                                np.asarray(episode.gripper_command[button]))
     pairs: dict[str, dict[str, Any]] = {}
+    free: dict[str, dict[str, Any]] = {}
     for k in range(0, len(times), CLEARANCE_STRIDE):
-        t = float(times[k])
-        step = next((s for s in plan.steps if s.arm == button and s.t_start <= t < s.t_end),
-                    None)
-        phase = interaction_phase(step, button)
-        if phase != "free" and abs(float(episode.gripper_command[button][k])
-                                   - float(episode.gripper_command[button][0])) > 0.5:
-            phase = "press"
+        t, phase = float(times[k]), phases[k]
         cm.set_state({a: episode.joint_positions[a][k] for a in ARMS},
                      {a: float(episode.gripper_opening[a][k]) for a in ARMS})
         for c in cm.clearances(None, phase):
+            entry = {**c.to_dict(), "time": t, "phase": phase}
             if c.pair_class not in pairs or c.distance < pairs[c.pair_class]["distance"]:
-                pairs[c.pair_class] = {**c.to_dict(), "time": t, "phase": phase}
+                pairs[c.pair_class] = entry
+            if phase == "free" and (c.pair_class not in free
+                                    or c.distance < free[c.pair_class]["distance"]):
+                free[c.pair_class] = entry
     limit: dict[str, Any] = {"distance": float("inf"), "joint": "", "time": 0.0}
     for arm in ARMS:
         ids = [cm.model.joint(j).id for j in ARM_JOINTS[arm]]
@@ -462,7 +495,28 @@ def demonstration_clearances(scene: Any, episode: Any, script: TeachingScript) -
         if float(room[kk, jj]) < limit["distance"]:
             limit = {"distance": float(room[kk, jj]), "joint": ARM_JOINTS[arm][int(jj)],
                      "time": float(times[int(kk)])}
-    return {"pairs": pairs, "joint_limit": limit}
+    return {"pairs": pairs, "free": free, "joint_limit": limit}
+
+
+def clearance_violations(clearances: Mapping[str, Any]) -> list[str]:
+    """What a demonstration's :func:`demonstration_clearances` breaks of
+    :data:`HUMAN_CLEARANCE`, one line each (empty: none)."""
+    out = []
+    body = clearances["pairs"].get("body")
+    if body is not None and body["distance"] < HUMAN_CLEARANCE["body"]:
+        out.append(f"{body['body_a']} and {body['body_b']} {body['distance'] * 1000:.1f} mm "
+                   f"apart at t={body['time']:.2f} s (keep {HUMAN_CLEARANCE['body'] * 1000:.0f} mm)")
+    for cls in ("arm", "tool"):
+        c = clearances["free"].get(cls)
+        if c is not None and c["distance"] < HUMAN_CLEARANCE[cls]:
+            out.append(f"{c['body_a']} and {c['body_b']} {c['distance'] * 1000:.1f} mm apart at "
+                       f"t={c['time']:.2f} s away from the press (keep "
+                       f"{HUMAN_CLEARANCE[cls] * 1000:.0f} mm)")
+    lim = clearances["joint_limit"]
+    if lim["distance"] < HUMAN_CLEARANCE["joint_limit"]:
+        out.append(f"joint {lim['joint']} {lim['distance']:.3f} rad from its limit at "
+                   f"t={lim['time']:.2f} s (keep {HUMAN_CLEARANCE['joint_limit']} rad)")
+    return out
 
 
 def teach(
