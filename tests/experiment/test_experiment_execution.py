@@ -10,9 +10,9 @@ import pytest
 
 from tooluse.errors import ValidationError
 from tooluse.experiment import run_protocol
-from tooluse.experiment.trial import EXECUTIONS
+from tooluse.experiment.trial import EXECUTIONS, sim_available
 
-from .test_experiment_perception import HAVE_SIM, MISSING
+HAVE_SIM, MISSING = sim_available()
 
 #: `tooluse experiment --protocol paper` (master seed 0) at commit efac2c8, before the
 #: collision-aware execution: success and failure reason of every one of the 72 runs.

@@ -135,9 +135,14 @@ def test_collisions_are_recorded_with_groups(scene) -> None:
     down = Pose(np.array([p[0], p[1], p[2] + 0.05]), n["right"].quaternion)
     keys = {"right": [(0.0, n["right"], 0.0), (2.0, down, 0.0)]}
     plan = keyframe_plan(n, keys, (PlanStep("right", "motion", "mp0", 0.0, 2.0, 0.0),))
-    ep = execute(scene, plan)
+    ep = execute(scene, plan, options=ExecutorOptions.paper())
     hits = [c for c in ep.collisions if "workpiece" in c.groups or "table" in c.groups]
     assert hits and all(c.depth >= 0 for c in hits)
+    # the collision-aware execution does not let it happen: refused before any motion
+    from tooluse.sim.plan_check import PlanRejected
+
+    with pytest.raises(PlanRejected, match="mp0"):
+        execute(scene, plan)
 
 
 def test_plan_for_another_tool_is_rejected(scene) -> None:

@@ -24,9 +24,11 @@ def _random_config(arm: str, seed: int, spread: float) -> np.ndarray:
 @settings(max_examples=40)
 @given(st.sampled_from(["left", "right"]), st.integers(0, 2**31 - 1))
 def test_reaches_random_reachable_targets(arm: str, seed: int) -> None:
+    # solve_robust: a single solve from neutral can stall in a local minimum (regression:
+    # left arm, seed 33687 stays 36 mm off from neutral and converges after a restart)
     ik = SOLVERS[arm]
     target = ik.fk(_random_config(arm, seed, 0.6))
-    result = ik.solve(target)
+    result = ik.solve_robust(target)
     assert result.converged
     assert result.position_error <= 1e-3
     assert result.orientation_error <= np.deg2rad(1.0)

@@ -230,7 +230,8 @@ def test_collision_outranks_the_other_reasons() -> None:
 
 
 def test_every_failure_reason_is_reachable() -> None:
-    seen = {Outcome.unreachable("out of reach").failure_reason}
+    seen = {Outcome.unreachable("out of reach").failure_reason,
+            Outcome.unreachable("through the head", "predicted_collision").failure_reason}
     bad = good_episode()
     bad.collisions.append(Collision(3.0, "a", "b", "left_arm", "right_arm", 0.01))
     seen.add(_failure(bad))
@@ -249,6 +250,33 @@ def test_every_failure_reason_is_reachable() -> None:
     away.ee_positions["right"][-1] += 1.0
     seen.add(_failure(away))
     assert seen == set(FAILURE_REASONS)
+
+
+def test_a_rejection_before_motion_names_only_the_two_reasons() -> None:
+    with pytest.raises(ValidationError, match="predicted_collision"):
+        Outcome.unreachable("x", "collision")
+
+
+def test_blocked_contacts_list_an_arm_held_off_under_the_threshold() -> None:
+    from tooluse.sim.monitor import blocked_contacts
+
+    ep = good_episode()
+    ep.target_positions = {arm: ep.ee_positions[arm].copy() for arm in ep.ee_positions}
+    ep.collisions.append(Collision(3.0, "left_upper_elbow", "head", "left_arm", "torso",
+                                   0.0005))
+    assert blocked_contacts(ep) == []  # the arm is on its target: only touching
+    k = int(np.searchsorted(ep.times, 3.0))
+    ep.ee_positions["left"][k:k + 10] += [0.0, 0.0, 0.02]
+    blocked = blocked_contacts(ep)
+    assert len(blocked) == 1 and blocked[0]["arm"] == "left"
+    assert blocked[0]["held_off"] == pytest.approx(0.02)
+    outcome = evaluate(ep)
+    assert outcome.details["blocked_contacts"] == 1.0
+    deeper = good_episode()
+    deeper.target_positions = dict(ep.target_positions)
+    deeper.collisions.append(Collision(3.0, "left_upper_elbow", "head", "left_arm", "torso",
+                                       0.002))
+    assert blocked_contacts(deeper) == []  # that one is a collision, not a blocked contact
 
 
 def test_tighter_tolerances_turn_a_pass_into_a_failure() -> None:

@@ -240,8 +240,20 @@ def test_a_button_arm_off_the_press_pose_fails_on_baxter(tool: str, change: str)
     arms = dict(script.plan.arms)
     arms["left"] = ArmPlan(pos, quat, arm.linear_velocities, arm.angular_velocities,
                            arm.gripper_command)
-    outcome = evaluate(execute(scene, replace(script.plan, arms=arms), seed=0))
+    from tooluse.sim.executor import ExecutorOptions
+    from tooluse.sim.plan_check import PlanRejected
+
+    bad = replace(script.plan, arms=arms)
+    # executed as the paper's robot would: the press fails and the monitor says so
+    outcome = evaluate(execute(scene, bad, seed=0, options=ExecutorOptions.paper()))
     assert not outcome.success
     assert not outcome.stages["pressed"]
     assert outcome.failure_reason in ("button_missed", "collision")
     assert outcome.stages["positioned"]
+    # collision-aware: refused before any motion, or it fails all the same
+    try:
+        aware = evaluate(execute(scene, bad, seed=0))
+    except PlanRejected as exc:
+        assert exc.reason in ("predicted_collision", "unreachable")
+    else:
+        assert not aware.success and not aware.stages["pressed"]

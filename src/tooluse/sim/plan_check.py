@@ -220,6 +220,7 @@ def sweep(
                                sched.targets[button][2])
     reached = {arm: False for arm in ARMS}
     joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
+    joint_errors: dict[int, tuple[float, float]] = {}
     infeasible: list[tuple[float, str]] = []
     collision = any(ik.collision is not None for ik in iks.values())
 
@@ -247,14 +248,13 @@ def sweep(
                     end_pose = _pose_at(plan, arm, s.t_end)
                     end = ik.solve_robust(end_pose, q_cmd[arm])
                     joint_segments[js] = (q_cmd[arm].copy(), end.q)
+                    # a joint-space move is judged by where it ends: its IK solution's error
+                    joint_errors[js] = (end.position_error, end.orientation_error)
                 q_from, q_to = joint_segments[js]
                 tau = (tp - s.t_start) / max(s.t_end - s.t_start, 1e-9)
                 q_new[arm] = q_from + _min_jerk(tau) * (q_to - q_from)
                 reached[arm] = False
-                if collision:
-                    p, m = ik.fk_arrays(q_new[arm])
-                    perr[arm][k] = float(np.linalg.norm(p - pos))
-                    rerr[arm][k] = _rotation_angle(m, sched.target_mats[arm][k])
+                perr[arm][k], rerr[arm][k] = joint_errors[js]
                 continue
             unchanged = k > 0 and sched.joint_step[arm][k - 1] < 0 and (
                 float(np.max(np.abs(sched.targets[arm][0][k - 1] - pos))) < 1e-12
