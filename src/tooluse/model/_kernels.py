@@ -80,14 +80,7 @@ def _compose_rows(pa: FloatArray, qa: FloatArray, pb: FloatArray, qb: FloatArray
     (:func:`tooluse.frames.compose` without scipy objects; quaternions normalised as scipy's)."""
     # element-wise, not BLAS: equal rows give bitwise-equal results (a still segment keeps
     # an exactly constant orientation, hence a zero log chart and zero weights)
-    x1, y1, z1, w1 = (float(v) for v in qa)
-    x2, y2, z2, w2 = qb.T
-    q = np.stack([
-        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-    ], axis=1)
+    q = _qmul_rows(np.asarray(qa, dtype=np.float64)[None, :], qb)
     q /= np.sqrt(np.sum(q * q, axis=1))[:, None]
     r = _rotation_matrix(qa)
     px, py, pz = pb.T

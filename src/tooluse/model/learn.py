@@ -23,7 +23,7 @@ from tooluse.dmp import PoseDMP
 from tooluse.dmp.orientation import unchart_near
 from tooluse.errors import ModelError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
-from tooluse.model._kernels import _compose_rows
+from tooluse.model._kernels import _CONJ, _compose_rows, _qmul_rows
 from tooluse.model.frames import check_overrides, choose_frame, follows_tool, in_frame
 from tooluse.model.joints import arm_joint_columns, segment_joints
 from tooluse.model.methods import check_method
@@ -68,12 +68,7 @@ def reproduction_error(
         ).as_quat()
     dpos = float(np.max(np.linalg.norm(pos - positions, axis=1)))
     # angle of quat^-1 (x) q, robust near 0: 2 atan2(|vector part|, |scalar part|)
-    x1, y1, z1, w1 = quat.T
-    x2, y2, z2, w2 = quaternions.T
-    rx = w1 * x2 - x1 * w2 - y1 * z2 + z1 * y2
-    ry = w1 * y2 + x1 * z2 - y1 * w2 - z1 * x2
-    rz = w1 * z2 - x1 * y2 + y1 * x2 - z1 * w2
-    rw = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    rx, ry, rz, rw = _qmul_rows(quat * _CONJ, quaternions).T
     dang = float(np.max(2.0 * np.arctan2(np.sqrt(rx * rx + ry * ry + rz * rz), np.abs(rw))))
     return dpos, dang
 

@@ -39,6 +39,7 @@ from scipy.interpolate import PchipInterpolator
 from tooluse.baseline import min_jerk
 from tooluse.errors import ValidationError
 from tooluse.frames import FloatArray
+from tooluse.model._kernels import _CONJ, _qmul_rows
 from tooluse.model.phase import PHASE_SAMPLES, phase_grid, resample
 
 ReturnRule = Literal["follow-tool", "base"]
@@ -170,12 +171,8 @@ def _slerp_rates(
     plan: few numpy operations).
     """
     bx, by, bz, bw = qb.T
-    ax, ay, az, aw = qa.T
     # r = conj(qb) (x) qa, in the hemisphere w >= 0
-    rx = bw * ax - bx * aw - by * az + bz * ay
-    ry = bw * ay + bx * az - by * aw - bz * ax
-    rz = bw * az - bx * ay + by * ax - bz * aw
-    rw = bw * aw + bx * ax + by * ay + bz * az
+    rx, ry, rz, rw = _qmul_rows(qb * _CONJ, qa).T
     sgn = np.where(rw < 0.0, -1.0, 1.0)
     sn = np.sqrt(rx * rx + ry * ry + rz * rz)
     theta = 2.0 * np.arctan2(sn, rw * sgn)
@@ -184,13 +181,7 @@ def _slerp_rates(
     wt = w * theta
     small = sn < 1e-12
     e = np.where(small, w * sgn, np.sin(0.5 * wt) * sgn / np.where(small, 1.0, sn))
-    ex, ey, ez, ew = rx * e, ry * e, rz * e, np.cos(0.5 * wt)
-    quat = np.stack([
-        bw * ex + bx * ew + by * ez - bz * ey,
-        bw * ey - bx * ez + by * ew + bz * ex,
-        bw * ez + bx * ey - by * ex + bz * ew,
-        bw * ew - bx * ex - by * ey - bz * ez,
-    ], axis=1)
+    quat = _qmul_rows(qb, np.stack([rx * e, ry * e, rz * e, np.cos(0.5 * wt)], axis=1))
     # psi = R_b phi = (2 theta / |r_v|) R_b r_v (sign-corrected), rotated as v + 2 w t + u x t
     k = np.where(small, 2.0 * sgn, theta * sgn / np.where(small, 1.0, sn))
     vx, vy, vz = rx * k, ry * k, rz * k

@@ -392,18 +392,9 @@ def _strip_visuals(spec: mujoco.MjSpec) -> None:
         spec.delete(mesh)
     for geom in spec.geoms:
         geom.material = ""
-    for material in list(spec.materials):
-        spec.delete(material)
-    for texture in list(spec.textures):
-        spec.delete(texture)
-    for actuator in list(spec.actuators):
-        spec.delete(actuator)
-    for exclude in list(spec.excludes):
-        spec.delete(exclude)
-    for camera in list(spec.cameras):
-        spec.delete(camera)
-    for light in list(spec.lights):
-        spec.delete(light)
+    for kind in ("materials", "textures", "actuators", "excludes", "cameras", "lights"):
+        for element in list(getattr(spec, kind)):
+            spec.delete(element)
 
 
 def build_collision_model(scene: object) -> CollisionModel:

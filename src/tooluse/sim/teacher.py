@@ -504,8 +504,9 @@ def clearance_violations(clearances: Mapping[str, Any]) -> list[str]:
     out = []
     body = clearances["pairs"].get("body")
     if body is not None and body["distance"] < HUMAN_CLEARANCE["body"]:
+        keep = HUMAN_CLEARANCE["body"] * 1000
         out.append(f"{body['body_a']} and {body['body_b']} {body['distance'] * 1000:.1f} mm "
-                   f"apart at t={body['time']:.2f} s (keep {HUMAN_CLEARANCE['body'] * 1000:.0f} mm)")
+                   f"apart at t={body['time']:.2f} s (keep {keep:.0f} mm)")
     for cls in ("arm", "tool"):
         c = clearances["free"].get(cls)
         if c is not None and c["distance"] < HUMAN_CLEARANCE[cls]:
