@@ -25,7 +25,8 @@ import numpy as np
 
 from _common import fmt_time, print_table, time_call
 from tooluse.frames import Pose
-from tooluse.sim.executor import execute
+from tooluse.sim.collision import build_collision_model
+from tooluse.sim.executor import ExecutorOptions, execute
 from tooluse.sim.ik import ArmIK
 from tooluse.sim.robot import GRIP_SITE
 from tooluse.sim.scene import build_scene
@@ -98,32 +99,42 @@ def main() -> None:
         ],
     )
 
-    # 2. full episodes (physics + control + IK + recording)
-    walls, cpus = [], []
-    episode = None
-    for _ in range(3):
-        w0, c0 = time.perf_counter(), time.process_time()
-        episode = execute(scene, plan, seed=0)
-        cpus.append(time.process_time() - c0)
-        walls.append(time.perf_counter() - w0)
-    assert episode is not None
-    sim_time = episode.duration
-    best_cpu, med_wall = min(cpus), statistics.median(walls)
-    print_table(
-        f"full {tool} episode from the teacher's plan ({sim_time:.1f} s simulated, "
-        f"{len(episode)} ticks)",
-        ["measure", "value", "target"],
-        [
-            ["wall time (median of 3)", fmt_time(med_wall), "<= 4 s"],
-            ["CPU time (best of 3)", fmt_time(best_cpu), ""],
-            ["real-time factor (CPU)", f"{sim_time / best_cpu:.1f}x", ">= 5x"],
-            ["real-time factor (wall, median)", f"{sim_time / med_wall:.1f}x", ""],
-            ["timed out", str(episode.timed_out), ""],
-        ],
-    )
-    print(f"episode: {sim_time:.1f} s simulated in {med_wall:.2f} s wall "
-          f"({sim_time / med_wall:.1f}x real time), CPU {best_cpu:.2f} s "
-          f"({sim_time / best_cpu:.1f}x)")
+    # 2. full episodes (physics + control + IK + recording), both executions
+    cm = build_collision_model(scene)
+    aware_ik = ArmIK("right", collision=cm)
+    aware_ik.set_world({"left": scene.neutral_q["left"]}, {"left": 1.0, "right": 0.0})
+    aware_med, aware_best = time_call(
+        lambda: aware_ik.track_arrays(target.position, target.quaternion, q, 0.01, 1))
+    print(f"IK tick, one arm, collision-aware: {fmt_time(aware_med)} median "
+          f"({aware_best / ours_best:.1f}x the plain tick)")
+    for name in ("aware", "paper"):
+        options = ExecutorOptions.for_execution(name, check_plan=False)
+        walls, cpus = [], []
+        episode = None
+        for _ in range(3):
+            w0, c0 = time.perf_counter(), time.process_time()
+            episode = execute(scene, plan, seed=0, options=options)
+            cpus.append(time.process_time() - c0)
+            walls.append(time.perf_counter() - w0)
+        assert episode is not None
+        sim_time = episode.duration
+        best_cpu, med_wall = min(cpus), statistics.median(walls)
+        target_rt = ">= 10x" if name == "aware" else ">= 5x"
+        print_table(
+            f"full {tool} episode from the teacher's plan, {name} execution ({sim_time:.1f} s "
+            f"simulated, {len(episode)} ticks)",
+            ["measure", "value", "target"],
+            [
+                ["wall time (median of 3)", fmt_time(med_wall), "<= 4 s"],
+                ["CPU time (best of 3)", fmt_time(best_cpu), ""],
+                ["real-time factor (CPU)", f"{sim_time / best_cpu:.1f}x", target_rt],
+                ["real-time factor (wall, median)", f"{sim_time / med_wall:.1f}x", ""],
+                ["timed out", str(episode.timed_out), ""],
+            ],
+        )
+        print(f"episode ({name}): {sim_time:.1f} s simulated in {med_wall:.2f} s wall "
+              f"({sim_time / med_wall:.1f}x real time), CPU {best_cpu:.2f} s "
+              f"({sim_time / best_cpu:.1f}x)")
 
 
 if __name__ == "__main__":

@@ -344,9 +344,15 @@ def evaluate_sweep(
     best: dict[str, Clearance] = {}
     when: dict[str, float] = {}
     first_hit: tuple[float, int, Clearance] | None = None
+    last: tuple[Any, ...] | None = None
     for k in range(n):
         if k % CLEARANCE_STRIDE and not boundary[k]:
             continue
+        state = (np.concatenate([result.commands[arm][k] for arm in ARMS]),
+                 tuple(float(sched.targets[arm][2][k]) for arm in ARMS), result.interaction[k])
+        if last is not None and state[1:] == last[1:] and np.array_equal(state[0], last[0]):
+            continue  # nothing moved since the last look: the same clearances
+        last = state
         collision.set_state({arm: result.commands[arm][k] for arm in ARMS},
                             {arm: float(sched.targets[arm][2][k]) for arm in ARMS})
         t = float(sched.tick_times[k] - sched.t0)
