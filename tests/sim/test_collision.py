@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tooluse._schema import ARMS, TOOLS
 from tooluse.errors import ValidationError
@@ -252,3 +254,25 @@ def test_pair_sets_by_phase(scene_and_model) -> None:
     assert finger_tool_margins("press") == set()  # the fingers close on the tool
     with pytest.raises(ValidationError, match="phase"):
         cm.pair_sets("left", "pressing")
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_pair_prefilter_never_drops_a_pair_within_reach(seed: int) -> None:
+    """The candidates hold every pair that mj_geomDistance puts within its reach."""
+    import mujoco
+
+    from tooluse.sim.collision import PairArrays
+
+    cm = build_collision_model(build_scene("drill", "right", seen_action_point("drill")))
+    rng = np.random.default_rng(seed)
+    q = {arm: NEUTRAL_Q[arm] + rng.uniform(-0.8, 0.8, 7) for arm in ("left", "right")}
+    cm.set_state(q, {"left": float(rng.uniform()), "right": 0.0})
+    sets = [ps for arm in ("left", "right") for phase in ("free", "press")
+            for ps in cm.pair_sets(arm, phase)]
+    arrays = PairArrays(cm.model, sets)
+    fromto = np.empty(6)
+    near = arrays.candidates(cm.data)
+    within = np.array([mujoco.mj_geomDistance(cm.model, cm.data, int(a), int(b), 10.0, fromto)
+                       for a, b in zip(arrays.g1, arrays.g2, strict=True)]) < arrays.reach
+    assert np.all(near[within])
