@@ -200,13 +200,6 @@ class CollisionModel:
         name = self.model.body(int(self.model.geom_bodyid[geom])).name
         return "finger" in name
 
-    def moving_geoms(self, arm: str) -> list[int]:
-        """What moves with ``arm``: its links, its gripper and the tool if it holds it."""
-        groups = [f"{arm}_arm", f"{arm}_gripper"]
-        if self.has_tool and arm == self.tool_arm:
-            groups.append("tool")
-        return self.geoms(*groups)
-
     def pair_sets(self, arm: str, phase: str = "free") -> tuple[PairSet, ...]:
         """The pairs kept apart while ``arm`` moves (the other arm stands still).
 

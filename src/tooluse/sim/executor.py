@@ -400,7 +400,6 @@ def _compensate_payload(scene: Scene, jacp: FloatArray) -> None:
 class _Prepared:
     """Everything decided before the robot moves: schedule, commands and their check."""
 
-    options: ExecutorOptions
     dt: float
     n_sub: int
     budget: float
@@ -447,7 +446,7 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     check = None
     if opt.collision_avoidance:
         check = evaluate_sweep(plan, sched, result, _collision_model(scene, opt))
-    return _Prepared(opt, dt, n_sub, budget, sched, result, check)
+    return _Prepared(dt, n_sub, budget, sched, result, check)
 
 
 def execute(

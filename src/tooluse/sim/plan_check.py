@@ -183,13 +183,11 @@ def schedule(plan: Plan, n: int, dt: float) -> TickSchedule:
         if s.interpolation == "joint":
             inside = (tick_times >= s.t_start) & (tick_times < s.t_end)
             joint_step[s.arm][inside] = i
-    reference: dict[str, FloatArray | None] = {}
-    for arm in ARMS:
-        sampler = getattr(plan, "sample_joint_reference", None)
-        ref = None
-        if sampler is not None and getattr(plan.arms[arm], "joint_reference", None) is not None:
-            ref = np.asarray(sampler(arm, tick_times), dtype=np.float64)
-        reference[arm] = ref
+    reference: dict[str, FloatArray | None] = {
+        arm: (np.asarray(plan.sample_joint_reference(arm, tick_times), dtype=np.float64)
+              if plan.arms[arm].joint_reference is not None else None)
+        for arm in ARMS
+    }
     return TickSchedule(t0, dt, tick_times, targets, mats, step_index, arm_step, joint_step,
                         reference)
 
@@ -202,7 +200,6 @@ def sweep(
     *,
     iterations: int = 1,
     posture: bool = False,
-    button_arm: str | None = None,
 ) -> Sweep:
     """The executor's joint commands, tick by tick (see the module docstring).
 
@@ -211,7 +208,7 @@ def sweep(
     demonstrated joint reference as the posture target where it has one.
     """
     n = len(sched.tick_times)
-    button = button_arm or other_arm(plan.tool_arm)
+    button = other_arm(plan.tool_arm)
     q_cmd = {arm: np.asarray(q_start[arm], dtype=np.float64).copy() for arm in ARMS}
     out = {arm: np.empty((n, 7)) for arm in ARMS}
     perr = {arm: np.zeros(n) for arm in ARMS}
