@@ -40,7 +40,7 @@ from tooluse.frames import FloatArray, Pose
 from tooluse.plan import Plan
 from tooluse.sim.collision import CollisionModel, build_collision_model
 from tooluse.sim.episode import Collision, Episode
-from tooluse.sim.ik import ArmIK
+from tooluse.sim.ik import ArmIK, shared_solver
 from tooluse.sim.plan_check import (
     PlanCheck,
     PlanRejected,
@@ -431,7 +431,7 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     # reach is the arm's question alone (plain IK, as the paper's planner asks it); the
     # collision margins are judged along the path by the sweep, which tracks it
     # continuously instead of jumping between key poses
-    plain = iks if not opt.collision_avoidance else {arm: ArmIK(arm) for arm in ARMS}
+    plain = iks if not opt.collision_avoidance else {arm: shared_solver(arm) for arm in ARMS}
     check_reachable(scene, plan, opt, plain)
     budget = plan.duration + opt.settle_time if timeout is None else float(timeout)
     if budget <= 0:

@@ -403,15 +403,21 @@ class ArmIK:
         return self._errors(target)
 
 
+def _box_rows(nv: int, dofs: np.ndarray) -> FloatArray:
+    """``G`` of ``dq[dofs] <= upper`` stacked on ``-dq[dofs] <= -lower``."""
+    n = len(dofs)
+    g = np.zeros((2 * n, nv))
+    g[np.arange(n), dofs] = 1.0
+    g[n + np.arange(n), dofs] = -1.0
+    return g
+
+
 class _BoxLimit(mink.Limit):
     """``lower <= dq[dofs] <= upper`` for some DOFs of the QP's step."""
 
     def __init__(self, nv: int, dofs: np.ndarray, lower: FloatArray, upper: FloatArray) -> None:
-        n = len(dofs)
-        g = np.zeros((2 * n, nv))
-        g[np.arange(n), dofs] = 1.0
-        g[n + np.arange(n), dofs] = -1.0
-        self._constraint = mink.Constraint(G=g, h=np.concatenate([upper, -lower]))
+        self._constraint = mink.Constraint(G=_box_rows(nv, dofs),
+                                           h=np.concatenate([upper, -lower]))
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
@@ -425,10 +431,7 @@ class _JointMarginLimit(mink.Limit):
 
     def __init__(self, nv: int, dofs: np.ndarray, qpos: np.ndarray, lower: FloatArray,
                  upper: FloatArray) -> None:
-        n = len(dofs)
-        self._g = np.zeros((2 * n, nv))
-        self._g[np.arange(n), dofs] = 1.0
-        self._g[n + np.arange(n), dofs] = -1.0
+        self._g = _box_rows(nv, dofs)
         self._qpos, self._lower, self._upper = qpos, lower, upper
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
@@ -526,7 +529,9 @@ def _score(result: IKResult) -> float:
 
 
 @functools.lru_cache(maxsize=2)
-def _shared_solver(arm: str) -> ArmIK:
+def shared_solver(arm: str) -> ArmIK:
+    """One plain :class:`ArmIK` per arm for the process (reach queries; its posture stays
+    neutral)."""
     return ArmIK(arm)
 
 
@@ -540,7 +545,7 @@ def solve(
     errors, or use :func:`reachability`.
     """
     del scene
-    result = _shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
+    result = shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
     return result.q, result.position_error, result.orientation_error
 
 
@@ -553,7 +558,7 @@ def reachability(
     (:meth:`ArmIK.solve_robust`).
     """
     del scene
-    result = _shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
+    result = shared_solver(check_arm("arm", arm)).solve_robust(target, seed)
     return result.position_error, result.orientation_error
 
 
@@ -569,5 +574,6 @@ __all__ = [
     "IKResult",
     "arm_model",
     "reachability",
+    "shared_solver",
     "solve",
 ]
