@@ -85,7 +85,7 @@ def test_validation() -> None:
         Plan(np.arange(3.0), {"left": _arm(3, positions=np.zeros((2, 3))),
                               "right": _arm(3)}, (), ap, "drill", "right")
     with pytest.raises(ValidationError, match="tool"):
-        Plan(np.arange(3.0), good, (), ap, "hammer", "right")
+        Plan(np.arange(3.0), good, (), ap, "Hammer drill", "right")
     with pytest.raises(ValidationError, match="arm"):
         Plan(np.arange(3.0), good, (PlanStep("middle", "motion", "x", 0, 1, 1.0),), ap,
              "drill", "right")

@@ -2,13 +2,35 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Collection
 from typing import Any
 
 from tooluse.errors import SchemaVersionError, ValidationError
 
 ARMS: tuple[str, str] = ("left", "right")
+#: The built-in tools (the simulator ships a spec for each). The learning core takes any
+#: tool name (:func:`check_tool`); only the simulator needs a spec for it.
 TOOLS: tuple[str, ...] = ("glue-pen", "drill", "tacker")
+#: A tool name: lower-case letters and digits, words joined by single hyphens.
+TOOL_NAME_PATTERN = re.compile(r"[a-z0-9]+(?:-[a-z0-9]+)*")
+TOOL_NAME_MAX = 64
+
+
+def check_tool(name: str, value: object, error: type[Exception] = ValidationError) -> str:
+    """Return ``value`` if it is a tool name (a lower-case slug such as ``glue-pen`` or
+    ``screwdriver``), else raise ``error`` naming ``name`` and the value seen."""
+    if (
+        not isinstance(value, str)
+        or len(value) > TOOL_NAME_MAX
+        or TOOL_NAME_PATTERN.fullmatch(value) is None
+    ):
+        raise error(
+            f"{name} must be a tool name: lower-case letters and digits joined by single "
+            f"hyphens, at most {TOOL_NAME_MAX} characters (e.g. 'glue-pen', 'screwdriver'), "
+            f"got {value!r}"
+        )
+    return value
 
 
 def check_arm(name: str, value: str) -> str:

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tooluse._atomic import atomic_path
 from tooluse._parquet import read_columns, write_columns
-from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._schema import ARMS, check_arm, check_tool, other_arm
 from tooluse.errors import DemonstrationError, FileFormatError
 from tooluse.frames import QUATERNION_NORM_TOLERANCE, FloatArray, Pose
 
@@ -173,8 +173,7 @@ class Demonstration:
                 f"times {what} the previous timestamp at sample {i} ({times[i]!r} after "
                 f"{times[i - 1]!r}); sort the samples and drop duplicates"
             )
-        if self.tool not in TOOLS:
-            raise DemonstrationError(f"tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        check_tool("tool", self.tool, DemonstrationError)
         try:
             check_arm("tool_arm", self.tool_arm)
         except Exception as exc:

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse._parquet import read_columns, write_columns
-from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse._schema import ARMS, check_arm, check_tool
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import (
     QUATERNION_NORM_TOLERANCE,
@@ -146,8 +146,7 @@ class Plan:
         m = len(times)
         if m < 1 or np.any(np.diff(times) <= 0):
             raise ValidationError("Plan.times must be non-empty and strictly increasing")
-        if self.tool not in TOOLS:
-            raise ValidationError(f"Plan.tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        check_tool("Plan.tool", self.tool)
         check_arm("Plan.tool_arm", self.tool_arm)
         arms: dict[str, ArmPlan] = {}
         for arm in ARMS:

@@ -158,8 +158,8 @@ def test_marker_choice(tmp_path: Path) -> None:
         read_bag(path, tool="glue-pen", tool_arm="right")
     with pytest.raises(BagError, match="marker 99 never appears"):
         read_bag(path, tool="glue-pen", tool_arm="right", marker_id=99)
-    with pytest.raises(ValidationError, match="tool must be one of"):
-        read_bag(path, tool="hammer", tool_arm="right", marker_id=99)
+    with pytest.raises(ValidationError, match="tool must be a tool name"):
+        read_bag(path, tool="Hammer", tool_arm="right", marker_id=99)
     with pytest.raises(ValidationError, match="time_source"):
         read_bag(path, tool="glue-pen", tool_arm="right", marker_id=7,
                  time_source="wall")  # type: ignore[arg-type]

@@ -39,7 +39,8 @@ def _progress(label: str, enabled: bool) -> Iterator[Callable[[int, int], None] 
 def import_bag(
     bag: Annotated[Path, typer.Argument(help="ROS 1 .bag file or ROS 2 bag folder.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Demonstration .parquet.")],
-    tool: Annotated[str, typer.Option(help="Tool demonstrated: glue-pen, drill or tacker.")],
+    tool: Annotated[str, typer.Option(
+        help="Tool demonstrated: any lower-case name (glue-pen, drill, tacker, screwdriver).")],
     tool_arm: Annotated[str, typer.Option(help="Arm holding the tool: left or right.")],
     marker_id: Annotated[
         int | None, typer.Option(help="AR marker id of the action point (default: the only one).")

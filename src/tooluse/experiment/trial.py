@@ -292,7 +292,7 @@ def run_sim(
         return result, artifacts
     if keep:
         artifacts.episode = episode
-    outcome = monitor.evaluate(episode)
+    outcome = monitor.evaluate(episode, scene.tool_spec)
     duration = float(episode.times[-1] - episode.times[0]) if len(episode.times) else 0.0
     result = _from_outcome(outcome, duration, extra)
     result.perceived, result.true_action_point = perceived, true_p

@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse._schema import ARMS, check_arm, check_tool
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import BagError, DemonstrationError, ToolUseError, ValidationError
 from tooluse.frames import Pose
@@ -607,8 +607,7 @@ def read_bag(
             empty, truncated or corrupt bag, unknown marker id or camera frame.
     """
     check_arm("tool_arm", tool_arm)
-    if tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+    check_tool("tool", tool)
     if time_source not in ("header", "receive"):
         raise ValidationError(f"time_source must be 'header' or 'receive', got {time_source!r}")
     tm = topics or TopicMap()

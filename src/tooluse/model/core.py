@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._schema import ARMS, check_arm, check_tool, other_arm
 from tooluse.demo import Demonstration
 from tooluse.errors import ModelError
 from tooluse.frames import Pose
@@ -55,8 +55,7 @@ class ToolUseModel:
     )
 
     def __post_init__(self) -> None:
-        if self.tool not in TOOLS:
-            raise ModelError(f"model tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        check_tool("model tool", self.tool, ModelError)
         check_arm("tool_arm", self.tool_arm)
         check_method(self.method)
         if not self.segments:

@@ -441,7 +441,8 @@ def _build(
         from tooluse.sim import tools
 
         ts = tool_spec if tool_spec is not None else tools.tool_spec(tool, tool_arm)
-        tools.add_tool(spec, spec.body(GRIP_BODY[tool_arm]), tool,
+        tools.add_tool(spec, spec.body(GRIP_BODY[tool_arm]),
+                       ts if isinstance(ts, tools.ToolSpec) else tool,
                        ts.grip_from_tool, prefix=TOOL_PREFIX,  # type: ignore[attr-defined]
                        freejoint=False)
     _strip_visuals(spec)

@@ -257,21 +257,29 @@ def _tip_errors(
     return lateral, height, tilt
 
 
-def _press_threshold(spec: Any, episode: Any) -> tuple[float, float]:
-    if spec is None:
-        from tooluse.sim.tools import TOOL_SPECS
+def _tool_for(spec: Any, episode: Any) -> Any:
+    if spec is None or isinstance(spec, str):
+        from tooluse.sim.tools import resolve_tool
 
-        spec = TOOL_SPECS[episode.tool]
-    return float(spec.press_threshold), float(spec.release_threshold)
+        return resolve_tool(spec if spec is not None else episode.tool)
+    return spec
 
 
-def evaluate(episode: Any, spec: Any = None, tolerances: Tolerances = Tolerances()) -> Outcome:
+def evaluate(
+    episode: Any, spec: Any = None, tolerances: Tolerances | None = None
+) -> Outcome:
     """Check a recorded episode against the four stages; see the module docstring.
 
     ``episode`` is a :class:`tooluse.sim.episode.Episode` (anything with its fields);
-    ``spec`` the tool's :class:`~tooluse.sim.tools.ToolSpec` (default: by ``episode.tool``).
+    ``spec`` the tool's :class:`~tooluse.sim.toolspec.ToolSpec` (pass ``scene.tool_spec``;
+    default: the built-in tool named ``episode.tool``). ``tolerances`` default to the
+    spec's (its ``[monitor]`` table over :class:`Tolerances`' defaults).
     """
-    press_at, release_at = _press_threshold(spec, episode)
+    spec = _tool_for(spec, episode)
+    press_at, release_at = float(spec.press_threshold), float(spec.release_threshold)
+    if tolerances is None:
+        make = getattr(spec, "monitor_tolerances", None)
+        tolerances = make() if make is not None else Tolerances()
     times = np.asarray(episode.times, dtype=np.float64)
     n = len(times)
     if n == 0:

@@ -6,7 +6,8 @@ base frame). The workpiece is a slab on the table whose top face carries the mar
 site ``"action_point"`` is at the marker's centre with the marker's pose, which is the
 action point P given to :func:`build_scene` (z out of the marker).
 
-The tool (from :mod:`tooluse.sim.tools`) gets a free joint and is welded to the tool
+The tool (a :class:`~tooluse.sim.toolspec.ToolSpec`, built by :mod:`tooluse.sim.tools`;
+``Scene.tool_spec`` is the one spec object every part of a run shares) gets a free joint and is welded to the tool
 arm's grip site at ``grip_from_tool``; the tool arm's fingers start closed on it and the
 scene is settled once (0.3 s) so every episode starts from a resting, firm grasp.
 """
@@ -23,7 +24,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._schema import ARMS, check_arm, other_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.sim.robot import (
@@ -330,7 +331,7 @@ def _classify_bodies(model: mujoco.MjModel) -> tuple[str | None, ...]:
     return tuple(groups)
 
 
-def _tool_api(tool: str, tool_arm: str) -> tuple[Any, Callable[..., Any]]:
+def _tool_api(tool: Any, tool_arm: str) -> tuple[Any, Callable[..., Any]]:
     """The tool's spec (for the holding arm) and ``add_tool`` from :mod:`tooluse.sim.tools`."""
     try:
         from tooluse.sim import tools
@@ -339,13 +340,17 @@ def _tool_api(tool: str, tool_arm: str) -> tuple[Any, Callable[..., Any]]:
             "tooluse.sim.tools is not available, so no tool can be added to the scene "
             f"({exc}); build the scene with tool=None or pass tool_spec and tool_adder"
         ) from exc
-    if hasattr(tools, "tool_spec"):
-        return tools.tool_spec(tool, tool_arm), tools.add_tool
-    return tools.TOOL_SPECS[tool], tools.add_tool
+    return tools.resolve_tool(tool, tool_arm), tools.add_tool
+
+
+def _spec_type() -> type:
+    from tooluse.sim.toolspec import ToolSpec
+
+    return ToolSpec
 
 
 def build_scene(
-    tool: str | None,
+    tool: Any | None,
     tool_arm: str = "right",
     action_point: Pose | None = None,
     options: SceneOptions | None = None,
@@ -355,10 +360,13 @@ def build_scene(
 ) -> Scene:
     """Compose, compile and settle the scene.
 
-    ``tool`` is one of ``glue-pen``, ``drill``, ``tacker`` or None (robot, table and
-    workpiece only). ``action_point`` is P in the base frame (default: 0.75 m ahead on the
-    table, marker facing up). ``tool_spec``/``tool_adder`` replace
-    ``tooluse.sim.tools.TOOL_SPECS[tool]``/``add_tool`` (for tests and new tools).
+    ``tool`` is a :class:`~tooluse.sim.toolspec.ToolSpec` (e.g. from
+    :func:`~tooluse.sim.toolspec.load_tool_spec`), the name of a built-in tool
+    (``glue-pen``, ``drill``, ``tacker``) or None (robot, table and workpiece only); the
+    scene keeps the spec for the holding arm as ``Scene.tool_spec``. ``action_point`` is P
+    in the base frame (default: 0.75 m ahead on the table, marker facing up).
+    ``tool_spec``/``tool_adder`` replace the spec and :func:`~tooluse.sim.tools.add_tool`
+    (for tests with a stand-in tool).
     """
     opt = options or SceneOptions()
     check_arm("tool_arm", tool_arm)
@@ -367,21 +375,27 @@ def build_scene(
                             np.array([0.0, 0.0, 0.0, 1.0]))
     if not isinstance(action_point, Pose):
         raise ValidationError(f"action_point must be a tooluse.frames.Pose, got {action_point!r}")
-    if tool is not None and tool not in TOOLS and tool_spec is None:
-        raise ValidationError(f"tool must be one of {list(TOOLS)} or None, got {tool!r}")
+    if tool is not None and not isinstance(tool, str):
+        if tool_spec is None:
+            tool_spec = _tool_api(tool, tool_arm)[0]
+        tool = str(tool.name)
+    elif tool is not None and tool_spec is None:
+        tool_spec = _tool_api(tool, tool_arm)[0]
 
     spec = build_robot_spec()
     _add_environment(spec, action_point, opt)
     neutral = {arm: neutral_grip_pose(arm) for arm in ARMS}
 
     if tool is not None:
-        if tool_spec is None or tool_adder is None:
-            found, adder = _tool_api(tool, tool_arm)
-            tool_spec = tool_spec if tool_spec is not None else found
-            tool_adder = tool_adder if tool_adder is not None else adder
+        if tool_adder is None:
+            from tooluse.sim.tools import add_tool
+
+            tool_adder = add_tool
         world_from_tool = neutral[tool_arm] @ tool_spec.grip_from_tool
-        tool_adder(spec, spec.worldbody, tool, world_from_tool, prefix=TOOL_PREFIX,
-                   freejoint=True)
+        # the spec itself goes to the adder (a stand-in spec: its name, as before)
+        tool_adder(spec, spec.worldbody,
+                   tool_spec if isinstance(tool_spec, _spec_type()) else tool,
+                   world_from_tool, prefix=TOOL_PREFIX, freejoint=True)
         g = tool_spec.grip_from_tool
         # weld: body1 = grip body, body2 = tool; relpose = body1_from_body2 = grip_from_tool
         spec.add_equality(

@@ -37,12 +37,16 @@ from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
-from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._schema import ARMS, check_arm, other_arm
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import DemonstrationError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.plan import ArmPlan, Plan, PlanStep
-from tooluse.sim.tools import ToolSpec, tool_spec
+from tooluse.sim.tools import resolve_tool
+from tooluse.sim.toolspec import ToolSpec
+
+#: A tool as the teacher takes it: a built-in tool's name or a :class:`ToolSpec`.
+ToolLike = str | ToolSpec
 
 RATE = 100.0  #: Hz, the script's and the recording's sample rate
 #: m, height of the tool arm's via point above the use pose (MP1 and MP3)
@@ -160,15 +164,16 @@ def _tremor(rng: np.random.Generator, n: int) -> FloatArray:
 
 
 def use_poses(
-    tool: str, action_point: Pose, tool_arm: str = "right"
+    tool: ToolLike, action_point: Pose, tool_arm: str = "right"
 ) -> dict[str, Pose]:
-    """The script's key grip-site poses for ``action_point`` (base frame).
+    """The script's key grip-site poses for ``action_point`` (base frame), from the spec
+    alone (``tool``: a :class:`ToolSpec` or a built-in tool's name).
 
     ``tool_use``/``tool_above``: the tool arm in use and at the via point above;
     ``press``/``approach``: the button arm at the press and at the approach via point;
     ``retreat``: the button arm's via point above the approach point (on the way in and out).
     """
-    spec = tool_spec(tool, tool_arm)
+    spec = resolve_tool(tool, tool_arm)
     world_from_tool = action_point @ spec.action_from_tool
     use = world_from_tool @ spec.grip_from_tool.inverse()
     up = action_point.rotation.apply([0.0, 0.0, LIFT])
@@ -183,7 +188,7 @@ def use_poses(
 
 
 def teaching_script(
-    tool: str,
+    tool: ToolLike,
     action_point: Pose,
     neutral: Mapping[str, Pose],
     *,
@@ -194,10 +199,11 @@ def teaching_script(
     """The teacher's demonstration as a plan (poses of both arms, 100 Hz) and S1/S2.
 
     ``neutral`` gives each arm's grip-site pose at rest (``Scene.neutral_pose``).
+    ``tool`` is a :class:`ToolSpec` (``Scene.tool_spec``) or a built-in tool's name; the
+    script comes from the spec alone (its use, press and approach poses and press mode).
     """
-    if tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
     check_arm("tool_arm", tool_arm)
+    spec: ToolSpec = resolve_tool(tool, tool_arm)
     if not (np.isfinite(speed) and 0.2 <= speed <= 5.0):
         raise ValidationError(f"speed must be between 0.2 and 5 (1 = normal), got {speed!r}")
     for arm in ARMS:
@@ -205,9 +211,8 @@ def teaching_script(
             raise ValidationError(f"neutral is missing the {arm!r} arm's pose")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     teacher = _Teacher(rng, float(speed))
-    spec: ToolSpec = tool_spec(tool, tool_arm)
     button_arm = other_arm(tool_arm)
-    keys = use_poses(tool, action_point, tool_arm)
+    keys = use_poses(spec, action_point, tool_arm)
     rest_open = 1.0 if spec.press_mode == "close" else 0.0
     tracks = {tool_arm: _Track(neutral[tool_arm], 0.0), button_arm: _Track(neutral[button_arm],
                                                                            rest_open)}
@@ -311,7 +316,7 @@ def teaching_script(
         arms=arms,
         steps=tuple(steps),
         action_point=action_point,
-        tool=tool,
+        tool=spec.name,
         tool_arm=tool_arm,
         method="teacher",
         metadata={"source": "tooluse.sim.teacher", "speed": float(speed)},
@@ -319,7 +324,7 @@ def teaching_script(
     return TeachingScript(plan=plan, activation=act, key_poses=keys)
 
 
-def seen_action_point(tool: str, tool_arm: str = "right") -> Pose:
+def seen_action_point(tool: ToolLike, tool_arm: str = "right") -> Pose:
     """The demonstration's action point: on the workpiece in front of the tool arm.
 
     0.75 m ahead and 8 cm to the tool arm's side of the robot's mid-plane, on a 3 cm
@@ -328,8 +333,7 @@ def seen_action_point(tool: str, tool_arm: str = "right") -> Pose:
     """
     from tooluse.sim.scene import SceneOptions
 
-    if tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+    resolve_tool(tool)  # a tool the simulator knows (a spec, or a built-in's name)
     side = -1.0 if check_arm("tool_arm", tool_arm) == "right" else 1.0
     z = SceneOptions().table_top_z + 0.03
     return Pose(np.array([0.75, 0.08 * side, z]), np.array([0.0, 0.0, 0.0, 1.0]))
@@ -380,7 +384,7 @@ def episode_to_demonstration(
 
 
 def teach_run(
-    tool: str,
+    tool: ToolLike,
     action_point: Pose,
     *,
     tool_arm: str = "right",
@@ -397,10 +401,11 @@ def teach_run(
     from tooluse.sim.monitor import evaluate
     from tooluse.sim.scene import build_scene
 
-    scene = build_scene(tool, tool_arm, action_point)
+    spec = resolve_tool(tool, tool_arm)  # loaded once; the scene and the script share it
+    scene = build_scene(spec, tool_arm, action_point)
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
-    script = teaching_script(tool, action_point, neutral, tool_arm=tool_arm, seed=seed,
-                             speed=speed)
+    script = teaching_script(scene.tool_spec, action_point, neutral, tool_arm=tool_arm,
+                             seed=seed, speed=speed)
     if execution == "aware":
         options = ExecutorOptions(check_plan=False, margins=TEACHER_MARGINS,
                                   joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
@@ -408,8 +413,6 @@ def teach_run(
         options = ExecutorOptions.for_execution(execution)
     episode = execute(scene, script.plan, seed=seed, options=options)
     outcome = evaluate(episode, scene.tool_spec)
-    from tooluse.sim.collision import tool_radius
-
     clearances = demonstration_clearances(scene, episode, script)
     meta: dict[str, Any] = {
         "teacher_seed": int(seed),
@@ -419,13 +422,13 @@ def teach_run(
         "teacher_execution": execution,
         # the tool's extent about its button: how far the hand must withdraw from where
         # it pressed before the return stops following the tool (docs/model.md)
-        "release_clearance": tool_radius(scene.tool_spec),
+        "release_clearance": scene.tool_spec.radius_about_button(),
         "clearances": clearances,
     }
     broken = clearance_violations(clearances)
     if broken and execution == "aware":
         raise DemonstrationError(
-            f"the scripted demonstration of {tool} at P = "
+            f"the scripted demonstration of {spec.name} at P = "
             f"{np.round(action_point.position, 3).tolist()} (seed {seed}) does not keep a "
             "careful teacher's clearances: " + "; ".join(broken) + ". Teach it at another "
             "action point, or with execution='paper' to record it as it is"
@@ -521,7 +524,7 @@ def clearance_violations(clearances: Mapping[str, Any]) -> list[str]:
 
 
 def teach(
-    tool: str,
+    tool: ToolLike,
     action_point: Pose,
     *,
     tool_arm: str = "right",
@@ -530,6 +533,9 @@ def teach(
     execution: str = "aware",
 ) -> Demonstration:
     """A scripted kinesthetic demonstration of ``tool`` at ``action_point`` (100 Hz).
+
+    ``tool`` is a :class:`ToolSpec` (any tool described by a spec file) or a built-in
+    tool's name.
 
     The script runs through the executor on the simulated Baxter, so the recording is what
     the real robot would record. The monitor's verdict on the run is kept in
