@@ -226,7 +226,10 @@ def synthetic_demo(
         seed: seed or Generator for noise, jitter and chatter.
     """
     if tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+        raise ValidationError(
+            f"tool must be one of {list(TOOLS)}, got {tool!r}: synthetic_demo knows the "
+            "built-in tools' geometry only (any tool name works in a recorded Demonstration)"
+        )
     if tool_arm not in ARMS:
         raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {tool_arm!r}")
     if press_cycles < 1:

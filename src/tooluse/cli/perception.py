@@ -37,7 +37,8 @@ def perceive(
         float, typer.Option(help="Side of the black marker square (m).")
     ] = 0.07,
     tool: Annotated[
-        str, typer.Option(help=f"Tool in the tool arm: none or one of {', '.join(TOOLS)}.")
+        str, typer.Option(help=f"Tool in the tool arm: none, one of {', '.join(TOOLS)}, or "
+                          "the tool of --tool-spec.")
     ] = "none",
     width: Annotated[int, typer.Option(help="Image width (pixels).")] = 1280,
     height: Annotated[int, typer.Option(help="Image height (pixels).")] = 960,
@@ -52,6 +53,11 @@ def perceive(
     output: Annotated[
         Path, typer.Option(help="Where to write the annotated head-camera image (PNG).")
     ] = Path("perceive.png"),
+    tool_spec: Annotated[
+        Path | None,
+        typer.Option("--tool-spec", metavar="FILE",
+                     help="Tool spec file of a tool of your own (docs/tools.md)."),
+    ] = None,
 ) -> None:
     """Render the head camera, detect the workpiece marker, compare with the true P."""
     import imageio.v3 as iio
@@ -70,13 +76,14 @@ def perceive(
     from tooluse.sim.scene import build_scene
 
     _cv2()  # fail before building anything when OpenCV is missing
-    if tool != "none" and tool not in TOOLS:
-        raise ValidationError(f"--tool must be none or one of {list(TOOLS)}, got {tool!r}")
+    from tooluse.cli.sim import resolve_tool_option
+
+    held = resolve_tool_option(None if tool == "none" else tool, tool_spec)
     if noise < 0:
         raise ValidationError(f"--noise must be >= 0 grey levels, got {noise!r}")
     pose = yaw_pose(list(action_point), math.radians(yaw))
     scene = build_scene(
-        None if tool == "none" else tool,
+        held,
         action_point=pose,
         options=marker_scene_options(marker_id=marker_id, marker_size=marker_size),
     )

@@ -1,4 +1,4 @@
-"""``tooluse sim run | teach | render``: the simulated Baxter from the command line.
+"""``tooluse sim run | teach | render | tool check``: the simulated Baxter from the command line.
 
 Thin commands over :mod:`tooluse.sim`; user errors are
 :class:`~tooluse.errors.ToolUseError` and end in one line (exit 2).
@@ -34,6 +34,16 @@ Execution = Annotated[
 ]
 
 
+ToolSpecFile = Annotated[
+    Path | None,
+    typer.Option("--tool-spec", metavar="FILE",
+                 help="Tool spec file (.toml or .json) of a tool of your own (docs/tools.md)."),
+]
+
+tool_app = typer.Typer(name="tool", help="Tool spec files: check one.", no_args_is_help=True)
+sim_app.add_typer(tool_app, name="tool")
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(sim_app, name="sim")
 
@@ -52,12 +62,35 @@ def _pose(xyz: tuple[float, float, float], yaw_deg: float) -> Any:
     return yaw_pose(xyz, math.radians(yaw_deg))
 
 
-def _check_tool(tool: str) -> str:
-    from tooluse._schema import TOOLS
+def resolve_tool_option(
+    tool: str | None, tool_spec: Path | None, what: str = "--tool"
+) -> Any | None:
+    """The one :class:`~tooluse.sim.toolspec.ToolSpec` named by ``--tool`` and/or
+    ``--tool-spec`` (None when neither is given). A tool without a built-in spec needs
+    ``--tool-spec``; when both are given, the spec must describe that tool."""
+    from tooluse._schema import TOOLS, check_tool
+    from tooluse.sim.tools import resolve_tool
+    from tooluse.sim.toolspec import load_tool_spec
 
+    if tool is not None:
+        check_tool(what, tool)
+    if tool_spec is not None:
+        spec = load_tool_spec(tool_spec)
+        if tool is not None and spec.name != tool:
+            raise ValidationError(
+                f"--tool-spec {str(tool_spec)!r} describes the tool {spec.name!r}, but {what} "
+                f"is {tool!r}; pass the spec of {tool!r}"
+            )
+        return spec
+    if tool is None:
+        return None
     if tool not in TOOLS:
-        raise ValidationError(f"--tool must be one of {list(TOOLS)}, got {tool!r}")
-    return tool
+        raise ValidationError(
+            f"the simulator has no spec for the tool {tool!r} ({what}); it knows "
+            f"{list(TOOLS)} by name. Describe {tool!r} in a tool spec file (docs/tools.md) "
+            "and pass it with --tool-spec FILE"
+        )
+    return resolve_tool(tool)
 
 
 @sim_app.command("run")
@@ -77,6 +110,7 @@ def run(
     duration_scale: Annotated[float, typer.Option(help="Scale motion durations.")] = 1.0,
     seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
     execution: Execution = "aware",
+    tool_spec: ToolSpecFile = None,
 ) -> None:
     """Plan MODEL for P, execute it on the simulated Baxter and print the stage outcome.
 
@@ -94,7 +128,8 @@ def run(
         raise ValidationError("--action-point X Y Z is required (metres, base frame)")
     p = _pose(action_point, yaw)
     model = ToolUseModel.load(model_path)
-    scene = build_scene(model.tool, model.tool_arm, p)
+    tool = resolve_tool_option(model.tool, tool_spec, what="the model's tool")
+    scene = build_scene(tool, model.tool_arm, p)
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
     plan = model.plan(p, starts, duration_scale, method=method,
                       return_rule="base" if execution == "paper" else None)
@@ -140,8 +175,12 @@ def _print_outcome(console: Any, outcome: Any, method: str) -> None:
 
 @sim_app.command("teach")
 def teach(
-    tool: Annotated[str, typer.Option("--tool", help="glue-pen, drill or tacker.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Demonstration (.parquet).")],
+    tool: Annotated[
+        str | None,
+        typer.Option("--tool", help="glue-pen, drill or tacker (or the name in --tool-spec)."),
+    ] = None,
+    tool_spec: ToolSpecFile = None,
     action_point: ActionPoint = None,
     yaw: Yaw = 0.0,
     tool_arm: Annotated[str, typer.Option(help="Arm holding the tool.")] = "right",
@@ -153,17 +192,19 @@ def teach(
     from tooluse._schema import check_arm
     from tooluse.sim import teacher
 
-    _check_tool(tool)
+    spec = resolve_tool_option(tool, tool_spec)
+    if spec is None:
+        raise ValidationError("pass --tool NAME (glue-pen, drill, tacker) or --tool-spec FILE")
     check_arm("--tool-arm", tool_arm)
     if action_point is None:
-        p = teacher.seen_action_point(tool, tool_arm)
+        p = teacher.seen_action_point(spec, tool_arm)
     else:
         p = _pose(action_point, yaw)
-    demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed, speed=speed, execution=execution)
+    demo = teacher.teach(spec, p, tool_arm=tool_arm, seed=seed, speed=speed, execution=execution)
     demo.to_parquet(output)
     console = _console()
     duration = float(demo.times[-1] - demo.times[0])
-    console.print(f"demonstration of {tool} ({duration:.1f} s, {len(demo.times)} samples) "
+    console.print(f"demonstration of {spec.name} ({duration:.1f} s, {len(demo.times)} samples) "
                   f"written to {output}", highlight=False)
     monitor = demo.metadata.get("monitor") if isinstance(demo.metadata, dict) else None
     if monitor:
@@ -184,21 +225,68 @@ def render(
     camera: Annotated[str, typer.Option(help="head_camera or side_camera.")] = "head_camera",
     width: Annotated[int, typer.Option(help="Image width (px).")] = 640,
     height: Annotated[int, typer.Option(help="Image height (px).")] = 480,
+    tool_spec: ToolSpecFile = None,
 ) -> None:
     """Render the scene at its start (the tool in hand, arms at neutral) to a PNG."""
     from tooluse._schema import check_arm
     from tooluse.sim.render import save_frame
     from tooluse.sim.scene import build_scene
 
-    if tool is not None:
-        _check_tool(tool)
+    spec = resolve_tool_option(tool, tool_spec)
     check_arm("--tool-arm", tool_arm)
     if output.suffix.lower() != ".png":
         raise ValidationError(f"-o {str(output)!r} must be a .png file")
     p = _pose(action_point, yaw) if action_point is not None else None
-    scene = build_scene(tool, tool_arm, p)
+    scene = build_scene(spec, tool_arm, p)
     save_frame(scene, output, camera, width, height)
     _console().print(f"{camera} view written to {output}", highlight=False)
 
 
-__all__ = ["register", "sim_app"]
+@tool_app.command("check")
+def tool_check(
+    spec_file: Annotated[Path, typer.Argument(metavar="FILE", help="Tool spec (.toml, .json).")],
+    output: Annotated[
+        Path | None,
+        typer.Option("-o", "--output", help="Picture of the tool at its grasp (.png); "
+                     "default: FILE with .png."),
+    ] = None,
+    width: Annotated[int, typer.Option(help="Image width (px).")] = 960,
+    height: Annotated[int, typer.Option(help="Image height (px).")] = 480,
+) -> None:
+    """Validate a tool spec, compile it, press its button with a free gripper and render it
+    beside the gripper at its grasp.
+
+    Exit code 0 when the spec is sound, 1 when the press check finds a problem, 2 for a spec
+    that does not validate (the message names the field).
+    """
+    from tooluse.sim.tool_check import check_tool, render_tool
+    from tooluse.sim.toolspec import load_tool_spec
+
+    spec = load_tool_spec(spec_file)
+    console = _console()
+    result = check_tool(spec)
+    out = output if output is not None else spec_file.with_suffix(".png")
+    if out.suffix.lower() != ".png":
+        raise ValidationError(f"-o {str(out)!r} must be a .png file")
+    render_tool(spec, out, width, height)
+    console.print(f"tool spec {str(spec_file)!r}: tool {spec.name!r} ({spec.press_mode} to "
+                  f"press), {spec.mass:.3f} kg, {len(spec.parts)} parts", highlight=False)
+    console.print(f"  compiles in MuJoCo: yes (compiled mass {result.mass:.3f} kg)",
+                  highlight=False)
+    console.print(f"  press check: button travel {result.max_travel * 1000:.1f} mm pressed "
+                  f"(threshold {spec.press_threshold * 1000:.1f}), "
+                  f"{result.final_travel * 1000:.1f} mm released "
+                  f"(threshold {spec.release_threshold * 1000:.1f}), "
+                  f"{result.approach_contacts} contacts on the way in", highlight=False)
+    console.print(f"  tip in use: {math.degrees(result.tip_tilt):.1f} deg from P's -z, "
+                  f"{spec.hover_height * 1000:.0f} mm above P; extent about the button "
+                  f"{result.radius * 1000:.0f} mm", highlight=False)
+    console.print(f"  picture: {out}", highlight=False)
+    for problem in result.problems:
+        console.print(f"[bold red]problem:[/] {problem}", highlight=False, soft_wrap=True)
+    if not result.ok:
+        raise typer.Exit(1)
+    console.print("[bold green]ok[/]")
+
+
+__all__ = ["register", "resolve_tool_option", "sim_app", "tool_app"]

@@ -7,9 +7,10 @@ site ``"action_point"`` is at the marker's centre with the marker's pose, which 
 action point P given to :func:`build_scene` (z out of the marker).
 
 The tool (a :class:`~tooluse.sim.toolspec.ToolSpec`, built by :mod:`tooluse.sim.tools`;
-``Scene.tool_spec`` is the one spec object every part of a run shares) gets a free joint and is welded to the tool
-arm's grip site at ``grip_from_tool``; the tool arm's fingers start closed on it and the
-scene is settled once (0.3 s) so every episode starts from a resting, firm grasp.
+``Scene.tool_spec`` is the one spec object every part of a run shares) gets a free joint
+and is welded to the tool arm's grip site at ``grip_from_tool``; the tool arm's fingers
+start closed on it and the scene is settled once (0.3 s) so every episode starts from a
+resting, firm grasp.
 """
 
 from __future__ import annotations
@@ -343,6 +344,12 @@ def _tool_api(tool: Any, tool_arm: str) -> tuple[Any, Callable[..., Any]]:
     return tools.resolve_tool(tool, tool_arm), tools.add_tool
 
 
+def _default_adder() -> Callable[..., Any]:
+    from tooluse.sim.tools import add_tool
+
+    return add_tool
+
+
 def _spec_type() -> type:
     from tooluse.sim.toolspec import ToolSpec
 
@@ -387,13 +394,11 @@ def build_scene(
     neutral = {arm: neutral_grip_pose(arm) for arm in ARMS}
 
     if tool is not None:
-        if tool_adder is None:
-            from tooluse.sim.tools import add_tool
-
-            tool_adder = add_tool
+        assert tool_spec is not None
+        adder = tool_adder if tool_adder is not None else _default_adder()
         world_from_tool = neutral[tool_arm] @ tool_spec.grip_from_tool
         # the spec itself goes to the adder (a stand-in spec: its name, as before)
-        tool_adder(spec, spec.worldbody,
+        adder(spec, spec.worldbody,
                    tool_spec if isinstance(tool_spec, _spec_type()) else tool,
                    world_from_tool, prefix=TOOL_PREFIX, freejoint=True)
         g = tool_spec.grip_from_tool

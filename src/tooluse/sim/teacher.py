@@ -404,15 +404,15 @@ def teach_run(
     spec = resolve_tool(tool, tool_arm)  # loaded once; the scene and the script share it
     scene = build_scene(spec, tool_arm, action_point)
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
-    script = teaching_script(scene.tool_spec, action_point, neutral, tool_arm=tool_arm,
-                             seed=seed, speed=speed)
+    script = teaching_script(spec, action_point, neutral, tool_arm=tool_arm, seed=seed,
+                             speed=speed)
     if execution == "aware":
         options = ExecutorOptions(check_plan=False, margins=TEACHER_MARGINS,
                                   joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
     else:
         options = ExecutorOptions.for_execution(execution)
     episode = execute(scene, script.plan, seed=seed, options=options)
-    outcome = evaluate(episode, scene.tool_spec)
+    outcome = evaluate(episode, spec)
     clearances = demonstration_clearances(scene, episode, script)
     meta: dict[str, Any] = {
         "teacher_seed": int(seed),
@@ -422,7 +422,7 @@ def teach_run(
         "teacher_execution": execution,
         # the tool's extent about its button: how far the hand must withdraw from where
         # it pressed before the return stops following the tool (docs/model.md)
-        "release_clearance": scene.tool_spec.radius_about_button(),
+        "release_clearance": spec.radius_about_button(),
         "clearances": clearances,
     }
     broken = clearance_violations(clearances)

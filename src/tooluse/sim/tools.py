@@ -182,11 +182,11 @@ def add_tool(
     if freejoint:
         free_name = f"{prefix}free"
         body.add_freejoint(name=free_name)
-    geoms = []
+    geoms: list[str] = []
     for part in ts.parts:
         g = _add_part(spec, body, part, prefix)
         if part.collision:
-            geoms.append(g.name)
+            geoms.append(str(g.name))
     tip = ts.tool_from_tip
     body.add_site(name=f"{prefix}tip", pos=tip.position.tolist(), quat=_wxyz(tip.quaternion),
                   size=[0.003, 0.003, 0.003], rgba=[0.0, 1.0, 0.0, 1.0])
@@ -248,7 +248,9 @@ _GEOM_TYPES = {
 }
 
 
-def _add_part(spec: mujoco.MjSpec, body: mujoco.MjsBody, part: GeomPart, prefix: str) -> object:
+def _add_part(
+    spec: mujoco.MjSpec, body: mujoco.MjsBody, part: GeomPart, prefix: str
+) -> mujoco.MjsGeom:
     """One geom of the tool body: a colliding primitive, or a visual-only geom (no
     contacts, no mass, group 1) such as a licensed mesh."""
     kw: dict[str, object] = {

@@ -420,7 +420,7 @@ def _part(r: _Reader, index: int, base: Path | None, need_mass: bool) -> GeomPar
         if path.suffix.lower() not in (".stl", ".obj", ".msh"):
             raise r.fail("mesh", "an .stl, .obj or .msh file", file)
         mesh = str(path.resolve())
-        scale = r.vector("scale", 3, (1.0, 1.0, 1.0), positive=True)
+        scale = r.vector("scale", 3, (1.0, 1.0, 1.0), positive=True)  # type: ignore[assignment]
         size: tuple[float, ...] = ()
         mass = 0.0
         r.raw("mass", None)
