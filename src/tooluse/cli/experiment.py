@@ -23,7 +23,15 @@ def experiment(
     results: Annotated[
         Path, typer.Option(help="Results directory (an interrupted run resumes in it).")
     ] = Path("results"),
-    tools: Annotated[str, typer.Option(help="Comma-separated tools.")] = ",".join(TOOLS),
+    tools: Annotated[
+        str, typer.Option(help="Comma-separated tools (default: the built-in ones and those "
+                          "of --tool-spec).")
+    ] = "",
+    tool_spec: Annotated[
+        list[Path] | None,
+        typer.Option("--tool-spec", metavar="FILE",
+                     help="Tool spec file of a tool of your own (repeatable; docs/tools.md)."),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Master seed; every run's seed derives from it.")] = 0,
     workers: Annotated[int, typer.Option(help="Worker processes (0 = all cores).")] = 0,
     backend: Annotated[str, typer.Option(help="'process' (local pool) or 'ray'.")] = "process",
@@ -83,7 +91,11 @@ def experiment(
     if protocol not in ("paper", "extended"):
         raise ValidationError(f"--protocol must be 'paper' or 'extended', got {protocol!r}")
     console = Console()
-    chosen = [t.strip() for t in tools.split(",") if t.strip()]
+    from tooluse.sim.toolspec import load_tool_spec
+
+    specs = [load_tool_spec(p) for p in tool_spec or ()]
+    chosen = [t.strip() for t in tools.split(",") if t.strip()] or [
+        *TOOLS, *(s.name for s in specs if s.name not in TOOLS)]
     design = ExtendedDesign().scaled(points) if points > 0 else None
     if nominal_only:
         design = (design or ExtendedDesign()).nominal_only()
@@ -92,6 +104,7 @@ def experiment(
         protocol,
         results,
         tools=chosen,
+        tool_specs=specs,
         baseline=baseline,
         master_seed=seed,
         workers=workers or None,

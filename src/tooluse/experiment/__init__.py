@@ -73,7 +73,7 @@ def teach_seed(master_seed: int, tool: str) -> int:
     return int(run_seed_sequence(master_seed, f"teach/{tool}").generate_state(1)[0])
 
 
-def _teach_to(tool: str, tool_arm: str, seed: int, path: str, execution: str = "aware") -> str:
+def _teach_to(tool: Any, tool_arm: str, seed: int, path: str, execution: str = "aware") -> str:
     """Worker entry: teach one tool and store its demonstration."""
     from tooluse.experiment.trial import teach_demonstration
 
@@ -88,8 +88,11 @@ def prepare_demonstrations(
     master_seed: int,
     workers: int | None = None,
     execution: str = "aware",
+    tool_specs: Sequence[Any] = (),
 ) -> Path:
     """Teach each tool once at its seen configuration; store ``demos/<tool>.parquet``.
+
+    ``tool_specs``: the specs of tools that are not built in (matched by name).
 
     A stored demonstration is reused (resume): every run, in any worker, learns from the
     very same recording. Tools are taught in parallel (one process each, spawn context).
@@ -104,15 +107,16 @@ def prepare_demonstrations(
     demo_dir.mkdir(parents=True, exist_ok=True)
     todo = [t for t in tools if not demo_path(demo_dir, t).exists()]
     n = min(len(todo), workers or default_workers())
+    given = {s.name: s for s in tool_specs}
     if n <= 1:
         for tool in todo:
-            _teach_to(tool, tool_arm, teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)),
-                      execution)
+            _teach_to(given.get(tool, tool), tool_arm, teach_seed(master_seed, tool),
+                      str(demo_path(demo_dir, tool)), execution)
         return demo_dir
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = [
-            pool.submit(_teach_to, tool, tool_arm, teach_seed(master_seed, tool),
+            pool.submit(_teach_to, given.get(tool, tool), tool_arm, teach_seed(master_seed, tool),
                         str(demo_path(demo_dir, tool)), execution)
             for tool in todo
         ]
@@ -125,7 +129,8 @@ def artifact_specs(specs: Sequence[RunSpec]) -> list[RunSpec]:
     """One run per tool whose timeline and video are kept: the DMP run at the seen
     configuration (else the tool's first nominal DMP run, else its first run)."""
     chosen = []
-    for tool in TOOLS:
+    named = {s.tool for s in specs}
+    for tool in [t for t in TOOLS if t in named] + sorted(named - set(TOOLS)):
         mine = [s for s in specs if s.tool == tool]
         if not mine:
             continue
@@ -204,6 +209,7 @@ def run_protocol(
     perception: str | None = None,
     look: str = "simulated",
     execution: str = "aware",
+    tool_specs: Sequence[Any] = (),
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
 
@@ -212,6 +218,10 @@ def run_protocol(
     checked before moving, a teacher executed the same way) or ``"paper"`` (the
     paper-faithful configuration: plain IK towards neutral, the base-frame return);
     ``"paper"`` results go to ``<results_dir>/<protocol>-paper-execution/``.
+
+    ``tool_specs`` are :class:`~tooluse.sim.toolspec.ToolSpec` objects of tools that are
+    not built in (``load_tool_spec``); ``tools`` may then name them. They travel to the
+    workers with the trial setup.
 
     ``perception`` ("truth", "noise" or "camera"; None: ``truth`` for the paper protocol,
     ``noise`` for the extended one) is how the planner gets P; ``look`` ("simulated",
@@ -224,9 +234,13 @@ def run_protocol(
     """
     from tooluse.experiment import report
 
+    given = _given_tools(tool_specs)
     for tool in tools:
-        if tool not in TOOLS:
-            raise ValidationError(f"tools must be among {list(TOOLS)}, got {tool!r}")
+        if tool not in TOOLS and tool not in given:
+            raise ValidationError(
+                f"tools must be among {list(TOOLS)} or the tools of tool_specs "
+                f"{sorted(given)}, got {tool!r}; pass a tool spec for it"
+            )
     if perception is not None:
         check_perception(perception)
     if look not in ("simulated", "kinematic", "none"):
@@ -236,10 +250,13 @@ def run_protocol(
     name, trial_fn, notes = resolve_trial(trial)
     out = Path(results_dir) / (protocol if execution == "aware" else f"{protocol}-paper-execution")
     methods = (baseline, "dmp")
-    trial_options = {"look": look, "execution": execution}
+    trial_options: dict[str, Any] = {"look": look, "execution": execution}
+    if given:
+        trial_options["tool_specs"] = tuple(given.values())
     setup = TrialSetup(teach_seed=master_seed, options=trial_options)
     if name == "sim":
-        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers, execution)
+        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers, execution,
+                                          tuple(given.values()))
         setup = TrialSetup(
             demo_dir=str(demo_dir), teach_seed=master_seed, options=trial_options
         )
@@ -283,6 +300,28 @@ def run_protocol(
     if name == "sim" and (timelines or video):
         files.update(_artifacts(rows, out, setup, timelines=timelines, video=video, notes=notes))
     return ProtocolResult(protocol, out, rows, files, name, notes)
+
+
+def _given_tools(tool_specs: Sequence[Any]) -> dict[str, Any]:
+    """The experiment's tool specs by name (registered so that runs may name them)."""
+    from tooluse.experiment.scenarios import register_tool_names
+
+    given: dict[str, Any] = {}
+    for spec in tool_specs:
+        name = getattr(spec, "name", None)
+        if not isinstance(name, str) or not hasattr(spec, "grip_from_tool"):
+            raise ValidationError(
+                f"tool_specs must hold tool specs (tooluse.sim.toolspec.load_tool_spec), got "
+                f"{spec!r}"
+            )
+        if name in TOOLS:
+            raise ValidationError(
+                f"tool_specs holds a spec named {name!r}, a built-in tool; rename the tool "
+                "in its spec file"
+            )
+        given[name] = spec
+    register_tool_names(list(given))
+    return given
 
 
 def _artifacts(
@@ -338,8 +377,10 @@ def _artifacts(
                     from tooluse.experiment.trial import moved
 
                     final = moved(final, spec.move)
-                art_scene = scene_mod.build_scene(spec.tool, tool_arm=spec.tool_arm,
-                                                  action_point=final)
+                from tooluse.experiment.trial import tool_for
+
+                art_scene = scene_mod.build_scene(tool_for(spec.tool, setup),
+                                                  tool_arm=spec.tool_arm, action_point=final)
             else:
                 art_scene = art.scene
             path = _video(art_scene, episode, paths["video"], notes)

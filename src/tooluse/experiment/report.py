@@ -47,7 +47,7 @@ def _fmt(k: int, n: int) -> str:
 
 def _tools(rows: Sequence[Row]) -> list[str]:
     present = {r["tool"] for r in rows}
-    return [t for t in TOOLS if t in present]
+    return [t for t in TOOLS if t in present] + sorted(present - set(TOOLS))
 
 
 def is_synthetic(rows: Sequence[Row]) -> bool:
@@ -64,7 +64,7 @@ def table_i(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> list[dict[st
         mine = [r for r in rows if r["tool"] == tool]
         base = [r for r in mine if r["method"] == baseline]
         dmp = [r for r in mine if r["method"] == "dmp"]
-        paper = PAPER_TABLE_I[tool]
+        paper = PAPER_TABLE_I.get(tool, {"baseline": (0, 0), "dmp": (0, 0)})  # not in the paper
         pc = paired_counts(mine, "dmp", baseline)
         out.append(
             {

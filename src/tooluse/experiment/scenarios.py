@@ -51,6 +51,18 @@ GRID_DY_RIGHT_ARM: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20)
 EXTENDED_MARGIN = 0.05
 YAW_RANGE = math.radians(30.0)
 
+#: Tools besides the built-in ones that runs may name: those an experiment was given a
+#: tool spec for (:func:`tooluse.experiment.run_protocol` registers them).
+_SPEC_TOOLS: set[str] = set()
+
+
+def register_tool_names(names: Sequence[str]) -> None:
+    """Let runs name these tools (an experiment holds a tool spec for each)."""
+    from tooluse._schema import check_tool
+
+    _SPEC_TOOLS.update(check_tool("tool spec name", n) for n in names)
+
+
 #: Fallback seen action point when tooluse.sim.teacher is not available (fake trials).
 _FALLBACK_SEEN = {"right": (0.70, -0.15, -0.05), "left": (0.70, 0.15, -0.05)}
 
@@ -85,8 +97,10 @@ class RunSpec:
     perception: str = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        if self.tool not in TOOLS:
-            raise ValidationError(f"RunSpec.tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        if self.tool not in TOOLS and self.tool not in _SPEC_TOOLS:
+            known = [*TOOLS, *sorted(_SPEC_TOOLS)]
+            raise ValidationError(f"RunSpec.tool must be one of {known} (or a tool the "
+                                  f"experiment has a tool spec for), got {self.tool!r}")
         if self.method not in METHODS:
             raise ValidationError(
                 f"RunSpec.method must be one of {list(METHODS)}, got {self.method!r}"

@@ -183,14 +183,24 @@ def _execution(setup: TrialSetup) -> str:
     return execution
 
 
-def teach_demonstration(tool: str, tool_arm: str, seed: int, execution: str = "aware") -> Any:
-    """The scripted teacher's one demonstration at the seen configuration."""
+def tool_for(name: str, setup: TrialSetup) -> Any:
+    """The tool a run names: the experiment's :class:`~tooluse.sim.toolspec.ToolSpec` of it
+    (``setup.options["tool_specs"]``), else the name (a built-in tool)."""
+    for spec in setup.options.get("tool_specs", ()):
+        if spec.name == name:
+            return spec
+    return name
+
+
+def teach_demonstration(tool: Any, tool_arm: str, seed: int, execution: str = "aware") -> Any:
+    """The scripted teacher's one demonstration at the seen configuration (``tool``: a
+    built-in tool's name or a tool spec)."""
     teacher = importlib.import_module("tooluse.sim.teacher")
     seen = _seen(tool, tool_arm)
     return teacher.teach(tool, seen, tool_arm=tool_arm, seed=seed, execution=execution)
 
 
-def _seen(tool: str, tool_arm: str) -> Any:
+def _seen(tool: Any, tool_arm: str) -> Any:
     from tooluse.experiment.scenarios import seen_action_point
 
     return seen_action_point(tool, tool_arm)
@@ -205,8 +215,8 @@ def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
 
             _CACHE[key] = Demonstration.from_parquet(demo_path(setup.demo_dir, spec.tool))
         else:
-            _CACHE[key] = teach_demonstration(spec.tool, spec.tool_arm, setup.teach_seed,
-                                              execution)
+            _CACHE[key] = teach_demonstration(tool_for(spec.tool, setup), spec.tool_arm,
+                                              setup.teach_seed, execution)
     return _CACHE[key]
 
 
@@ -248,7 +258,7 @@ def run_sim(
     final_p = moved(true_p, spec.move) if spec.moving else true_p
     options = _marker_options() if spec.perception == "camera" else None
     scene = scene_mod.build_scene(
-        spec.tool, tool_arm=spec.tool_arm, action_point=final_p,
+        tool_for(spec.tool, setup), tool_arm=spec.tool_arm, action_point=final_p,
         **({} if options is None else {"options": options}),
     )
     artifacts.scene = scene
@@ -259,7 +269,8 @@ def run_sim(
 
         # a moving P is seen where it starts: the look happens in a scene holding it there
         look_scene = scene if not spec.moving else scene_mod.build_scene(
-            spec.tool, tool_arm=spec.tool_arm, action_point=true_p, options=options
+            tool_for(spec.tool, setup), tool_arm=spec.tool_arm, action_point=true_p,
+            options=options
         )
         look = str(setup.options.get("look", "simulated"))
         try:

@@ -329,11 +329,13 @@ def seen_action_point(tool: ToolLike, tool_arm: str = "right") -> Pose:
 
     0.75 m ahead and 8 cm to the tool arm's side of the robot's mid-plane, on a 3 cm
     workpiece on the table (marker facing up): both arms reach their key poses for every
-    tool there.
+    tool there. The point does not depend on the tool (``tool``: a spec or any tool name).
     """
+    from tooluse._schema import check_tool
     from tooluse.sim.scene import SceneOptions
 
-    resolve_tool(tool)  # a tool the simulator knows (a spec, or a built-in's name)
+    if not isinstance(tool, ToolSpec):
+        check_tool("tool", tool)
     side = -1.0 if check_arm("tool_arm", tool_arm) == "right" else 1.0
     z = SceneOptions().table_top_z + 0.03
     return Pose(np.array([0.75, 0.08 * side, z]), np.array([0.0, 0.0, 0.0, 1.0]))
