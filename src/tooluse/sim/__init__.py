@@ -11,6 +11,9 @@ everything that leaves this package (MuJoCo's wxyz is used only inside it). See
 * :mod:`tooluse.sim.executor` - :func:`~tooluse.sim.executor.execute` a Plan -> Episode;
 * :mod:`tooluse.sim.episode` - the recorded :class:`~tooluse.sim.episode.Episode`;
 * :mod:`tooluse.sim.render` - PNG frames and MP4/GIF videos;
+* :mod:`tooluse.sim.toolspec` - a tool as data (:class:`~tooluse.sim.toolspec.ToolSpec`,
+  read from a TOML/JSON tool spec file); :mod:`tooluse.sim.tool_check` - check a spec;
 * :mod:`tooluse.sim.tools`, :mod:`tooluse.sim.monitor`, :mod:`tooluse.sim.teacher` - the
-  tools, the stage monitor and the scripted teacher.
+  tools' MuJoCo bodies (the built-in tools' spec files in ``tool_specs/``), the stage
+  monitor and the scripted teacher.
 """
