@@ -13,6 +13,8 @@ from typing import Any
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 from typer.testing import CliRunner
 
@@ -322,3 +324,41 @@ def test_sim_commands_take_a_tool_spec_and_refuse_a_tool_without_one(
     err = _fails(["sim", "teach", "--tool", "drill", "--tool-spec", str(STAPLER), "-o",
                   str(tmp_path / "d.parquet")], capsys)
     assert "describes the tool 'stapler'" in err
+
+
+# --------------------------------------------------------------------------- properties
+@given(st.integers(0, 2**32 - 1), st.sampled_from([("x_axis", "y_axis"), ("y_axis", "z_axis"),
+                                                  ("x_axis", "z_axis"), None]))
+@settings(max_examples=40, deadline=None)
+def test_any_two_axes_or_a_quaternion_give_the_same_frame(seed: int, axes) -> None:
+    """A frame written as two axes, three axes or a quaternion parses to the same rotation,
+    and the tip stays hover_height above P pointing down whatever the grasp."""
+    rot = Rotation.random(random_state=seed)
+    m = rot.as_matrix()
+    doc = _doc()
+    grasp: dict[str, Any] = {"position": [-0.05, 0.0, 0.0]}
+    if axes is None:
+        grasp["quat"] = rot.as_quat().tolist()
+    else:
+        for name in axes:
+            grasp[name] = m[:, "xyz".index(name[0])].tolist()
+    doc["grasp"] = grasp
+    spec = parse_tool_spec(doc)
+    got = spec.tool_from_grasp.rotation
+    assert (got.inv() * rot).magnitude() < 1e-9
+    tip = spec.action_from_tool @ spec.tool_from_tip
+    np.testing.assert_allclose(tip.position, [0.0, 0.0, 0.01], atol=1e-12)
+
+
+@given(st.integers(0, 2**32 - 1), st.booleans())
+@settings(max_examples=40, deadline=None)
+def test_a_part_axis_is_where_its_z_goes(seed: int, down: bool) -> None:
+    rng = np.random.default_rng(seed)
+    a = np.array([0.0, 0.0, -1.0]) if down else rng.normal(size=3)
+    a /= np.linalg.norm(a)
+    doc = _doc()
+    doc["parts"].append({"name": "pin", "shape": "capsule", "size": [0.003, 0.02],
+                         "axis": a.tolist(), "mass": 0.001})
+    w, x, y, z = parse_tool_spec(doc).parts[-1].quat_wxyz
+    np.testing.assert_allclose(Rotation.from_quat([x, y, z, w]).apply([0, 0, 1.0]), a,
+                               atol=1e-9)
