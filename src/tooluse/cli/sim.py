@@ -270,17 +270,19 @@ def tool_check(
         raise ValidationError(f"-o {str(out)!r} must be a .png file")
     render_tool(spec, out, width, height)
     console.print(f"tool spec {str(spec_file)!r}: tool {spec.name!r} ({spec.press_mode} to "
-                  f"press), {spec.mass:.3f} kg, {len(spec.parts)} parts", highlight=False)
+                  f"press), {spec.mass:.3f} kg, {len(spec.parts)} parts", highlight=False,
+                  soft_wrap=True)
     console.print(f"  compiles in MuJoCo: yes (compiled mass {result.mass:.3f} kg)",
                   highlight=False)
     console.print(f"  press check: button travel {result.max_travel * 1000:.1f} mm pressed "
                   f"(threshold {spec.press_threshold * 1000:.1f}), "
-                  f"{result.final_travel * 1000:.1f} mm released "
+                  f"{max(result.final_travel, 0.0) * 1000:.1f} mm released "
                   f"(threshold {spec.release_threshold * 1000:.1f}), "
-                  f"{result.approach_contacts} contacts on the way in", highlight=False)
+                  f"{result.approach_contacts} contacts on the way in", highlight=False,
+                  soft_wrap=True)
     console.print(f"  tip in use: {math.degrees(result.tip_tilt):.1f} deg from P's -z, "
                   f"{spec.hover_height * 1000:.0f} mm above P; extent about the button "
-                  f"{result.radius * 1000:.0f} mm", highlight=False)
+                  f"{result.radius * 1000:.0f} mm", highlight=False, soft_wrap=True)
     console.print(f"  picture: {out}", highlight=False)
     for problem in result.problems:
         console.print(f"[bold red]problem:[/] {problem}", highlight=False, soft_wrap=True)
