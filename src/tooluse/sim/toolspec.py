@@ -694,7 +694,8 @@ def read_tool_spec_document(path: str | Path) -> dict[str, Any]:
 
 
 def load_tool_spec(path: str | Path) -> ToolSpec:
-    """Read, validate and compile-free check a tool spec file (``.toml`` or ``.json``)."""
+    """Read and validate a tool spec file (``.toml`` or ``.json``); no MuJoCo is needed
+    (:func:`tooluse.sim.tool_check.check_tool` compiles and presses it)."""
     p = Path(path)
     return parse_tool_spec(read_tool_spec_document(p), str(p), p.parent)
 
