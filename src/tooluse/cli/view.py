@@ -1,0 +1,71 @@
+"""``tooluse view FILE... [-o out.rrd | --serve]``: tooluse files in Rerun (extra ``viz``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from tooluse.errors import ValidationError
+
+
+def register(app: typer.Typer) -> None:
+    app.command("view")(view)
+
+
+def view(
+    files: Annotated[
+        list[Path],
+        typer.Argument(metavar="FILE...", help="Demonstrations, plans, episodes (.parquet) "
+                       "or models (.json), each under its own entity root."),
+    ],
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Write the recording (.rrd).")
+    ] = None,
+    serve: Annotated[
+        bool, typer.Option("--serve", help="Serve it to Rerun's web viewer (Ctrl-C ends).")
+    ] = False,
+    web_port: Annotated[int, typer.Option(help="Web viewer port with --serve (0: any).")] = 9090,
+    robot: Annotated[
+        bool, typer.Option(help="Show Baxter's meshes posed per sample (episodes, demos "
+                           "with joints).")
+    ] = True,
+    geometry: Annotated[
+        bool, typer.Option(help="Show the simulator's tool, table and workpiece geometry.")
+    ] = True,
+    camera_fps: Annotated[
+        float, typer.Option(help="Head-camera frames per second of episodes (0: none).")
+    ] = 2.0,
+) -> None:
+    """Show tooluse files in 3-D and on timelines (Rerun): write an .rrd or serve it.
+
+    Open a written file with the Rerun viewer (``rerun out.rrd``) or at app.rerun.io.
+    """
+    from rich.console import Console
+
+    from tooluse.viz import ViewOptions, import_rerun, serve_recording, write_recording
+
+    if (output is None) == (not serve):
+        raise ValidationError("pass exactly one of -o out.rrd (write a file) or --serve")
+    if camera_fps < 0 or camera_fps != camera_fps:
+        raise ValidationError(f"--camera-fps must be >= 0, got {camera_fps}")
+    import_rerun()  # a missing SDK is reported before any work
+    options = ViewOptions(robot=robot, geometry=geometry, camera_fps=camera_fps)
+    console = Console()
+    if output is not None:
+        report = write_recording(files, output, options=options)
+    else:
+        console.print("serving; press Ctrl-C to stop", highlight=False)
+        report, uri = serve_recording(files, options=options, web_port=web_port)
+        console.print(f"gRPC: {uri}", highlight=False)
+    for note in report.notes:
+        console.print(f"[yellow]note:[/] {note}", highlight=False)
+    for root, paths in report.entities.items():
+        console.print(f"{root}: {len(paths)} entities", highlight=False)
+    if output is not None:
+        console.print(f"recording written to {output} (open it with: rerun {output})",
+                      highlight=False)
+
+
+__all__ = ["register", "view"]
