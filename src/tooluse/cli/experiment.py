@@ -49,6 +49,9 @@ def experiment(
                      "P still) on every point."),
     ] = False,
     video: Annotated[bool, typer.Option(help="Write one video per tool (sim only).")] = True,
+    rrd: Annotated[
+        bool, typer.Option(help="Write one Rerun recording per tool (needs the viz extra).")
+    ] = True,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
     perception: Annotated[
         str,
@@ -106,6 +109,7 @@ def experiment(
         perception=perception or None,
         look=look,
         execution=execution,
+        rrd=rrd,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

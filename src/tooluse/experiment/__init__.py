@@ -204,6 +204,7 @@ def run_protocol(
     perception: str | None = None,
     look: str = "simulated",
     execution: str = "aware",
+    rrd: bool = True,
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
 
@@ -220,7 +221,9 @@ def run_protocol(
 
     Writes ``runs/<key>.parquet`` per run (appended as runs end; rerun to resume),
     ``runs.parquet`` (all runs), ``summary.json``, a Markdown table, the plots and, for
-    the real sim, one timeline and one video per tool.
+    the real sim, one timeline and one video per tool, and (``rrd``, with the ``viz``
+    extra) one Rerun recording per tool of the same kept run: its demonstration, plan
+    and episode.
     """
     from tooluse.experiment import report
 
@@ -282,6 +285,8 @@ def run_protocol(
         files.update(report.write_extended_report(rows, out, baseline, extra))
     if name == "sim" and (timelines or video):
         files.update(_artifacts(rows, out, setup, timelines=timelines, video=video, notes=notes))
+    if name == "sim" and rrd and (timelines or video):
+        files.update(_recordings(rows, out, setup, notes))
     return ProtocolResult(protocol, out, rows, files, name, notes)
 
 
@@ -345,6 +350,38 @@ def _artifacts(
             path = _video(art_scene, episode, paths["video"], notes)
             if path is not None:
                 files[f"video_{spec.tool}"] = path
+    return files
+
+
+def _recordings(
+    rows: Sequence[dict[str, Any]], out: Path, setup: TrialSetup, notes: list[str]
+) -> dict[str, Path]:
+    """One Rerun recording per tool (``recording_<tool>.rrd``): the tool's demonstration,
+    the kept run's plan and episode; skipped with a note without the ``viz`` extra."""
+    from tooluse.experiment.trial import artifact_paths, demo_path
+
+    viz = importlib.import_module("tooluse.viz")
+    if not viz.rerun_available():
+        notes.append("rrd: rerun-sdk is not installed (pip install 'tooluse[viz]'); "
+                     "no Rerun recordings written")
+        return {}
+    files: dict[str, Path] = {}
+    for spec in artifact_specs([RunSpec.from_row(r) for r in rows]):
+        paths = artifact_paths(out / "artifacts", spec)
+        inputs = [p for p in (paths["plan"], paths["episode"]) if p.exists()]
+        if paths["episode"] not in inputs:
+            notes.append(f"rrd: {spec.key} kept no episode; no recording for {spec.tool}")
+            continue
+        if setup.demo_dir is not None and demo_path(setup.demo_dir, spec.tool).exists():
+            inputs.insert(0, demo_path(setup.demo_dir, spec.tool))
+        target = out / f"recording_{spec.tool}.rrd"
+        try:
+            report = viz.write_recording(inputs, target)
+        except (ToolUseError, RuntimeError, OSError) as exc:
+            notes.append(f"rrd: recording of {spec.key} failed ({exc}); skipped")
+            continue
+        notes.extend(f"rrd: {n}" for n in report.notes if "step indices" not in n)
+        files[f"recording_{spec.tool}"] = target
     return files
 
 

@@ -226,7 +226,7 @@ class _Logger:
         self.rec.log(path, rr.Transform3D(
             translation=geom.body_from_geom.position,
             quaternion=rr.Quaternion(xyzw=geom.body_from_geom.quaternion)), static=True)
-        color = [int(round(255 * c)) for c in geom.rgba]
+        color = [round(255 * float(c)) for c in geom.rgba]
         s = geom.size
         solid = rr.components.FillMode.Solid
         if geom.kind == "mesh":
@@ -482,8 +482,10 @@ def _stage_events(episode: Any, outcome: Any) -> tuple[list[tuple[float, str, st
         k = int(pressed[0])
         lv, word = mark(st["positioned"])
         d = outcome.details
-        lines.append((float(t[k]), lv, f"positioned: {word} (tip {d.get('tip_lateral_error', 0) * 1e3:.1f}"
-                      f" mm from P' laterally, {d.get('tip_height', 0) * 1e3:.1f} mm above)"))
+        lateral = d.get("tip_lateral_error", 0.0) * 1e3
+        height = d.get("tip_height", 0.0) * 1e3
+        lines.append((float(t[k]), lv, f"positioned: {word} (tip {lateral:.1f} mm from P' "
+                      f"laterally, {height:.1f} mm above)"))
         lines.append((float(t[k]), "INFO", f"pressed: ok (travel {travel[k] * 1e3:.1f} mm)"))
         states.append((float(t[k]), "pressed"))
         after = np.flatnonzero(travel[k:] < spec.release_threshold)
@@ -640,7 +642,7 @@ def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
     idx = np.searchsorted(t, frame_times - 1e-9).clip(0, len(t) - 1)
     try:
         renderer = mujoco.Renderer(scene.model, height=height, width=width)
-    except Exception as exc:  # noqa: BLE001 - any GL failure: leave the images out
+    except (RuntimeError, mujoco.FatalError) as exc:  # no GL context: no images
         lg.note(f"no head-camera images: offscreen rendering is not available ({exc})")
         return
     cam_path = lg._path("head_camera")
