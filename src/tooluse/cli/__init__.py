@@ -25,7 +25,7 @@ app = typer.Typer(
 err_console = Console(stderr=True)
 
 #: Modules under tooluse.cli that define ``register(app)``; each adds its commands.
-_COMMAND_MODULES = ("learn", "sim", "io", "experiment", "perception", "view")
+_COMMAND_MODULES = ("learn", "sim", "io", "experiment", "perception", "view", "share")
 
 
 def _register_all() -> None:

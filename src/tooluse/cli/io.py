@@ -104,6 +104,14 @@ def export(
         float | None, typer.Option(help="Bag time of the first command (s since epoch).")
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
+    trajectory: Annotated[bool, typer.Option(
+        help="With --ros2: JointTrajectory + FollowJointTrajectory goals (docs/ros2.md).")
+    ] = False,
+    joint_names: Annotated[str | None, typer.Option(
+        help="--trajectory: 7 joint names, '{arm}' for the arm (default left_s0..left_w2).")
+    ] = None,
+    max_acceleration: Annotated[float | None, typer.Option(
+        help="--trajectory: joint acceleration bound, rad/s^2 (default 20).")] = None,
 ) -> None:
     """Write a Plan for a real Baxter: a command bag, or a joint_recorder.py CSV."""
     from rich.console import Console
@@ -112,6 +120,13 @@ def export(
     from tooluse.plan import Plan
 
     plan = Plan.from_parquet(plan_file)
+    if trajectory:
+        from tooluse.cli.share import export_trajectory
+
+        export_trajectory(plan, plan_file, output, ros2=ros2, storage=storage, rate=rate,
+                          start_time=start_time, joint_names=joint_names,
+                          max_acceleration=max_acceleration, progress=progress)
+        return
     with _progress("solving IK" if not poses_only else "writing", progress) as update:
         out = export_plan(plan, output, ros2=ros2, storage=storage, poses_only=poses_only,
                           rate=rate, start_time=start_time, progress=update)

@@ -1,0 +1,1102 @@
+"""LeRobot datasets (format v3.0) out of demonstrations and simulated runs, and back in.
+
+:func:`export_dataset` writes one LeRobot episode per :class:`~tooluse.demo.Demonstration`
+or simulated :class:`~tooluse.sim.episode.Episode`, in LeRobot's on-disk layout v3.0::
+
+    DIR/meta/info.json                         fps, features, paths, totals
+    DIR/meta/stats.json                        per-feature min/max/mean/std/count/quantiles
+    DIR/meta/tasks.parquet                     one natural-language task per tool
+    DIR/meta/episodes/chunk-000/file-000.parquet   one row per episode (lengths, indices,
+                                               file references, per-episode stats)
+    DIR/meta/tooluse.json                      what LeRobot does not hold: tool, tool arm,
+                                               source and metadata of every episode
+    DIR/data/chunk-000/file-EEE.parquet        one row per frame, one file per episode
+    DIR/videos/observation.images.head_camera/chunk-000/file-EEE.mp4   (with video=True)
+
+Every episode is put on the dataset's frame grid ``t = frame_index / fps`` (LeRobot's
+readers require it); a source whose samples are not on that grid to within 0.1 ms is
+resampled (linear, slerp for orientations, the previous sample for S1/S2 and labels).
+The features are described in ``docs/lerobot.md``; ``observation.state`` and ``action``
+hold the 14 arm joints and the 2 grippers when every source has joint states, otherwise
+the end-effector poses and the grippers (``state="pose"``; the feature names say which).
+
+:func:`read_episode` reads episode ``K`` of a LeRobot dataset into a Demonstration: a
+dataset written here needs no mapping; any other dual-arm dataset is read through a
+:class:`DatasetMapping` (a TOML file) that says which feature columns hold each arm's pose
+or joints, grippers and activation.
+
+Only ``pyarrow``, ``numpy`` and ``imageio`` (core dependencies) are used: LeRobot's own
+dataset code imports ``torch`` and ``torchvision`` at import time (see docs/lerobot.md).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import tomllib
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse.demo import ArmRecording, Demonstration
+from tooluse.errors import FileFormatError, ValidationError
+from tooluse.frames import FloatArray
+from tooluse.plan import JOINT_SUFFIXES, Plan
+
+CODEBASE_VERSION = "v3.0"
+ROBOT_TYPE = "baxter"
+CHUNKS_SIZE = 1000  #: files per chunk folder (LeRobot's default)
+VIDEO_KEY = "observation.images.head_camera"
+TIMESTAMP_TOLERANCE = 1e-4  #: s, LeRobot's tolerance for frames on the 1/fps grid
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+TOOLUSE_META = "meta/tooluse.json"
+TOOLUSE_META_SCHEMA_VERSION = 1
+
+#: The task string of each tool (``meta/tasks.parquet``).
+TASKS: Mapping[str, str] = {
+    "glue-pen": "Apply glue at the marked point: one gripper holds the glue pen over it, "
+                "the other presses the pen's button.",
+    "drill": "Drill at the marked point: one gripper holds the drill over it, the other "
+             "presses the trigger.",
+    "tacker": "Staple at the marked point: one gripper holds the tacker on it, the other "
+              "presses its lever.",
+}
+_POSE = ("x", "y", "z", "qx", "qy", "qz", "qw")
+StateKind = Literal["auto", "joints", "pose"]
+Dtype = Literal["float32", "float64"]
+
+
+# ---------------------------------------------------------------------- one episode
+@dataclass
+class EpisodeData:
+    """One episode on the dataset's frame grid, as written (all arrays have N rows)."""
+
+    tool: str
+    tool_arm: str
+    times: FloatArray  #: (N,) s, k / fps
+    positions: dict[str, FloatArray]  #: arm -> (N, 3) grip-site position, base frame
+    quaternions: dict[str, FloatArray]  #: arm -> (N, 4) xyzw
+    joints: dict[str, FloatArray] | None  #: arm -> (N, 7) s0..w2, None without joints
+    gripper: dict[str, FloatArray]  #: arm -> (N,) measured opening 0..1
+    gripper_command: dict[str, FloatArray]  #: arm -> (N,) commanded opening 0..1
+    activation: dict[str, NDArray[np.bool_]]  #: arm -> (N,) S_i
+    action_point: FloatArray  #: (N, 7) P: x, y, z, qx, qy, qz, qw
+    labels: list[str]  #: (N,) segment label per frame, "" outside any segment
+    segment_index: NDArray[np.int64]  #: (N,) segment index per frame, -1 outside
+    kind: str = "demonstration"  #: "demonstration" or "episode"
+    source: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+    #: renders the head-camera image (H, W, 3) uint8 of frame k (episodes only)
+    render: Callable[[int], NDArray[np.uint8]] | None = None
+    resampled: bool = False
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+def _on_grid(times: FloatArray, fps: int) -> bool:
+    t = np.asarray(times, dtype=np.float64) - float(times[0])
+    k = np.arange(len(t))
+    return bool(np.all(np.abs(t - k / fps) <= TIMESTAMP_TOLERANCE))
+
+
+def _grid(times: FloatArray, fps: int) -> FloatArray:
+    duration = float(times[-1] - times[0])
+    n = math.floor(duration * fps + 1e-9) + 1
+    return np.arange(n) / fps
+
+
+def _resampler(
+    times: FloatArray, fps: int
+) -> tuple[FloatArray, bool, Callable[[NDArray[Any]], NDArray[Any]],
+           Callable[[NDArray[Any]], NDArray[Any]], Callable[[FloatArray], FloatArray]]:
+    """Grid times, whether resampled, and (linear, previous-sample, slerp) resamplers."""
+    t = np.asarray(times, dtype=np.float64) - float(times[0])
+    if _on_grid(times, fps):
+        grid = np.arange(len(t)) / fps
+
+        def same(v: NDArray[Any]) -> NDArray[Any]:
+            return np.asarray(v)
+
+        def same_q(q: FloatArray) -> FloatArray:
+            return np.asarray(q, dtype=np.float64)
+
+        return grid, False, same, same, same_q
+    grid = _grid(times, fps)
+    prev = np.clip(np.searchsorted(t, grid + 1e-9, side="right") - 1, 0, len(t) - 1)
+
+    def linear(v: NDArray[Any]) -> NDArray[Any]:
+        a = np.asarray(v, dtype=np.float64)
+        if a.ndim == 1:
+            return np.interp(grid, t, a)
+        return np.column_stack([np.interp(grid, t, a[:, j]) for j in range(a.shape[1])])
+
+    def previous(v: NDArray[Any]) -> NDArray[Any]:
+        return np.asarray(v)[prev]
+
+    def slerp(q: FloatArray) -> FloatArray:
+        return np.asarray(Slerp(t, Rotation.from_quat(np.asarray(q)))(grid).as_quat())
+
+    return grid, True, linear, previous, slerp
+
+
+def _labels_from_segments(
+    n: int, segments: Iterable[tuple[int, int, str, int]]
+) -> tuple[list[str], NDArray[np.int64]]:
+    labels = [""] * n
+    index = np.full(n, -1, dtype=np.int64)
+    for first, last, label, seg in segments:
+        for k in range(first, last + 1):
+            labels[k] = label
+            index[k] = seg
+    return labels, index
+
+
+def episode_from_demonstration(demo: Demonstration, fps: int) -> EpisodeData:
+    """A demonstration on the ``fps`` grid; segment labels from :func:`tooluse.segment`."""
+    from tooluse.errors import SegmentationError
+    from tooluse.model.joints import arm_joint_columns
+    from tooluse.segment import segment
+
+    n0 = demo.n_samples
+    try:
+        seg = segment(demo)
+        spans = [(s.start_index, s.end_index, s.label, s.index) for s in seg.segments]
+    except SegmentationError:
+        spans = []
+    labels0, index0 = _labels_from_segments(n0, spans)
+    grid, resampled, linear, previous, slerp = _resampler(demo.times, fps)
+    columns = {arm: arm_joint_columns(demo, arm) for arm in ARMS}
+    joints = None
+    if demo.joint_positions is not None and all(c is not None for c in columns.values()):
+        joints = {arm: linear(demo.joint_positions[:, columns[arm]]) for arm in ARMS}
+    ap = np.hstack([linear(demo.action_point_positions), slerp(demo.action_point_quaternions)])
+    label_idx = previous(np.arange(n0))
+    return EpisodeData(
+        tool=demo.tool, tool_arm=demo.tool_arm, times=grid,
+        positions={a: linear(demo.arms[a].positions) for a in ARMS},
+        quaternions={a: slerp(demo.arms[a].quaternions) for a in ARMS},
+        joints=joints,
+        gripper={a: linear(demo.arms[a].gripper) for a in ARMS},
+        gripper_command={a: linear(demo.arms[a].gripper_command) for a in ARMS},
+        activation={a: previous(demo.arms[a].activation).astype(bool) for a in ARMS},
+        action_point=ap,
+        labels=[labels0[int(k)] for k in label_idx],
+        segment_index=index0[label_idx],
+        kind="demonstration", source=demo.source, metadata=dict(demo.metadata),
+        resampled=resampled,
+    )
+
+
+def episode_from_run(
+    episode: Any, fps: int, plan: Plan | None = None, *, video: bool = False,
+    width: int = 320, height: int = 240,
+) -> EpisodeData:
+    """A simulated :class:`~tooluse.sim.episode.Episode` on the ``fps`` grid.
+
+    Segment labels and S1/S2 come from ``plan`` (the episode's plan): an arm is active
+    while it executes a plan step; without the plan the labels are ``step<i>`` and both
+    activations are off. ``video`` renders the head camera at every frame.
+    """
+    grid, resampled, linear, previous, slerp = _resampler(episode.times, fps)
+    steps = np.asarray(previous(np.asarray(episode.step_index, dtype=np.int64)), dtype=np.int64)
+    n = len(grid)
+    labels = [""] * n
+    seg_index = np.full(n, -1, dtype=np.int64)
+    active = {a: np.zeros(n, dtype=bool) for a in ARMS}
+    for k, s in enumerate(steps):
+        if s < 0:
+            continue
+        if plan is not None and s < len(plan.steps):
+            step = plan.steps[int(s)]
+            labels[k] = step.label
+            seg_index[k] = step.segment_index if step.segment_index >= 0 else int(s)
+            active[step.arm][k] = True
+        else:
+            labels[k] = f"step{int(s)}"
+            seg_index[k] = int(s)
+    ap = episode.action_point
+    render = None
+    if video:
+        render = _episode_renderer(episode, grid, width, height)
+    return EpisodeData(
+        tool=episode.tool, tool_arm=episode.tool_arm, times=grid,
+        positions={a: linear(episode.ee_positions[a]) for a in ARMS},
+        quaternions={a: slerp(episode.ee_quaternions[a]) for a in ARMS},
+        joints={a: linear(episode.joint_positions[a]) for a in ARMS},
+        gripper={a: linear(episode.gripper_opening[a]) for a in ARMS},
+        gripper_command={a: linear(episode.gripper_command[a]) for a in ARMS},
+        activation=active,
+        action_point=np.tile(np.hstack([ap.position, ap.quaternion]), (n, 1)),
+        labels=labels, segment_index=seg_index, kind="episode",
+        source=f"tooluse.sim ({episode.plan_method})",
+        metadata={"plan_method": episode.plan_method, "timed_out": bool(episode.timed_out),
+                  **dict(episode.metadata)},
+        render=render, resampled=resampled,
+    )
+
+
+def _episode_renderer(
+    episode: Any, grid: FloatArray, width: int, height: int
+) -> Callable[[int], NDArray[np.uint8]]:
+    from tooluse.sim import render as sim_render
+    from tooluse.sim.scene import build_scene
+
+    scene = build_scene(episode.tool, episode.tool_arm, episode.action_point)
+    t = np.asarray(episode.times, dtype=np.float64) - float(episode.times[0])
+    index = np.clip(np.searchsorted(t, grid - 1e-9), 0, len(t) - 1)
+    state: dict[str, Any] = {}
+
+    def frame(k: int) -> NDArray[np.uint8]:
+        import mujoco
+
+        if "renderer" not in state:
+            state["renderer"] = mujoco.Renderer(scene.model, height=height, width=width)
+        sim_render.set_replay_state(scene, episode, int(index[k]))
+        r = state["renderer"]
+        r.update_scene(scene.data, "head_camera")
+        img = np.asarray(r.render().copy(), dtype=np.uint8)
+        if k == len(grid) - 1:
+            r.close()
+            state.clear()
+            scene.reset()
+        return img
+
+    return frame
+
+
+# ---------------------------------------------------------------------- sources
+def _kind(path: Path) -> str | None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as exc:
+        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({exc})") from exc
+    raw = meta.get(b"tooluse")
+    if raw is None:
+        return None
+    try:
+        kind = json.loads(raw).get("kind")
+    except (json.JSONDecodeError, AttributeError):
+        return None
+    return kind if isinstance(kind, str) else None
+
+
+def find_sources(paths: Sequence[str | os.PathLike[str]]) -> list[tuple[Path, str]]:
+    """The demonstration and episode files among ``paths`` (files, or folders searched
+    recursively, e.g. a ``tooluse experiment`` results folder), as ``(path, kind)``."""
+    out: list[tuple[Path, str]] = []
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            found = [(f, _kind(f)) for f in sorted(p.rglob("*.parquet"))]
+            out += [(f, k) for f, k in found if k in ("demonstration", "episode")]
+        elif p.is_file():
+            k = _kind(p)
+            if k not in ("demonstration", "episode"):
+                raise FileFormatError(
+                    f"{str(p)!r} is a {k or 'non-tooluse'} file; export-dataset takes "
+                    "demonstrations (tooluse teach/import) and simulated episodes "
+                    "(*.episode.parquet from tooluse simulate/experiment)"
+                )
+            out.append((p, k))
+        else:
+            raise FileFormatError(f"{str(p)!r} does not exist")
+    if not out:
+        raise FileFormatError(
+            f"no demonstration or episode file found in {[str(p) for p in paths]}; pass "
+            "demonstration .parquet files or a folder holding *.episode.parquet runs"
+        )
+    return out
+
+
+def load_source(
+    path: Path, kind: str, fps: int, *, video: bool = False, width: int = 320,
+    height: int = 240,
+) -> EpisodeData:
+    """Read one source file onto the ``fps`` grid (an episode finds its plan beside it:
+    ``<stem>.plan.parquet`` next to ``<stem>.episode.parquet``)."""
+    if kind == "demonstration":
+        return episode_from_demonstration(Demonstration.from_parquet(path), fps)
+    from tooluse.sim.episode import Episode
+
+    ep = Episode.from_parquet(path)
+    plan = None
+    if path.name.endswith(".episode.parquet"):
+        plan_path = path.with_name(path.name[: -len(".episode.parquet")] + ".plan.parquet")
+        if plan_path.is_file():
+            plan = Plan.from_parquet(plan_path)
+    return episode_from_run(ep, fps, plan, video=video, width=width, height=height)
+
+
+def source_fps(path: Path, kind: str) -> float:
+    """The sample rate (Hz) of a source: 1 / median sample interval."""
+    import pyarrow.parquet as pq
+
+    t = np.asarray(pq.read_table(path, columns=["time"])["time"].to_numpy(), dtype=np.float64)
+    if len(t) < 2:
+        raise FileFormatError(f"{str(path)!r} has fewer than 2 samples")
+    return float(1.0 / np.median(np.diff(t)))
+
+
+# ---------------------------------------------------------------------- features
+def _arm_names(arm: str, state: str) -> list[str]:
+    if state == "joints":
+        return [f"{arm}_{j}" for j in JOINT_SUFFIXES] + [f"{arm}_gripper"]
+    return [f"{arm}_{c}" for c in _POSE] + [f"{arm}_gripper"]
+
+
+def features(state: str, dtype: str, video_shape: tuple[int, int] | None, fps: int
+             ) -> dict[str, dict[str, Any]]:
+    """The ``features`` of ``meta/info.json`` for ``state`` "joints" or "pose"."""
+    names = _arm_names("left", state) + _arm_names("right", state)
+    out: dict[str, dict[str, Any]] = {
+        "observation.state": {"dtype": dtype, "shape": [16], "names": names},
+        "action": {"dtype": dtype, "shape": [16], "names": names},
+        "observation.ee_pose": {"dtype": dtype, "shape": [14],
+                                "names": [f"{a}_{c}" for a in ARMS for c in _POSE]},
+        "observation.gripper_command": {"dtype": dtype, "shape": [2],
+                                        "names": [f"{a}_gripper" for a in ARMS]},
+        "observation.activation": {"dtype": dtype, "shape": [2], "names": list(ARMS)},
+        "observation.action_point": {"dtype": dtype, "shape": [7], "names": list(_POSE)},
+        "annotation.segment": {"dtype": "string", "shape": [1], "names": None},
+        "annotation.segment_index": {"dtype": "int64", "shape": [1], "names": None},
+    }
+    if video_shape is not None:
+        h, w = video_shape
+        out[VIDEO_KEY] = {
+            "dtype": "video", "shape": [h, w, 3], "names": ["height", "width", "channels"],
+            "info": {"video.height": h, "video.width": w, "video.codec": "h264",
+                     "video.pix_fmt": "yuv420p", "video.is_depth_map": False,
+                     "video.fps": fps, "video.channels": 3, "has_audio": False},
+        }
+    out.update({
+        "timestamp": {"dtype": "float32", "shape": [1], "names": None},
+        "frame_index": {"dtype": "int64", "shape": [1], "names": None},
+        "episode_index": {"dtype": "int64", "shape": [1], "names": None},
+        "index": {"dtype": "int64", "shape": [1], "names": None},
+        "task_index": {"dtype": "int64", "shape": [1], "names": None},
+    })
+    return out
+
+
+def _frame_arrays(ep: EpisodeData, state: str) -> dict[str, FloatArray]:
+    """The numeric per-frame features of one episode (float64, before the cast)."""
+    n = len(ep)
+    blocks_s, blocks_a = [], []
+    nxt = np.minimum(np.arange(n) + 1, n - 1)
+    for arm in ARMS:
+        if state == "joints":
+            assert ep.joints is not None
+            body = ep.joints[arm]
+        else:
+            body = np.hstack([ep.positions[arm], ep.quaternions[arm]])
+        blocks_s += [body, ep.gripper[arm][:, None]]
+        blocks_a += [body[nxt], ep.gripper_command[arm][:, None]]
+    return {
+        "observation.state": np.hstack(blocks_s),
+        "action": np.hstack(blocks_a),
+        "observation.ee_pose": np.hstack(
+            [np.hstack([ep.positions[a], ep.quaternions[a]]) for a in ARMS]),
+        "observation.gripper_command": np.column_stack([ep.gripper_command[a] for a in ARMS]),
+        "observation.activation": np.column_stack(
+            [ep.activation[a].astype(np.float64) for a in ARMS]),
+        "observation.action_point": np.asarray(ep.action_point, dtype=np.float64),
+    }
+
+
+def _stats(values: NDArray[Any]) -> dict[str, NDArray[Any]]:
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim == 1:
+        v = v[:, None]
+    out = {"min": v.min(0), "max": v.max(0), "mean": v.mean(0), "std": v.std(0),
+           "count": np.array([len(v)])}
+    for q in QUANTILES:
+        out[f"q{round(q * 100):02d}"] = np.quantile(v, q, axis=0)
+    return out
+
+
+def _merge_stats(parts: list[dict[str, NDArray[Any]]]) -> dict[str, NDArray[Any]]:
+    """Pooled statistics (quantiles: count-weighted mean of the episodes', as LeRobot)."""
+    counts = np.array([float(p["count"][0]) for p in parts])
+    total = counts.sum()
+    shape = (-1,) + (1,) * (np.asarray(parts[0]["mean"]).ndim)
+    w = (counts / total).reshape(shape)
+    means = np.stack([p["mean"] for p in parts])
+    mean = (w * means).sum(0)
+    var = (w * (np.stack([p["std"] for p in parts]) ** 2 + (means - mean) ** 2)).sum(0)
+    out = {"min": np.stack([p["min"] for p in parts]).min(0),
+           "max": np.stack([p["max"] for p in parts]).max(0),
+           "mean": mean, "std": np.sqrt(var), "count": np.array([int(total)])}
+    for key in parts[0]:
+        if key.startswith("q"):
+            out[key] = (w * np.stack([p[key] for p in parts])).sum(0)
+    return out
+
+
+def _image_stats(frames: list[NDArray[np.uint8]]) -> dict[str, NDArray[Any]]:
+    """Per-channel statistics of images in [0, 1], shape (3, 1, 1) as LeRobot keeps them."""
+    step = max(1, len(frames) // 100)
+    px = np.stack(frames[::step]).astype(np.float64).reshape(-1, 3) / 255.0
+    st = _stats(px)
+    out: dict[str, NDArray[Any]] = {}
+    for k, v in st.items():
+        out[k] = np.array([len(frames)]) if k == "count" else v.reshape(3, 1, 1)
+    return out
+
+
+def _listify(stats: Mapping[str, Mapping[str, NDArray[Any]]]) -> dict[str, Any]:
+    return {k: {s: np.asarray(v).tolist() for s, v in d.items()} for k, d in stats.items()}
+
+
+# ---------------------------------------------------------------------- writing
+def _table(columns: Mapping[str, Any], schema_types: Mapping[str, Any]) -> Any:
+    import pyarrow as pa
+
+    arrays = {}
+    for name, values in columns.items():
+        arrays[name] = pa.array(values, type=schema_types[name])
+    return pa.table(arrays)
+
+
+def _write_video(path: Path, ep: EpisodeData, fps: int) -> list[NDArray[np.uint8]]:
+    import imageio.v2 as imageio
+
+    assert ep.render is not None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames: list[NDArray[np.uint8]] = []
+    writer = imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                pixelformat="yuv420p", macro_block_size=8,
+                                output_params=["-g", "2"])
+    try:
+        for k in range(len(ep)):
+            img = ep.render(k)
+            frames.append(img)
+            writer.append_data(img)
+    finally:
+        writer.close()
+    return frames
+
+
+def write_dataset(
+    episodes: Sequence[EpisodeData],
+    out_dir: str | os.PathLike[str],
+    *,
+    fps: int,
+    state: StateKind = "auto",
+    dtype: Dtype = "float32",
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Write ``episodes`` (already on the ``fps`` grid) as a LeRobot v3.0 dataset.
+
+    ``state``: "joints" (14 joints + 2 grippers; every episode must have joints), "pose"
+    (both end-effector poses + 2 grippers) or "auto" (joints when every episode has them).
+    ``dtype``: of the float features; "float32" is what LeRobot policies train on,
+    "float64" keeps every number of the source exactly. The folder is replaced atomically.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if not episodes:
+        raise ValidationError("write_dataset needs at least one episode")
+    if dtype not in ("float32", "float64"):
+        raise ValidationError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
+    if not (isinstance(fps, int) and fps > 0):
+        raise ValidationError(f"fps must be a positive integer (LeRobot's frame rate), got "
+                              f"{fps!r}")
+    with_joints = all(e.joints is not None for e in episodes)
+    if state == "auto":
+        state = "joints" if with_joints else "pose"
+    elif state == "joints" and not with_joints:
+        bad = next(i for i, e in enumerate(episodes) if e.joints is None)
+        raise ValidationError(
+            f"episode {bad} ({episodes[bad].source or episodes[bad].kind}) has no joint "
+            "states, so observation.state cannot hold joints; use state='pose' (--state "
+            "pose) to write end-effector poses instead"
+        )
+    elif state not in ("joints", "pose"):
+        raise ValidationError(f"state must be 'auto', 'joints' or 'pose', got {state!r}")
+    with_video = any(e.render is not None for e in episodes)
+    if with_video and not all(e.render is not None for e in episodes):
+        raise ValidationError("either every episode has a head-camera video or none does; "
+                              "demonstrations carry no images: export them without --video")
+    video_shape: tuple[int, int] | None = None
+    if with_video:
+        first = episodes[0].render
+        assert first is not None
+        probe = first(0)
+        video_shape = (int(probe.shape[0]), int(probe.shape[1]))
+    feats = features(state, dtype, video_shape, fps)
+    fl = pa.float32() if dtype == "float32" else pa.float64()
+    types: dict[str, Any] = {}
+    for name, ft in feats.items():
+        if ft["dtype"] == "video":
+            continue
+        if ft["dtype"] == "string":
+            types[name] = pa.string()
+        elif ft["shape"] == [1]:
+            types[name] = pa.float32() if ft["dtype"] == "float32" else pa.int64()
+        else:
+            types[name] = pa.list_(fl, ft["shape"][0])
+    tasks = sorted({e.tool for e in episodes}, key=TOOLS.index)
+    task_index = {t: i for i, t in enumerate(tasks)}
+
+    root = Path(out_dir)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    holder = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))
+    try:
+        tmp = holder / root.name
+        rows: list[dict[str, Any]] = []
+        ep_stats_all: list[dict[str, dict[str, NDArray[Any]]]] = []
+        offset = 0
+        cast = np.float32 if dtype == "float32" else np.float64
+        for e_idx, ep in enumerate(episodes):
+            n = len(ep)
+            chunk, file = divmod(e_idx, CHUNKS_SIZE)
+            arrays = {k: np.asarray(v, dtype=np.float64).astype(cast)
+                      for k, v in _frame_arrays(ep, state).items()}
+            cols: dict[str, Any] = {k: list(v) for k, v in arrays.items()}
+            cols["annotation.segment"] = list(ep.labels)
+            cols["annotation.segment_index"] = np.asarray(ep.segment_index, dtype=np.int64)
+            cols["timestamp"] = ep.times.astype(np.float32)
+            cols["frame_index"] = np.arange(n, dtype=np.int64)
+            cols["episode_index"] = np.full(n, e_idx, dtype=np.int64)
+            cols["index"] = np.arange(offset, offset + n, dtype=np.int64)
+            cols["task_index"] = np.full(n, task_index[ep.tool], dtype=np.int64)
+            order = [k for k in feats if k in cols]
+            table = _table({k: cols[k] for k in order}, types)
+            data_path = tmp / DATA_PATH.format(chunk_index=chunk, file_index=file)
+            data_path.parent.mkdir(parents=True, exist_ok=True)
+            pq.write_table(table, data_path, compression="snappy")
+            st: dict[str, dict[str, NDArray[Any]]] = {
+                k: _stats(v.astype(np.float64)) for k, v in arrays.items()}
+            for k in ("annotation.segment_index", "frame_index", "episode_index", "index",
+                      "task_index", "timestamp"):
+                st[k] = _stats(np.asarray(cols[k], dtype=np.float64))
+            row: dict[str, Any] = {
+                "episode_index": e_idx, "tasks": [TASKS[ep.tool]], "length": n,
+                "data/chunk_index": chunk, "data/file_index": file,
+                "dataset_from_index": offset, "dataset_to_index": offset + n,
+            }
+            if with_video:
+                vpath = tmp / VIDEO_PATH.format(video_key=VIDEO_KEY, chunk_index=chunk,
+                                                file_index=file)
+                frames = _write_video(vpath, ep, fps)
+                st[VIDEO_KEY] = _image_stats(frames)
+                row.update({f"videos/{VIDEO_KEY}/chunk_index": chunk,
+                            f"videos/{VIDEO_KEY}/file_index": file,
+                            f"videos/{VIDEO_KEY}/from_timestamp": 0.0,
+                            f"videos/{VIDEO_KEY}/to_timestamp": n / fps})
+            row["meta/episodes/chunk_index"] = 0
+            row["meta/episodes/file_index"] = 0
+            for feat, d in st.items():
+                for s, v in d.items():
+                    row[f"stats/{feat}/{s}"] = np.asarray(v).tolist()
+            rows.append(row)
+            ep_stats_all.append(st)
+            offset += n
+            if progress is not None:
+                progress(e_idx + 1, len(episodes))
+        meta = tmp / "meta"
+        (meta / "episodes/chunk-000").mkdir(parents=True, exist_ok=True)
+        ep_table = pa.Table.from_pylist(rows)
+        pq.write_table(ep_table, tmp / EPISODES_PATH.format(chunk_index=0, file_index=0))
+        _write_tasks(tmp / "meta/tasks.parquet", [TASKS[t] for t in tasks])
+        merged = {k: _merge_stats([s[k] for s in ep_stats_all]) for k in ep_stats_all[0]}
+        (meta / "stats.json").write_text(json.dumps(_listify(merged), indent=2),
+                                         encoding="utf-8")
+        info = {
+            "codebase_version": CODEBASE_VERSION, "robot_type": ROBOT_TYPE,
+            "total_episodes": len(episodes), "total_frames": offset,
+            "total_tasks": len(tasks), "chunks_size": CHUNKS_SIZE,
+            "data_files_size_in_mb": 100, "video_files_size_in_mb": 200, "fps": fps,
+            "splits": {"train": f"0:{len(episodes)}"},
+            "data_path": DATA_PATH,
+            "video_path": VIDEO_PATH if with_video else None,
+            "features": feats,
+        }
+        (meta / "info.json").write_text(json.dumps(info, indent=4), encoding="utf-8")
+        tooluse_meta = {
+            "kind": "lerobot-dataset", "schema_version": TOOLUSE_META_SCHEMA_VERSION,
+            "state": state, "dtype": dtype,
+            "episodes": [{"tool": e.tool, "tool_arm": e.tool_arm, "kind": e.kind,
+                          "source": e.source, "resampled": e.resampled,
+                          "metadata": e.metadata} for e in episodes],
+        }
+        (tmp / TOOLUSE_META).write_text(json.dumps(tooluse_meta, indent=2, default=_json),
+                                        encoding="utf-8")
+        if root.is_dir():
+            shutil.rmtree(root)
+        elif root.exists():
+            root.unlink()
+        tmp.rename(root)
+    finally:
+        shutil.rmtree(holder, ignore_errors=True)
+    return root
+
+
+def _json(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")
+
+
+def _write_tasks(path: Path, tasks: list[str]) -> None:
+    """``tasks.parquet`` as LeRobot writes it with pandas: the task string is the index."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({"task_index": pa.array(range(len(tasks)), type=pa.int64()),
+                      "task": pa.array(tasks, type=pa.string())})
+    pandas_meta = {
+        "index_columns": ["task"],
+        "column_indexes": [{"name": None, "field_name": None, "pandas_type": "unicode",
+                            "numpy_type": "object", "metadata": {"encoding": "UTF-8"}}],
+        "columns": [
+            {"name": "task_index", "field_name": "task_index", "pandas_type": "int64",
+             "numpy_type": "int64", "metadata": None},
+            {"name": "task", "field_name": "task", "pandas_type": "unicode",
+             "numpy_type": "object", "metadata": None},
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.3",
+    }
+    table = table.replace_schema_metadata({b"pandas": json.dumps(pandas_meta).encode()})
+    pq.write_table(table, path)
+
+
+def export_dataset(
+    sources: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    *,
+    fps: int | None = None,
+    state: StateKind = "auto",
+    dtype: Dtype = "float32",
+    video: bool = False,
+    video_size: tuple[int, int] = (320, 240),
+    progress: Callable[[int, int], None] | None = None,
+) -> Path:
+    """Write the demonstrations and simulated episodes among ``sources`` (files or folders)
+    as a LeRobot v3.0 dataset in ``out_dir``, one episode per source, in the given order.
+
+    ``fps``: the dataset's frame rate; default the first source's sample rate, rounded.
+    ``video``: render the head camera of every simulated episode (``video_size`` = width,
+    height); demonstrations have no images, so a dataset with video holds episodes only.
+    """
+    found = find_sources(sources)
+    if fps is None:
+        rate = source_fps(*found[0])
+        fps = round(rate)
+        if fps < 1:
+            raise ValidationError(f"{str(found[0][0])!r} is sampled at {rate:.3g} Hz; pass fps")
+    if not (isinstance(fps, int) and fps > 0):
+        raise ValidationError(f"fps must be a positive integer, got {fps!r}")
+    if video and any(k == "demonstration" for _, k in found):
+        first = next(p for p, k in found if k == "demonstration")
+        raise ValidationError(
+            f"{str(first)!r} is a demonstration, which has no head-camera images; export "
+            "demonstrations without --video, or pass only simulated episodes"
+        )
+    width, height = video_size
+    eps = [load_source(p, k, fps, video=video, width=width, height=height) for p, k in found]
+    return write_dataset(eps, out_dir, fps=fps, state=state, dtype=dtype, progress=progress)
+
+
+# ---------------------------------------------------------------------- reading
+@dataclass(frozen=True)
+class Columns:
+    """Which columns of which feature hold one signal: names (from the feature's
+    ``names``) or integer positions."""
+
+    feature: str
+    columns: tuple[str | int, ...]
+
+    @classmethod
+    def parse(cls, where: str, data: Any, width: int) -> Columns:
+        if not isinstance(data, Mapping) or "feature" not in data:
+            raise ValidationError(
+                f"{where} must be a table {{ feature = \"...\", columns = [...] }}, got "
+                f"{data!r}"
+            )
+        cols = data.get("columns", list(range(width)))
+        if isinstance(cols, (str, int)):
+            cols = [cols]
+        cols = tuple(cols)
+        if len(cols) != width:
+            raise ValidationError(f"{where}.columns must name {width} columns, got {len(cols)}")
+        return cls(str(data["feature"]), cols)
+
+
+@dataclass(frozen=True)
+class ArmMapping:
+    pose: Columns | None = None  #: x, y, z + quaternion (order: DatasetMapping.quaternion)
+    joints: Columns | None = None  #: Baxter's s0..w2 (rad), for ``pose_from = "fk"``
+    gripper: Columns | None = None  #: measured opening
+    gripper_command: Columns | None = None  #: commanded opening (default: the measured)
+    activation: Columns | None = None  #: S_i (> 0.5 is on); None: see activation_rule
+
+
+@dataclass(frozen=True)
+class DatasetMapping:
+    """How to read a foreign LeRobot episode as a Demonstration (a TOML file; see
+    ``docs/lerobot.md``)."""
+
+    tool: str
+    tool_arm: str
+    arms: Mapping[str, ArmMapping]
+    action_point: Columns | None = None
+    action_point_pose: tuple[float, ...] | None = None  #: a fixed P, x y z qx qy qz qw
+    quaternion: Literal["xyzw", "wxyz"] = "xyzw"
+    pose_from: Literal["feature", "fk"] = "feature"
+    gripper_scale: float = 1.0  #: opening = scale * value + offset (e.g. 0.01 for 0..100)
+    gripper_offset: float = 0.0
+    activation_rule: Literal["feature", "moving"] = "feature"
+    moving_speed: float = 0.01  #: m/s, for activation_rule = "moving"
+    metadata: Mapping[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], where: str = "mapping") -> DatasetMapping:
+        known = {"tool", "tool_arm", "left", "right", "action_point", "quaternion",
+                 "pose_from", "gripper", "activation", "metadata"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValidationError(f"{where} has unknown keys {unknown}; known: {sorted(known)}")
+        for key in ("tool", "tool_arm"):
+            if key not in data:
+                raise ValidationError(f"{where} needs {key!r} (the tool demonstrated and the "
+                                      "arm holding it)")
+        tool = str(data["tool"])
+        if tool not in TOOLS:
+            raise ValidationError(f"{where}.tool must be one of {list(TOOLS)}, got {tool!r}")
+        tool_arm = check_arm(f"{where}.tool_arm", str(data["tool_arm"]))
+        pose_from = data.get("pose_from", "feature")
+        if pose_from not in ("feature", "fk"):
+            raise ValidationError(f"{where}.pose_from must be 'feature' or 'fk', got "
+                                  f"{pose_from!r}")
+        quat = data.get("quaternion", "xyzw")
+        if quat not in ("xyzw", "wxyz"):
+            raise ValidationError(f"{where}.quaternion must be 'xyzw' or 'wxyz', got {quat!r}")
+        act = data.get("activation", {})
+        rule = act.get("rule", "feature") if isinstance(act, Mapping) else "feature"
+        if rule not in ("feature", "moving"):
+            raise ValidationError(f"{where}.activation.rule must be 'feature' or 'moving', "
+                                  f"got {rule!r}")
+        arms = {}
+        for arm in ARMS:
+            a = data.get(arm)
+            if not isinstance(a, Mapping):
+                raise ValidationError(f"{where} needs a [{arm}] table mapping that arm's "
+                                      "features")
+
+            def opt(key: str, width: int, a: Mapping[str, Any] = a, arm: str = arm
+                    ) -> Columns | None:
+                return Columns.parse(f"{where}.{arm}.{key}", a[key], width) if key in a else None
+
+            am = ArmMapping(pose=opt("pose", 7), joints=opt("joints", 7),
+                            gripper=opt("gripper", 1), gripper_command=opt("gripper_command", 1),
+                            activation=opt("activation", 1))
+            if pose_from == "feature" and am.pose is None:
+                raise ValidationError(
+                    f"{where}.{arm} needs 'pose' (the end-effector pose, 7 columns), or set "
+                    "pose_from = \"fk\" and map 'joints' (Baxter's s0..w2)")
+            if pose_from == "fk" and am.joints is None:
+                raise ValidationError(f"{where}.{arm} needs 'joints' for pose_from = \"fk\"")
+            if am.gripper is None:
+                raise ValidationError(f"{where}.{arm} needs 'gripper' (the gripper opening)")
+            if rule == "feature" and am.activation is None:
+                raise ValidationError(
+                    f"{where}.{arm} needs 'activation' (S_i), or set [activation] rule = "
+                    "\"moving\" to take an arm as active while its hand moves")
+            arms[arm] = am
+        ap = data.get("action_point")
+        ap_cols, ap_pose = None, None
+        if isinstance(ap, Mapping) and "pose" in ap:
+            vals = tuple(float(v) for v in ap["pose"])
+            if len(vals) != 7:
+                raise ValidationError(f"{where}.action_point.pose must be 7 numbers x y z "
+                                      "qx qy qz qw")
+            ap_pose = vals
+        elif ap is not None:
+            ap_cols = Columns.parse(f"{where}.action_point", ap, 7)
+        else:
+            raise ValidationError(f"{where} needs [action_point]: a feature (feature, columns) "
+                                  "or a fixed pose = [x, y, z, qx, qy, qz, qw]")
+        grip = data.get("gripper", {})
+        return cls(
+            tool=tool, tool_arm=tool_arm, arms=arms, action_point=ap_cols,
+            action_point_pose=ap_pose, quaternion=quat, pose_from=pose_from,
+            gripper_scale=float(grip.get("scale", 1.0)),
+            gripper_offset=float(grip.get("offset", 0.0)),
+            activation_rule="moving" if rule == "moving" else "feature",
+            moving_speed=float(act.get("moving_speed", 0.01)) if isinstance(act, Mapping)
+            else 0.01,
+            metadata=dict(data.get("metadata", {})),
+        )
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> DatasetMapping:
+        p = Path(path)
+        if not p.is_file():
+            raise FileFormatError(f"mapping file {str(p)!r} does not exist")
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise FileFormatError(f"{str(p)!r} is not valid TOML: {exc}") from exc
+        return cls.from_dict(data, where=str(p))
+
+
+def _own_mapping(state: str, tool: str, tool_arm: str, metadata: Mapping[str, Any]
+                 ) -> DatasetMapping:
+    arms = {}
+    for k, arm in enumerate(ARMS):
+        arms[arm] = ArmMapping(
+            pose=Columns("observation.ee_pose", tuple(f"{arm}_{c}" for c in _POSE)),
+            joints=(Columns("observation.state", tuple(f"{arm}_{j}" for j in JOINT_SUFFIXES))
+                    if state == "joints" else None),
+            gripper=Columns("observation.state", (f"{arm}_gripper",)),
+            gripper_command=Columns("observation.gripper_command", (f"{arm}_gripper",)),
+            activation=Columns("observation.activation", (k,)),
+        )
+    return DatasetMapping(tool=tool, tool_arm=tool_arm, arms=arms,
+                          action_point=Columns("observation.action_point", tuple(range(7))),
+                          metadata=metadata)
+
+
+def _load_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise FileFormatError(f"{str(path)!r} is not readable JSON ({exc})") from exc
+
+
+def dataset_info(root: str | os.PathLike[str]) -> dict[str, Any]:
+    """``meta/info.json`` of the dataset in ``root`` (checked to be LeRobot v3.x)."""
+    p = Path(root) / "meta" / "info.json"
+    if not p.is_file():
+        raise FileFormatError(f"{str(root)!r} is not a LeRobot dataset: {str(p)!r} is missing")
+    info = _load_json(p)
+    version = str(info.get("codebase_version", ""))
+    if not version.startswith("v3."):
+        raise FileFormatError(
+            f"{str(root)!r} is a LeRobot {version or 'unknown-version'} dataset; tooluse reads "
+            "v3.x (convert it with LeRobot's convert_dataset_v21_to_v30 first)")
+    return dict(info)
+
+
+def _episode_rows(root: Path, episode: int, info: Mapping[str, Any]) -> tuple[Any, int]:
+    """The frames of ``episode`` (a pyarrow table) and the dataset's fps."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    total = int(info.get("total_episodes", 0))
+    if not (0 <= episode < total):
+        raise ValidationError(f"episode {episode} is out of range: {str(root)!r} has "
+                              f"{total} episodes (0..{total - 1})")
+    ep_files = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
+    if not ep_files:
+        raise FileFormatError(f"{str(root)!r} has no meta/episodes/*/*.parquet")
+    eps = pa.concat_tables([pq.read_table(f) for f in ep_files])
+    idx = eps["episode_index"].to_pylist()
+    if episode not in idx:
+        raise FileFormatError(f"{str(root)!r}: episode {episode} is not in meta/episodes")
+    row = {k: eps[k][idx.index(episode)].as_py() for k in eps.column_names
+           if not k.startswith("stats/")}
+    data_path = root / str(info["data_path"]).format(chunk_index=row["data/chunk_index"],
+                                                     file_index=row["data/file_index"])
+    if not data_path.is_file():
+        raise FileFormatError(f"{str(data_path)!r} (episode {episode}'s data) is missing")
+    table = pq.read_table(data_path)
+    mask = np.asarray(table["episode_index"].to_numpy()) == episode
+    table = table.filter(pa.array(mask))
+    if table.num_rows != int(row["length"]):
+        raise FileFormatError(f"episode {episode} has {table.num_rows} frames in "
+                              f"{str(data_path)!r}, meta/episodes says {row['length']}")
+    order = np.argsort(np.asarray(table["frame_index"].to_numpy()), kind="stable")
+    return table.take(pa.array(order)), int(info["fps"])
+
+
+def _select(table: Any, info: Mapping[str, Any], cols: Columns, where: str) -> FloatArray:
+    feats = info.get("features", {})
+    if cols.feature not in feats or cols.feature not in table.column_names:
+        raise ValidationError(
+            f"{where}: feature {cols.feature!r} is not in the dataset (it has "
+            f"{sorted(k for k in feats if feats[k].get('dtype') != 'video')})")
+    col = table[cols.feature]
+    values = np.asarray(col.to_pylist(), dtype=np.float64)
+    if values.ndim == 1:
+        values = values[:, None]
+    names = feats[cols.feature].get("names")
+    if isinstance(names, Mapping):  # LeRobot v2 style {"motors": [...]}
+        names = next(iter(names.values()), None)
+    picks = []
+    for c in cols.columns:
+        if isinstance(c, int):
+            if not (0 <= c < values.shape[1]):
+                raise ValidationError(f"{where}: column {c} is out of range for "
+                                      f"{cols.feature!r} of width {values.shape[1]}")
+            picks.append(c)
+        else:
+            if not names or c not in names:
+                raise ValidationError(
+                    f"{where}: {cols.feature!r} has no column named {c!r} (names: {names}); "
+                    "name a column of the feature or give its index")
+            picks.append(list(names).index(c))
+    return values[:, picks]
+
+
+def read_episode(
+    root: str | os.PathLike[str], episode: int, mapping: DatasetMapping | None = None
+) -> Demonstration:
+    """Episode ``episode`` of the LeRobot v3 dataset in ``root`` as a Demonstration.
+
+    A dataset written by :func:`export_dataset` is read without ``mapping`` (its
+    ``meta/tooluse.json`` says the tool, the tool arm and the layout); any other needs one.
+    Times are ``frame_index / fps``.
+    """
+    from tooluse.errors import DemonstrationError
+
+    r = Path(root)
+    info = dataset_info(r)
+    own = _load_json(r / TOOLUSE_META) if (r / TOOLUSE_META).is_file() else None
+    if mapping is None:
+        if own is None:
+            raise ValidationError(
+                f"{str(r)!r} was not written by tooluse; pass a mapping (--mapping map.toml) "
+                "that says which features hold the poses, grippers and activation "
+                "(docs/lerobot.md)")
+        if own.get("schema_version") != TOOLUSE_META_SCHEMA_VERSION:
+            raise FileFormatError(f"{str(r / TOOLUSE_META)!r} has schema_version "
+                                  f"{own.get('schema_version')!r}; this tooluse reads "
+                                  f"{TOOLUSE_META_SCHEMA_VERSION}")
+        meta = own["episodes"][episode] if 0 <= episode < len(own["episodes"]) else None
+        if meta is None:
+            raise ValidationError(f"episode {episode} is out of range: {str(r)!r} has "
+                                  f"{len(own['episodes'])} episodes")
+        mapping = _own_mapping(own["state"], meta["tool"], meta["tool_arm"],
+                               meta.get("metadata", {}))
+        source = f"lerobot:{r.name}/{episode}:{meta.get('source', '')}"
+    else:
+        source = f"lerobot:{r.name}/{episode}"
+    table, fps = _episode_rows(r, episode, info)
+    n = table.num_rows
+    times = np.asarray(table["frame_index"].to_numpy(), dtype=np.float64) / fps
+    where = f"{str(r)!r} episode {episode}"
+    arms: dict[str, ArmRecording] = {}
+    for arm in ARMS:
+        am = mapping.arms[arm]
+        if mapping.pose_from == "fk":
+            assert am.joints is not None
+            q = _select(table, info, am.joints, f"{where} {arm}.joints")
+            pos, quat = _fk(arm, q)
+        else:
+            assert am.pose is not None
+            pose = _select(table, info, am.pose, f"{where} {arm}.pose")
+            pos = pose[:, :3]
+            quat = pose[:, [4, 5, 6, 3]] if mapping.quaternion == "wxyz" else pose[:, 3:]
+        assert am.gripper is not None
+        grip = mapping.gripper_scale * _select(table, info, am.gripper,
+                                               f"{where} {arm}.gripper")[:, 0]
+        grip = grip + mapping.gripper_offset
+        cmd = grip.copy()
+        if am.gripper_command is not None:
+            cmd = mapping.gripper_scale * _select(table, info, am.gripper_command,
+                                                  f"{where} {arm}.gripper_command")[:, 0]
+            cmd = cmd + mapping.gripper_offset
+        if mapping.activation_rule == "moving":
+            speed = np.linalg.norm(np.gradient(pos, times, axis=0), axis=1)
+            act = speed > mapping.moving_speed
+        else:
+            assert am.activation is not None
+            act = _select(table, info, am.activation, f"{where} {arm}.activation")[:, 0] > 0.5
+        norms = np.linalg.norm(quat, axis=1, keepdims=True)
+        if np.any(np.abs(norms - 1.0) > 1e-3):
+            k = int(np.argmax(np.abs(norms[:, 0] - 1.0) > 1e-3))
+            raise DemonstrationError(
+                f"{where}: the {arm} quaternion at frame {k} has norm {norms[k, 0]:.4g}; map "
+                "the pose's 7 columns as x, y, z and a unit quaternion (set quaternion = "
+                "\"wxyz\" if w comes first)")
+        arms[arm] = ArmRecording(pos, quat / np.where(np.abs(norms - 1) > 1e-12, norms, 1.0),
+                                 grip, cmd, act)
+    if mapping.action_point is not None:
+        ap = _select(table, info, mapping.action_point, f"{where} action_point")
+        ap_p = ap[:, :3]
+        ap_q = ap[:, [4, 5, 6, 3]] if mapping.quaternion == "wxyz" else ap[:, 3:]
+        ap_q = ap_q / np.linalg.norm(ap_q, axis=1, keepdims=True)
+    else:
+        assert mapping.action_point_pose is not None
+        ap_p = np.asarray(mapping.action_point_pose[:3])
+        ap_q = np.asarray(mapping.action_point_pose[3:])
+        ap_q = ap_q / np.linalg.norm(ap_q)
+    joint_names: tuple[str, ...] = ()
+    joints = None
+    if all(mapping.arms[a].joints is not None for a in ARMS):
+        blocks = []
+        for arm in ARMS:
+            cols = mapping.arms[arm].joints
+            assert cols is not None
+            blocks.append(_select(table, info, cols, f"{where} {arm}.joints"))
+        joints = np.hstack(blocks)
+        joint_names = tuple(f"{a}_{j}" for a in ARMS for j in JOINT_SUFFIXES)
+    if n < 2:
+        raise DemonstrationError(f"{where} has {n} frame(s); a demonstration needs 2")
+    return Demonstration(
+        times=times, arms=arms, action_point_positions=ap_p, action_point_quaternions=ap_q,
+        tool=mapping.tool, tool_arm=mapping.tool_arm, source=source,
+        joint_names=joint_names, joint_positions=joints, metadata=dict(mapping.metadata),
+    )
+
+
+def _fk(arm: str, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Grip-site poses of the simulated Baxter's ``arm`` at joint angles ``q`` (N, 7)."""
+    from tooluse.sim import ik
+
+    solver = ik.shared_solver(arm)
+    pos = np.empty((len(q), 3))
+    quat = np.empty((len(q), 4))
+    for k, row in enumerate(q):
+        pose = solver.fk(row)
+        pos[k], quat[k] = pose.position, pose.quaternion
+    return pos, quat
+
+
+def dataset_summary(root: str | os.PathLike[str]) -> dict[str, Any]:
+    """fps, episode count, frames and feature names of a LeRobot v3 dataset."""
+    info = dataset_info(root)
+    return {"fps": info.get("fps"), "episodes": info.get("total_episodes"),
+            "frames": info.get("total_frames"), "features": sorted(info.get("features", {}))}
+
+
+__all__ = [
+    "CODEBASE_VERSION",
+    "TASKS",
+    "VIDEO_KEY",
+    "ArmMapping",
+    "Columns",
+    "DatasetMapping",
+    "EpisodeData",
+    "dataset_info",
+    "dataset_summary",
+    "episode_from_demonstration",
+    "episode_from_run",
+    "export_dataset",
+    "features",
+    "find_sources",
+    "read_episode",
+    "write_dataset",
+]
