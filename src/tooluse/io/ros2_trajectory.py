@@ -239,8 +239,9 @@ def check_limits(traj: ArmTrajectory, limits: JointLimits) -> None:
                     f"{limits.upper[j]:g}] rad; move the action point so the arm can reach "
                     "it within its joint range")
             unit = "rad/s" if what == "velocity" else "rad/s^2"
+            article = "a" if what == "velocity" else "an"
             raise TrajectoryError(
-                f"the {traj.arm} arm's joint {name} reaches a {what} of {values[k, j]:.3f} "
+                f"the {traj.arm} arm's joint {name} reaches {article} {what} of {values[k, j]:.3f} "
                 f"{unit} at t={traj.times[k]:.3f} s, beyond the limit {bound[j]:g} {unit}; "
                 "slow the plan down (tooluse plan --duration-scale 1.5) or resample it "
                 "(--rate)")
