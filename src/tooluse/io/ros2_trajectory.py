@@ -347,11 +347,13 @@ def _yaml_list(values: Any) -> str:
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
 
-def goal_yaml(traj: ArmTrajectory, action: str, goal_time_tolerance: float = 0.5) -> str:
-    """The goal as ``ros2 action send_goal`` takes it (YAML; floats written exactly)."""
+def goal_yaml(traj: ArmTrajectory, action: str, goal_time_tolerance: float = 0.5,
+              file_name: str = "goal.yaml") -> str:
+    """The goal as ``ros2 action send_goal`` takes it (YAML; floats written exactly); the
+    first line is the command that sends it (``file_name``: this file's name)."""
     lines = [
         f"# ros2 action send_goal {action} control_msgs/action/FollowJointTrajectory "
-        f"\"$(cat THIS_FILE)\"",
+        f"\"$(cat {file_name})\"",
         "trajectory:",
         "  header: {stamp: {sec: 0, nanosec: 0}, frame_id: ''}",
         "  joint_names: [" + ", ".join(json.dumps(n) for n in traj.joint_names) + "]",
@@ -417,7 +419,7 @@ def write_trajectory_bag(
         y = goal_yaml_path(p, arm)
         atomic_write_text(y, goal_yaml(trajectories[arm],
                                        f"/{ctrl[arm]}/follow_joint_trajectory",
-                                       goal_time_tolerance))
+                                       goal_time_tolerance, y.name))
         yamls[arm] = y
     return p, yamls
 
