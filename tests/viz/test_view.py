@@ -113,6 +113,19 @@ def test_view_of_a_demonstration_a_plan_and_an_episode(sim_files, tmp_path: Path
     times = batch.column("time").cast("int64").to_numpy() * 1e-9
     np.testing.assert_allclose(times, ep.times[: len(times)], atol=1e-9)
     assert batch.column("sample").to_numpy().tolist() == list(range(len(times)))
+    # the head-camera frames are JPEGs of the configured size, one per second (--camera-fps 1)
+    import imageio.v3 as iio
+
+    frames = [c for c in chunks if c.entity_path == "/episode/run/head_camera/image"
+              and "EncodedImage:blob" in c.to_record_batch().schema.names]
+    if frames:
+        blobs = [b[0] for c in frames
+                 for b in c.to_record_batch().column("EncodedImage:blob").to_pylist()]
+        assert len(blobs) == int(np.floor(ep.times[-1] - ep.times[0])) + 1
+        assert iio.imread(bytes(blobs[0]), extension=".jpeg").shape == (240, 320, 3)
+    else:
+        assert "no head-camera images" in res.output
+    assert len(rr.chunk.RrdReader(out).blueprints()) == 1  # the default layout
     # the episode took the plan's segment labels (same tool and method in the recording)
     assert "/episode/run/segments/step" not in entities
     labels = set()

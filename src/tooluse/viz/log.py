@@ -650,10 +650,10 @@ def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
     try:
         pose, fovy = camera_pose(scene, "head_camera")
         lg.static_frame(cam_path, pose, None)
-        lg.rec.log(img_path, rr.Pinhole(fov_y=float(np.deg2rad(fovy)), aspect_ratio=width / height,
-                                        resolution=[width, height],
+        focal = 0.5 * height / np.tan(0.5 * np.deg2rad(fovy))  # px, square pixels
+        lg.rec.log(img_path, rr.Pinhole(focal_length=float(focal), width=width, height=height,
                                         camera_xyz=rr.ViewCoordinates.RUB,
-                                        image_plane_distance=0.3), static=True)
+                                        image_plane_distance=0.25), static=True)
         blobs = []
         for i in idx:
             set_replay_state(scene, episode, int(i))

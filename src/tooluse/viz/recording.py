@@ -18,21 +18,30 @@ APPLICATION_ID = "tooluse"
 
 
 def _blueprint(rr: Any, sources: Sequence[Source]) -> Any:
-    """3-D view beside the signals, the state lanes (segments, monitor) and the log."""
+    """3-D view beside the head camera, the signals, the state lanes (segments, monitor)
+    and the event log; entity filters name each root (they take ``/**`` only at the end)."""
     rrb = rr.blueprint
+    roots = [s.root for s in sources]
+    hidden = [f"- {s.root}/head_camera/image/**" for s in sources if s.kind == "episode"]
     right = [
-        rrb.TimeSeriesView(origin="/", contents=["/**/signals/**"], name="signals"),
-        rrb.StateTimelineView(origin="/", contents=["/**/segments/**", "/**/monitor/stage"],
-                              name="segments and stages"),
+        rrb.TimeSeriesView(origin="/", contents=[f"+ {r}/signals/**" for r in roots],
+                           name="signals"),
+        rrb.StateTimelineView(origin="/", contents=[c for r in roots for c in (
+            f"+ {r}/segments/**", f"+ {r}/monitor/stage")], name="segments and stages"),
         rrb.TextLogView(origin="/", name="events"),
     ]
-    if any(s.kind == "episode" for s in sources):
-        right.insert(0, rrb.Spatial2DView(origin="/", contents=["/**/head_camera/image"],
-                                          name="head camera"))
+    cameras = [rrb.Spatial2DView(origin=f"{s.root}/head_camera/image",
+                                 name=f"head camera ({s.name})")
+               for s in sources if s.kind == "episode"]
+    if cameras:
+        right.insert(0, rrb.Horizontal(*cameras) if len(cameras) > 1 else cameras[0])
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Spatial3DView(origin="/", name="3-D (Baxter base frame)"),
+        rrb.Horizontal(rrb.Spatial3DView(origin="/", contents=["+ /**", *hidden],
+                                         name="3-D (Baxter base frame)"),
                        rrb.Vertical(*right), column_shares=[3, 2]),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded", timeline="time"),
     )
 
 
