@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from tooluse.cli import app, main
@@ -126,6 +128,19 @@ def test_velocities_are_the_derivative_of_the_positions() -> None:
     np.testing.assert_allclose(a[:, 1], 2.0, atol=1e-6)
     v, a = derivatives(t, q)
     assert np.all(v[[0, -1]] == 0) and np.all(a[[0, -1]] == 0)
+
+
+@given(st.lists(st.floats(0.005, 0.2), min_size=3, max_size=30),
+       st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3))
+def test_derivatives_are_exact_for_quadratics_on_any_sample_times(
+    steps: list[float], c2: float, c1: float, c0: float
+) -> None:
+    t = np.concatenate([[0.0], np.cumsum(steps)])
+    q = (c2 * t**2 + c1 * t + c0)[:, None]
+    v, a = derivatives(t, q, (False, False))
+    np.testing.assert_allclose(v[:, 0], 2 * c2 * t + c1, atol=1e-7)
+    if len(t) >= 3:
+        np.testing.assert_allclose(a[:, 0], 2 * c2, atol=1e-5)
 
 
 def test_real_ik_matches_the_plans_velocities_and_resamples(tmp_path: Path) -> None:
