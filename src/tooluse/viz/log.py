@@ -594,20 +594,7 @@ def log_episode(lg: _Logger, episode: Any, steps: Sequence[Any] | None = None) -
         lg.rec.log(depth_path, rr.SeriesPoints(names=["contact depth (m)"],
                                                colors=[[200, 0, 200]]), static=True)
         if track is not None:
-            pts_path = lg._path("contacts", "bodies")
-            for c in ev:
-                idx = int(np.searchsorted(t, float(c.time) - 1e-9).clip(0, len(t) - 1))
-                names = [b for b in (c.body_a, c.body_b) if b in track.names]
-                if not names:
-                    continue
-                lg.rec.set_time("time", duration=float(c.time))
-                lg.rec.set_time("sample", sequence=idx)
-                lg.rec.log(pts_path, rr.Points3D(
-                    [track.positions[idx, track.index(b)] for b in names],
-                    labels=[f"{b} ({float(c.depth) * 1e3:.1f} mm)" for b in names],
-                    colors=[[220, 0, 220] if id(c) in counted else [150, 150, 150]],
-                    radii=[0.01]))
-            lg.rec.reset_time()
+            _contact_points(lg, ev, counted, track, t)
     if scene is not None and lg.options.camera_fps > 0:
         _camera(lg, scene, episode)
     d = outcome.details
@@ -621,6 +608,40 @@ def log_episode(lg: _Logger, episode: Any, steps: Sequence[Any] | None = None) -
         f"contacts: {len(episode.collisions)} events, {int(d.get('collisions', 0))} counted as "
         "collisions",
     ]))
+
+
+#: s, how long the bodies of a contact event stay marked in 3-D after its first tick
+CONTACT_MARK_DURATION = 0.5
+
+
+def _contact_points(lg: _Logger, events: Sequence[Any], counted: set[int], track: Any,
+                    t: FloatArray) -> None:
+    """The two bodies' origins of each contact event, shown from its first tick for
+    :data:`CONTACT_MARK_DURATION` (events at the same tick share one frame)."""
+    rr = lg.rr
+    path = lg._path("contacts", "bodies")
+    ticks: dict[int, list[tuple[list[float], str, list[int]]]] = {}
+    for c in events:
+        idx = int(np.searchsorted(t, float(c.time) - 1e-9).clip(0, len(t) - 1))
+        color = [220, 0, 220] if id(c) in counted else [150, 150, 150]
+        for b in (c.body_a, c.body_b):
+            if b in track.names:
+                ticks.setdefault(idx, []).append(
+                    (track.positions[idx, track.index(b)].tolist(),
+                     f"{b} ({float(c.depth) * 1e3:.1f} mm)", color))
+    starts = sorted(ticks)
+    for k, idx in enumerate(starts):
+        pts = ticks[idx]
+        lg.rec.set_time("time", duration=float(t[idx]))
+        lg.rec.set_time("sample", sequence=idx)
+        lg.rec.log(path, rr.Points3D([p[0] for p in pts], labels=[p[1] for p in pts],
+                                     colors=[p[2] for p in pts], radii=[0.01]))
+        end = int(np.searchsorted(t, t[idx] + CONTACT_MARK_DURATION))
+        if end < len(t) and (k + 1 == len(starts) or starts[k + 1] > end):
+            lg.rec.set_time("time", duration=float(t[end]))
+            lg.rec.set_time("sample", sequence=end)
+            lg.rec.log(path, rr.Clear(recursive=False))
+    lg.rec.reset_time()
 
 
 def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
