@@ -23,11 +23,13 @@ def synthetic_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]
     new_p = Pose(p.position + np.array([0.05, 0.08, 0.0]), p.quaternion)
     starts = {a: demo.arms[a].pose(0) for a in ("left", "right")}
     plan = model.plan(new_p, starts)
+    baseline = model.plan(new_p, starts, method="sequential-joint")
     files = {"demo": out / "demo.parquet", "model": out / "model.json",
-             "plan": out / "new.plan.parquet"}
+             "plan": out / "new.plan.parquet", "baseline": out / "baseline.plan.parquet"}
     demo.to_parquet(files["demo"])
     model.save(files["model"])
     plan.to_parquet(files["plan"])
+    baseline.to_parquet(files["baseline"])
     return files
 
 

@@ -162,6 +162,29 @@ def test_the_same_name_twice_gets_distinct_roots(synthetic_files, tmp_path: Path
     assert not any("/tool/geometry" in p for p in entities)
 
 
+def test_a_dmp_plan_beside_the_baseline(synthetic_files, tmp_path: Path) -> None:
+    """Two plans for the same P' under their own roots, each with its own trails."""
+    from tooluse.plan import Plan
+
+    out = tmp_path / "compare.rrd"
+    write_recording([synthetic_files["plan"], synthetic_files["baseline"]], out,
+                    options=_no_geometry())
+    _, _, chunks = read_back(out)
+    trails = {}
+    for c in chunks:
+        if c.entity_path.endswith("/left/trail"):
+            pts = c.to_record_batch().column("LineStrips3D:strips").to_pylist()[0][0]
+            trails[c.entity_path] = np.asarray(pts, dtype=float)
+    assert set(trails) == {"/plan/new/left/trail", "/plan/baseline/left/trail"}
+    for path, name in (("/plan/new/left/trail", "plan"), ("/plan/baseline/left/trail",
+                                                          "baseline")):
+        plan = Plan.from_parquet(synthetic_files[name])
+        np.testing.assert_allclose(trails[path], plan.arms["left"].positions, atol=1e-6)
+    # the two methods go different ways between the same start and goal
+    assert not np.allclose(trails["/plan/new/left/trail"].mean(0),
+                           trails["/plan/baseline/left/trail"].mean(0), atol=1e-3)
+
+
 def _no_geometry():
     from tooluse.viz import ViewOptions
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Annotated
 
@@ -37,6 +38,9 @@ def view(
     camera_fps: Annotated[
         float, typer.Option(help="Head-camera frames per second of episodes (0: none).")
     ] = 2.0,
+    browser: Annotated[
+        bool, typer.Option(help="With --serve, open the web viewer in a browser.")
+    ] = True,
 ) -> None:
     """Show tooluse files in 3-D and on timelines (Rerun): write an .rrd or serve it.
 
@@ -56,9 +60,8 @@ def view(
     if output is not None:
         report = write_recording(files, output, options=options)
     else:
-        console.print("serving; press Ctrl-C to stop", highlight=False)
-        report, uri = serve_recording(files, options=options, web_port=web_port)
-        console.print(f"gRPC: {uri}", highlight=False)
+        report, uri = serve_recording(files, options=options, web_port=web_port,
+                                      open_browser=browser, block=False)
     for note in report.notes:
         console.print(f"[yellow]note:[/] {note}", highlight=False)
     for root, paths in report.entities.items():
@@ -66,6 +69,14 @@ def view(
     if output is not None:
         console.print(f"recording written to {output} (open it with: rerun {output})",
                       highlight=False)
+        return
+    console.print(f"serving: web viewer on port {web_port}, data at {uri} (a native viewer: "
+                  f"rerun --connect {uri}); press Ctrl-C to stop", highlight=False)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        console.print("stopped", highlight=False)
 
 
 __all__ = ["register", "view"]
