@@ -230,3 +230,7 @@ def test_cli_export_trajectory(tmp_path: Path) -> None:
         main(["export", str(plan_file), "-o", str(tmp_path / "x"), "--ros2", "--trajectory",
               "--joint-names", "a,b"])
     assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["export", str(plan_file), "-o", str(tmp_path / "x"), "--ros2", "--trajectory",
+              "--poses-only"])
+    assert exc.value.code == 2

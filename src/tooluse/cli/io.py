@@ -125,7 +125,8 @@ def export(
 
         export_trajectory(plan, plan_file, output, ros2=ros2, storage=storage, rate=rate,
                           start_time=start_time, joint_names=joint_names,
-                          max_acceleration=max_acceleration, progress=progress)
+                          max_acceleration=max_acceleration, progress=progress,
+                          poses_only=poses_only)
         return
     with _progress("solving IK" if not poses_only else "writing", progress) as update:
         out = export_plan(plan, output, ros2=ros2, storage=storage, poses_only=poses_only,

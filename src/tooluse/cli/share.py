@@ -80,7 +80,7 @@ def import_dataset(
 def export_trajectory(
     plan: Plan, plan_file: Path, output: Path, *, ros2: bool, storage: str,
     rate: float | None, start_time: float | None, joint_names: str | None,
-    max_acceleration: float | None, progress: bool,
+    max_acceleration: float | None, progress: bool, poses_only: bool = False,
 ) -> None:
     """``tooluse export --ros2 --trajectory``: the plan as ROS 2 joint trajectories."""
     from rich.console import Console
@@ -91,6 +91,9 @@ def export_trajectory(
 
     if not ros2:
         raise ValidationError("--trajectory writes a ROS 2 bag: add --ros2")
+    if poses_only:
+        raise ValidationError("--trajectory writes joint trajectories (IK); drop --poses-only, "
+                              "or drop --trajectory to write PoseStamped targets")
     names = None
     if joint_names is not None:
         names = [n.strip() for n in joint_names.split(",") if n.strip()]
