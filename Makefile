@@ -6,7 +6,7 @@ EXTRAS ?= dev,bench,perception,ray,viz
 comma := ,
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 
-.PHONY: install demo test lint bench clean lock
+.PHONY: install demo test lint bench clean lock lerobot-venv test-lerobot
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,21 @@ demo: install
 test: install
 	$(PY) -m pytest -q
 
+## LeRobot's own dataset reader in a venv of its own (torch CPU + lerobot-dataset, exactly the
+## distributions pinned in constraints-lerobot.txt, ~1.4 GB); tests/io/test_lerobot.py runs it
+## through TOOLUSE_LEROBOT_PYTHON and skips without it. Needs Python 3.11 (the pinned wheels).
+LEROBOT_VENV ?= .venv-lerobot
+$(LEROBOT_VENV)/.installed: constraints-lerobot.txt
+	rm -rf $(LEROBOT_VENV)
+	$(PYTHON) -m venv $(LEROBOT_VENV)
+	$(LEROBOT_VENV)/bin/python -m pip install -q --no-deps -r constraints-lerobot.txt
+	touch $@
+
+lerobot-venv: $(LEROBOT_VENV)/.installed
+
+test-lerobot: install lerobot-venv
+	TOOLUSE_LEROBOT_PYTHON=$(abspath $(LEROBOT_VENV))/bin/python $(PY) -m pytest -q tests/io/test_lerobot.py -k lerobots_own_reader
+
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks examples
 	$(VENV)/bin/mypy
@@ -36,4 +51,4 @@ lock: install
 	$(PY) -m pip freeze --exclude-editable | grep -v '^tooluse' > constraints.txt
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(LEROBOT_VENV) .pytest_cache .mypy_cache .ruff_cache

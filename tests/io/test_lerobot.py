@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
@@ -416,23 +419,120 @@ def test_cli_export_dataset(sim: dict[str, Path], tmp_path: Path) -> None:
 
 
 # ---------------------------------------------------------------------- LeRobot's reader
-def test_lerobots_own_reader_loads_the_dataset(sim: dict[str, Path], tmp_path: Path,
-                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    """Runs where LeRobot's dataset code is installed (it needs torch; see docs/lerobot.md)."""
-    pytest.importorskip("torch")
-    try:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    except ImportError:
-        mod = pytest.importorskip("ledataset.datasets.lerobot_dataset")
-        LeRobotDataset = mod.LeRobotDataset
-    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
-    out = export_dataset([sim["demo"]], tmp_path / "ds")
-    ds = LeRobotDataset("tooluse/test", root=out)
-    demo = Demonstration.from_parquet(sim["demo"])
-    assert len(ds) == demo.n_samples and ds.fps == 100
-    assert {"observation.state", "action", "observation.ee_pose"} <= set(ds.features)
-    item = ds[10]
-    np.testing.assert_allclose(np.asarray(item["observation.state"])[:7],
-                               demo.joint_positions[10, :7], atol=1e-6)
-    assert item["task"] == TASKS["glue-pen"]
+READER_PYTHON = "TOOLUSE_LEROBOT_PYTHON"
+READER_SCRIPT = Path(__file__).with_name("lerobot_reader.py")
 
+
+def _reader_python() -> str:
+    python = os.environ.get(READER_PYTHON)
+    if not python:
+        pytest.skip(f"LeRobot's reader runs in its own venv: `make lerobot-venv`, then set "
+                    f"{READER_PYTHON}=.venv-lerobot/bin/python (.ci/run does both)")
+    assert Path(python).exists(), f"{READER_PYTHON}={python} does not exist"
+    return python
+
+
+def _lerobot_read(python: str, root: Path, frames: list[int], tmp_path: Path) -> dict[str, Any]:
+    """What LeRobot's ``LeRobotDataset`` sees in ``root``, from the reader venv (JSON)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
+    env.update(HF_HUB_OFFLINE="1", HF_DATASETS_OFFLINE="1", HF_HOME=str(tmp_path / "hf"))
+    res = subprocess.run([python, str(READER_SCRIPT), str(root), "tooluse/test",
+                          *map(str, frames)], capture_output=True, text=True, env=env,
+                         timeout=600, check=False)
+    assert res.returncode == 0, f"LeRobot's reader failed:\n{res.stderr[-4000:]}"
+    out: dict[str, Any] = json.loads(res.stdout.strip().splitlines()[-1])
+    return out
+
+
+def _written(root: Path) -> tuple[dict[str, Any], dict[str, list[Any]]]:
+    info = json.loads((root / "meta" / "info.json").read_text())
+    rows = pa.concat_tables(
+        [pq.read_table(f) for f in sorted((root / "data").rglob("*.parquet"))]
+    ).sort_by("index").to_pydict()
+    return info, rows
+
+
+def _check_read(got: dict[str, Any], root: Path, frames: list[int]) -> None:
+    """LeRobot's view of ``root`` equals the files: counts, fps, features, frame values."""
+    info, written = _written(root)
+    tasks = pq.read_table(root / "meta" / "tasks.parquet").to_pydict()
+    assert got["len"] == got["num_frames"] == info["total_frames"] == len(written["index"])
+    assert got["num_episodes"] == info["total_episodes"]
+    assert got["fps"] == info["fps"]
+    assert got["codebase_version"] == "v3.0"
+    assert got["features"] == {k: {"dtype": f["dtype"], "shape": f["shape"],
+                                   "names": f.get("names")}
+                               for k, f in info["features"].items()}
+    assert sorted(got["tasks"]) == sorted(tasks["task"])
+    task_of = dict(zip(tasks["task_index"], tasks["task"], strict=True))
+    for i in frames:
+        item = got["frames"][str(i)]
+        for k, f in info["features"].items():
+            if f["dtype"] == "string":
+                assert item[k] == written[k][i], (i, k)
+                continue
+            v = item[k]
+            shape = [] if f["shape"] == [1] else f["shape"]
+            # LeRobot hands float64 features out as float32 tensors too (docs/lerobot.md).
+            dtype = "float32" if f["dtype"].startswith("float") else f["dtype"]
+            assert v["torch_dtype"] == dtype and v["shape"] == shape, (i, k, v)
+            np.testing.assert_array_equal(np.asarray(v["value"], dtype=dtype),
+                                          np.asarray(written[k][i]).astype(dtype),
+                                          err_msg=f"frame {i}, {k}")
+        assert item["task"] == task_of[written["task_index"][i]]
+
+
+def test_lerobots_own_reader_loads_the_dataset(sim: dict[str, Path], tmp_path: Path) -> None:
+    """LeRobot's ``LeRobotDataset(repo_id, root=DIR)`` (lerobot-dataset, in the venv of
+    constraints-lerobot.txt) reads back the frames, fps, features and values we wrote."""
+    python = _reader_python()
+    demo = Demonstration.from_parquet(sim["demo"])
+    assert demo.joint_positions is not None
+    out = export_dataset([sim["demo"], sim["episode"]], tmp_path / "ds")
+    info, _ = _written(out)
+    n = info["total_frames"]
+    n0 = demo.n_samples
+    assert info["total_episodes"] == 2 and n > n0
+    frames = [0, 10, n0 - 1, n0, n - 1]
+    got = _lerobot_read(python, out, frames, tmp_path)
+
+    assert got["len"] == n and got["num_episodes"] == 2 and got["fps"] == 100
+    assert got["features"]["observation.state"]["shape"] == [16]
+    assert got["features"]["observation.state"]["names"][:7] == [
+        "left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2"]
+    assert got["tasks"] == [TASKS["glue-pen"]]
+    _check_read(got, out, frames)
+    for i in frames:
+        assert got["frames"][str(i)]["task"] == TASKS["glue-pen"]
+    # ... and those are the source's numbers (float32).
+    np.testing.assert_allclose(got["frames"]["10"]["observation.state"]["value"][:7],
+                               demo.joint_positions[10, :7], atol=1e-6)
+    assert got["frames"][str(n0)]["episode_index"]["value"] == 1
+    assert got["frames"][str(n0)]["frame_index"]["value"] == 0
+    assert got["frames"][str(n0 - 1)]["timestamp"]["value"] == pytest.approx((n0 - 1) / 100,
+                                                                            abs=1e-4)
+
+
+def test_lerobots_own_reader_loads_a_pose_state_float64_dataset_of_two_tasks(
+    tmp_path: Path,
+) -> None:
+    """Demonstrations without joints (pose state), two tools, float64, fps resampled."""
+    python = _reader_python()
+    srcs = []
+    for tool, seed in (("drill", 1), ("glue-pen", 2)):
+        srcs.append(tmp_path / f"{tool}.parquet")
+        synthetic_demo(tool, rate=100.0, jitter=0.3, seed=seed).demo.to_parquet(srcs[-1])
+    out = export_dataset(srcs, tmp_path / "ds", dtype="float64", fps=50)
+    info, written = _written(out)
+    n = info["total_frames"]
+    n0 = written["episode_index"].index(1)
+    frames = [0, n0 - 1, n0, n - 1]
+    got = _lerobot_read(python, out, frames, tmp_path)
+    _check_read(got, out, frames)
+    assert got["fps"] == 50 and got["num_episodes"] == 2
+    assert got["features"]["observation.state"]["dtype"] == "float64"
+    assert got["features"]["observation.state"]["names"][:7] == [
+        "left_x", "left_y", "left_z", "left_qx", "left_qy", "left_qz", "left_qw"]
+    assert sorted(got["tasks"]) == sorted([TASKS["drill"], TASKS["glue-pen"]])
+    assert got["frames"]["0"]["task"] == TASKS["drill"]
+    assert got["frames"][str(n - 1)]["task"] == TASKS["glue-pen"]
