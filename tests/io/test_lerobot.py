@@ -536,3 +536,22 @@ def test_lerobots_own_reader_loads_a_pose_state_float64_dataset_of_two_tasks(
     assert sorted(got["tasks"]) == sorted([TASKS["drill"], TASKS["glue-pen"]])
     assert got["frames"]["0"]["task"] == TASKS["drill"]
     assert got["frames"][str(n - 1)]["task"] == TASKS["glue-pen"]
+
+
+def test_a_tool_that_is_not_built_in_exports_and_round_trips(tmp_path: Path) -> None:
+    """Any tool name (issue 15) goes through the dataset: a generic task string, built-in
+    tools first in the task table, and the tool name back on import."""
+    import dataclasses
+
+    drill = synthetic_demo("drill", rate=50.0).demo
+    screw = dataclasses.replace(synthetic_demo("drill", rate=50.0, seed=1).demo,
+                                tool="screwdriver")
+    drill.to_parquet(tmp_path / "d.parquet")
+    screw.to_parquet(tmp_path / "s.parquet")
+    out = export_dataset([tmp_path / "s.parquet", tmp_path / "d.parquet"], tmp_path / "ds",
+                         dtype="float64")
+    tasks = pq.read_table(out / "meta/tasks.parquet").to_pylist()
+    texts = [str(next(v for v in row.values() if isinstance(v, str))) for row in tasks]
+    assert texts[0] == TASKS["drill"]
+    assert "screwdriver" in texts[1]
+    assert {read_episode(out, k).tool for k in (0, 1)} == {"drill", "screwdriver"}

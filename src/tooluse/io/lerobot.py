@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse._schema import ARMS, TOOLS, check_arm, check_tool
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import FloatArray
@@ -74,6 +74,22 @@ TASKS: Mapping[str, str] = {
               "presses its lever.",
 }
 _POSE = ("x", "y", "z", "qx", "qy", "qz", "qw")
+
+
+def task_string(tool: str) -> str:
+    """The task string of ``tool``: the built-in sentence, or a generic one for any other
+    tool name (a demonstration of a ``screwdriver`` exports as well as a drill's)."""
+    if tool in TASKS:
+        return TASKS[tool]
+    return (f"Use the {tool.replace('-', ' ')} at the marked point: one gripper holds it "
+            "there, the other presses its button.")
+
+
+def _tool_order(tool: str) -> tuple[int, str]:
+    """Built-in tools first in their usual order, then any other tool by name."""
+    return (TOOLS.index(tool), "") if tool in TOOLS else (len(TOOLS), tool)
+
+
 StateKind = Literal["auto", "joints", "pose"]
 Dtype = Literal["float32", "float64"]
 
@@ -552,7 +568,7 @@ def write_dataset(
             types[name] = pa.float32() if ft["dtype"] == "float32" else pa.int64()
         else:
             types[name] = pa.list_(fl, ft["shape"][0])
-    tasks = sorted({e.tool for e in episodes}, key=TOOLS.index)
+    tasks = sorted({e.tool for e in episodes}, key=_tool_order)
     task_index = {t: i for i, t in enumerate(tasks)}
 
     root = Path(out_dir)
@@ -588,7 +604,7 @@ def write_dataset(
                       "task_index", "timestamp"):
                 st[k] = _stats(np.asarray(cols[k], dtype=np.float64))
             row: dict[str, Any] = {
-                "episode_index": e_idx, "tasks": [TASKS[ep.tool]], "length": n,
+                "episode_index": e_idx, "tasks": [task_string(ep.tool)], "length": n,
                 "data/chunk_index": chunk, "data/file_index": file,
                 "dataset_from_index": offset, "dataset_to_index": offset + n,
             }
@@ -615,7 +631,7 @@ def write_dataset(
         (meta / "episodes/chunk-000").mkdir(parents=True, exist_ok=True)
         ep_table = pa.Table.from_pylist(rows)
         pq.write_table(ep_table, tmp / EPISODES_PATH.format(chunk_index=0, file_index=0))
-        _write_tasks(tmp / "meta/tasks.parquet", [TASKS[t] for t in tasks])
+        _write_tasks(tmp / "meta/tasks.parquet", [task_string(t) for t in tasks])
         merged = {k: _merge_stats([s[k] for s in ep_stats_all]) for k in ep_stats_all[0]}
         (meta / "stats.json").write_text(json.dumps(_listify(merged), indent=2),
                                          encoding="utf-8")
@@ -781,9 +797,7 @@ class DatasetMapping:
             if key not in data:
                 raise ValidationError(f"{where} needs {key!r} (the tool demonstrated and the "
                                       "arm holding it)")
-        tool = str(data["tool"])
-        if tool not in TOOLS:
-            raise ValidationError(f"{where}.tool must be one of {list(TOOLS)}, got {tool!r}")
+        tool = check_tool(f"{where}.tool", data["tool"])
         tool_arm = check_arm(f"{where}.tool_arm", str(data["tool_arm"]))
         pose_from = data.get("pose_from", "feature")
         if pose_from not in ("feature", "fk"):
@@ -1098,5 +1112,6 @@ __all__ = [
     "features",
     "find_sources",
     "read_episode",
+    "task_string",
     "write_dataset",
 ]
