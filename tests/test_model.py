@@ -246,7 +246,7 @@ def test_save_load_round_trip_is_exact(tmp_path) -> None:
                   "gripper_command"):
             assert np.array_equal(getattr(a.arms[arm], f), getattr(b.arms[arm], f))
     data = json.loads(path.read_text())
-    assert data["schema_version"] == 2 and data["tool"] == "tacker"
+    assert data["schema_version"] == 3 and data["tool"] == "tacker"
     assert data["tool_arm"] == "right" and data["button_arm"] == "left"
     assert '"weights"' in json.dumps(data["segments"][0]["dmp"])  # the DMP engine's layout
 

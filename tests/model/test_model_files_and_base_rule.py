@@ -73,10 +73,10 @@ def test_a_schema_1_model_loads_and_replays_the_base_rule(tmp_path) -> None:
     with pytest.raises(ModelError, match="re-learn"):
         old.plan(p2, return_rule="follow-tool")
     old.plan(p2, method="sequential-joint", return_rule="follow-tool")  # baselines: no rule
-    # saved again it is a schema-2 file without the rule's data, and stays so
+    # saved again it is a current (schema-3) file without the rule's data, and stays so
     path = old.save(tmp_path / "upgraded.json")
     data = json.loads(path.read_text())
-    assert data["schema_version"] == MODEL_SCHEMA_VERSION == 2
+    assert data["schema_version"] == MODEL_SCHEMA_VERSION == 3
     assert data["release_clearance"] is None
     again = ToolUseModel.load(path)
     assert again.to_dict() == old.to_dict() and again.default_return_rule == "base"
@@ -119,8 +119,8 @@ def test_bad_schema_2_files(tmp_path) -> None:
     model = ToolUseModel.learn(synthetic_demo("drill").demo)
     data = model.to_dict()
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps({**data, "schema_version": 3}))
-    with pytest.raises(SchemaVersionError, match=r"schema_version 3.*1 or 2"):
+    bad.write_text(json.dumps({**data, "schema_version": 4}))
+    with pytest.raises(SchemaVersionError, match=r"schema_version 4.*1 or 2 or 3"):
         ToolUseModel.load(bad)
     bad.write_text(json.dumps({**data, "schema_version": 1}))  # v1 cannot carry v2 fields
     with pytest.raises(FileFormatError, match="schema-2 segment fields"):

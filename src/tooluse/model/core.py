@@ -12,17 +12,18 @@ demonstrated duration. Learning is in :mod:`tooluse.model.learn`, replay in
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
 from tooluse.demo import Demonstration
-from tooluse.errors import ModelError
+from tooluse.errors import ModelError, ValidationError
 from tooluse.frames import Pose
 from tooluse.model import io as _io
 from tooluse.model import learn as _learn
+from tooluse.model import multi as _multi
 from tooluse.model import replay as _replay
 from tooluse.model.frames import FRAMES, follows_tool
 from tooluse.model.methods import check_method
@@ -50,6 +51,9 @@ class ToolUseModel:
     #: m, the return rule's one parameter; None for a model without the rule's data
     #: (read from a schema-1 file): it replays with ``return_rule="base"`` only
     release_clearance: float | None = None
+    #: several demonstrations: one entry per demonstration (``source``, ``duration``,
+    #: ``samples``, ``action_point`` as a Pose dict); empty for a model of one
+    demonstrations: tuple[Mapping[str, Any], ...] = ()
     _weights: dict[int, ReleaseWeight] = field(
         default_factory=dict, init=False, repr=False, compare=False
     )
@@ -75,6 +79,7 @@ class ToolUseModel:
                 "pass release_clearance (m) or re-learn the model"
             )
         object.__setattr__(self, "segments", tuple(self.segments))
+        object.__setattr__(self, "demonstrations", tuple(dict(d) for d in self.demonstrations))
         object.__setattr__(self, "start_poses", {a: self.start_poses[a] for a in ARMS})
         object.__setattr__(self, "initial_gripper",
                            {a: float(self.initial_gripper[a]) for a in ARMS})
@@ -82,6 +87,16 @@ class ToolUseModel:
     @property
     def button_arm(self) -> str:
         return other_arm(self.tool_arm)
+
+    @property
+    def n_demos(self) -> int:
+        """How many demonstrations the model was learned from."""
+        return max(1, len(self.demonstrations))
+
+    @property
+    def demo_action_points(self) -> tuple[Pose, ...]:
+        """The action points of the demonstrations (several demonstrations only)."""
+        return tuple(Pose.from_dict(d["action_point"]) for d in self.demonstrations)
 
     @property
     def duration(self) -> float:
@@ -120,10 +135,10 @@ class ToolUseModel:
     @classmethod
     def learn(
         cls,
-        demo: Demonstration,
+        demo: Demonstration | Sequence[Demonstration],
         *,
         method: str = "dmp",
-        segmentation: Segmentation | None = None,
+        segmentation: Segmentation | Sequence[Segmentation] | None = None,
         segment_options: SegmentOptions | None = None,
         frames: Mapping[str | int, str] | None = None,
         return_tolerance: tuple[float, float] = _learn.DEFAULT_RETURN_TOLERANCE,
@@ -134,14 +149,18 @@ class ToolUseModel:
         alpha: float = 12.0,
         release_clearance: float | None = None,
     ) -> ToolUseModel:
-        """Learn a model from one demonstration.
+        """Learn a model from one demonstration, or from several.
 
         Args:
-            demo: the demonstration.
+            demo: the demonstration, or a sequence of them (same tool and tool arm, same
+                primitives): then every motion's frame is chosen from the data, its DMP is
+                fitted to all of them jointly, and plans report a confidence figure
+                (:mod:`tooluse.model.multi`). A sequence of one is the same as one
+                demonstration: bit for bit today's model.
             method: ``"dmp"`` (the paper's model) or a Sequential-MPs baseline
                 (``"sequential-cartesian"``, ``"sequential-joint"``: no DMPs are fitted).
             segmentation: a ready segmentation (else :func:`tooluse.segment.segment` with
-                ``segment_options``).
+                ``segment_options``); one per demonstration for several.
             frames: per-segment frame overrides by label (``"mp1.after"``) or index:
                 ``"action"``, ``"base"`` or ``"start"``.
             return_tolerance: (m, rad) within which a goal counts as the arm's start pose.
@@ -156,6 +175,32 @@ class ToolUseModel:
                 None: ``demo.metadata["release_clearance"]`` if the demonstration has it,
                 else :data:`~tooluse.model.return_rule.DEFAULT_RELEASE_CLEARANCE` (0.06).
         """
+        if not isinstance(demo, Demonstration):
+            demos = list(demo) if isinstance(demo, Sequence) else None
+            if not demos:
+                raise ModelError(
+                    "learn() needs a Demonstration or a non-empty sequence of them, got "
+                    f"{type(demo).__name__ if demos is None else 'an empty sequence'}"
+                )
+            if isinstance(segmentation, Segmentation):
+                segmentation = [segmentation]
+            if len(demos) > 1:
+                return _multi.learn_many(
+                    cls, demos, method=method, segmentation=segmentation,
+                    segment_options=segment_options, frames=frames,
+                    return_tolerance=return_tolerance, n_basis=n_basis,
+                    fit_tolerance=fit_tolerance, basis=basis, K=K, alpha=alpha,
+                    release_clearance=release_clearance,
+                )
+            demo = demos[0]
+            if not isinstance(demo, Demonstration):
+                raise ModelError(f"demos[0] must be a tooluse.demo.Demonstration, got "
+                                 f"{type(demo).__name__}")
+            if segmentation is not None and not isinstance(segmentation, Segmentation):
+                segmentation = list(segmentation)[0]
+        if segmentation is not None and not isinstance(segmentation, Segmentation):
+            raise ValidationError("segmentation must be a Segmentation (one demonstration) "
+                                  f"or None, got {type(segmentation).__name__}")
         return _learn.learn_model(
             cls, demo, method=method, segmentation=segmentation,
             segment_options=segment_options, frames=frames, return_tolerance=return_tolerance,
@@ -165,14 +210,24 @@ class ToolUseModel:
 
     # ------------------------------------------------------------------ replay
     def goal_for(self, index: int, action_point: Pose, start_poses: Mapping[str, Pose]) -> Pose:
-        """The base-frame goal of segment ``index`` for ``action_point`` and ``start_poses``."""
+        """The base-frame goal of segment ``index`` for ``action_point`` and ``start_poses``
+        (a ``"tool"`` segment: relative to the other arm's goal before it, or its start)."""
         s = self.segments[index]
         if s.frame == "start":
-            return start_poses[s.arm]
+            if s.start_offset is None:
+                return start_poses[s.arm]
+            return Pose(*_replay.start_goal(s, start_poses))
         if s.frame == "base":
             return s.goal
+        tool_pose = None
+        if s.frame == "tool":
+            other = other_arm(s.arm)
+            prev = [x.index for x in self.segments[:index] if x.arm == other]
+            f = self.goal_for(prev[-1], action_point, start_poses) if prev else \
+                start_poses[other]
+            tool_pose = (f.position, f.quaternion)
         return Pose(*_replay.goal_arrays(s, action_point.position, action_point.quaternion,
-                                         start_poses))
+                                         start_poses, tool_pose))
 
     def plan(
         self,
@@ -201,8 +256,14 @@ class ToolUseModel:
                 models read from schema-1 files). Baselines keep start and goal only and
                 always replay ``"base"``. Recorded in ``plan.metadata["return_rule"]``.
         """
-        return _replay.plan_model(self, action_point, start_poses, duration_scale, dt, method,
+        plan = _replay.plan_model(self, action_point, start_poses, duration_scale, dt, method,
                                   return_rule)
+        if self.demonstrations:
+            from tooluse.model.confidence import plan_confidence
+
+            plan.metadata["confidence"] = plan_confidence(  # type: ignore[index]
+                self.segments, action_point, self.demo_action_points)
+        return plan
 
     # ------------------------------------------------------------------ files
     def to_dict(self) -> dict[str, Any]:
@@ -243,10 +304,13 @@ class ToolUseModel:
                          f"{self.release_clearance * 1000:.0f} mm)")
         if self.has_joint_reference:
             lines.append("joint reference: demonstrated joints on every segment")
+        if self.demonstrations:
+            lines.append(f"learned from {len(self.demonstrations)} demonstrations; frames "
+                         "chosen by the data (see each segment's frame_choice)")
         return "\n".join(lines)
 
 
-def learn(demo: Demonstration, **options: Any) -> ToolUseModel:
+def learn(demo: Demonstration | Sequence[Demonstration], **options: Any) -> ToolUseModel:
     """Shorthand for :meth:`ToolUseModel.learn`."""
     return ToolUseModel.learn(demo, **options)
 

@@ -11,7 +11,10 @@
 
 Overrides (``learn(..., frames={"mp1.after": "action", 0: "base"})``): ``"action"``,
 ``"base"`` (goal fixed in the base frame where it was demonstrated) and ``"start"`` (base
-frame, goal = the arm's start pose of the plan).
+frame, goal = the arm's start pose of the plan); with several demonstrations also
+``"tool"`` (the other arm's hand where the segment starts). With several demonstrations the
+frame of every motion is chosen from the data (:mod:`tooluse.model.frame_choice`); the rule
+here is the fallback when the data has no clear winner.
 
 A retreat after an interaction (``phase == "after"``) that is not learned in the action
 frame also gets a second DMP in the action frame, for the ``"follow-tool"`` return rule
@@ -29,20 +32,29 @@ from tooluse.frames import Pose
 from tooluse.model._kernels import _compose, _distance
 from tooluse.segment import Segmentation
 
-FrameName = Literal["action", "base", "start"]
-FRAMES: tuple[str, ...] = ("action", "base", "start")
+FrameName = Literal["action", "base", "start", "tool"]
+#: ``"tool"`` (the goal and path relative to the other arm's hand, which holds the tool) is
+#: chosen only from several demonstrations (:mod:`tooluse.model.frame_choice`).
+FRAMES: tuple[str, ...] = ("action", "base", "start", "tool")
+
+
+#: Frames a one-demonstration model can be learned in (``"tool"`` needs several).
+SINGLE_DEMO_FRAMES: tuple[str, ...] = ("action", "base", "start")
 
 
 def check_overrides(
-    frames: Mapping[str | int, str] | None, seg: Segmentation
+    frames: Mapping[str | int, str] | None,
+    seg: Segmentation,
+    allowed: tuple[str, ...] = SINGLE_DEMO_FRAMES,
 ) -> dict[str | int, str]:
     """Validated per-segment frame overrides (by label or index)."""
     overrides = dict(frames or {})
     labels = {s.label for s in seg.segments}
     for key, value in overrides.items():
-        if value not in FRAMES:
+        if value not in allowed:
+            extra = " ('tool' needs several demonstrations)" if value in FRAMES else ""
             raise ValidationError(
-                f"frames[{key!r}] is {value!r}; use one of {list(FRAMES)}"
+                f"frames[{key!r}] is {value!r}; use one of {list(allowed)}{extra}"
             )
         if not (key in labels or (isinstance(key, int) and 0 <= key < len(seg.segments))):
             raise ValidationError(
@@ -94,12 +106,13 @@ def in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:
 
 
 def plan_frame(frame: str) -> str:
-    """The PlanStep frame of a segment frame: ``"action"`` or ``"base"``."""
-    return "action" if frame == "action" else "base"
+    """The PlanStep frame of a segment frame: ``"action"`` or ``"base"`` (a ``"tool"``
+    segment moves with the tool, hence with P': ``"action"``)."""
+    return "action" if frame in ("action", "tool") else "base"
 
 
 def follows_tool(kind: str, phase: str, frame: str) -> bool:
     """Whether a segment gets the action-frame DMP of the ``"follow-tool"`` return rule:
     a retreat after an interaction (``phase == "after"``) not already in the action frame
-    (one that is follows the tool by construction)."""
-    return kind == "motion" and phase == "after" and frame != "action"
+    (one that is follows the tool by construction; so does one in the tool frame)."""
+    return kind == "motion" and phase == "after" and frame not in ("action", "tool")

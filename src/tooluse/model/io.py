@@ -1,9 +1,14 @@
 """Model files: JSON with ``kind``, ``schema_version``, roles, segments and DMP weights.
 
-Schema 2 (written now) adds the model's ``release_clearance`` and, per segment, ``follow``
+Schema 2 adds the model's ``release_clearance`` and, per segment, ``follow``
 (the return rule's action-frame DMP and distance profile) and ``joints`` (the demonstrated
 joints on the phase grid). Schema 1 files still load: they have neither, so they replay
 with ``return_rule="base"`` and plans without a joint reference.
+
+Schema 3 (written now) is additive: the model's ``demonstrations`` (one entry per
+demonstration of a model learned from several; empty for one) and, per segment,
+``start_offset``, ``frame_choice`` and ``variation`` (None for a model of one
+demonstration), and the frame ``"tool"``. Schema 1 and 2 files load as before.
 """
 
 from __future__ import annotations
@@ -23,9 +28,9 @@ from tooluse.model.segments import LearnedSegment
 if TYPE_CHECKING:
     from tooluse.model.core import ToolUseModel
 
-MODEL_SCHEMA_VERSION = 2
+MODEL_SCHEMA_VERSION = 3
 #: The model schema versions this tooluse reads.
-READABLE_MODEL_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2)
+READABLE_MODEL_SCHEMA_VERSIONS: tuple[int, ...] = (1, 2, 3)
 
 
 def model_to_dict(model: ToolUseModel) -> dict[str, Any]:
@@ -45,6 +50,7 @@ def model_to_dict(model: ToolUseModel) -> dict[str, Any]:
         "source": model.source,
         "metadata": dict(model.metadata),
         "release_clearance": model.release_clearance,
+        "demonstrations": [dict(d) for d in model.demonstrations],
         "segments": [s.to_dict() for s in model.segments],
     }
 
@@ -63,7 +69,17 @@ def model_from_dict(
                 f"{source} is schema_version 1 but has schema-2 segment fields (follow, "
                 "joints); set its schema_version to 2 or re-learn the model"
             )
+        if version < 3 and any(
+            s.frame == "tool" or s.start_offset is not None or s.frame_choice is not None
+            or s.variation is not None for s in segments
+        ):
+            raise FileFormatError(
+                f"{source} is schema_version {version} but has schema-3 segment fields "
+                "(frame 'tool', start_offset, frame_choice, variation); set its "
+                "schema_version to 3 or re-learn the model"
+            )
         clearance = data.get("release_clearance") if version >= 2 else None
+        demos = data.get("demonstrations", []) if version >= 3 else []
         return cls(
             tool=data["tool"],
             tool_arm=data["tool_arm"],
@@ -77,12 +93,21 @@ def model_from_dict(
             source=data.get("source", ""),
             metadata=data.get("metadata", {}),
             release_clearance=None if clearance is None else float(clearance),
+            demonstrations=tuple(_demo_entry(d, source) for d in demos),
         )
     except KeyError as exc:
         raise FileFormatError(f"{source} lacks the field {exc}; re-learn the model") from exc
     except (TypeError, ValueError) as exc:
         raise FileFormatError(f"{source} has a malformed field ({exc}); re-learn the model") \
             from exc
+
+
+def _demo_entry(d: Any, source: str) -> dict[str, Any]:
+    if not isinstance(d, Mapping) or "action_point" not in d:
+        raise FileFormatError(f"{source}: every 'demonstrations' entry needs an action_point; "
+                              "re-learn the model")
+    Pose.from_dict(d["action_point"])
+    return dict(d)
 
 
 def model_to_json(model: ToolUseModel) -> str:

@@ -95,6 +95,10 @@ class _Pending:
     e: FloatArray
     ed: FloatArray
     start_quaternion: FloatArray  #: where the arm is (base frame)
+    #: the rollout frame's rotation matrix and left-product matrix (P', or the tool's
+    #: pose for a ``"tool"`` segment); None: P'
+    frame_rot: FloatArray | None = None
+    frame_lprod: FloatArray | None = None
 
 
 @dataclass(frozen=True)
@@ -122,8 +126,10 @@ def _map_orientations(pending: list[_Pending], ap_rot: FloatArray, ap_lprod: Flo
         m = right_product_matrix(p.reference) * p.sign
         omega = omega_all[k : k + n]
         if p.in_action:
-            m = m @ ap_lprod.T
-            omega = omega @ ap_rot.T
+            rot = ap_rot if p.frame_rot is None else p.frame_rot
+            lprod = ap_lprod if p.frame_lprod is None else p.frame_lprod
+            m = m @ lprod.T
+            omega = omega @ rot.T
         quat = q_all[k : k + n] @ m
         quat[0] = p.start_quaternion  # drop the round-off of the frames
         p.target.quat, p.target.omega = quat, omega
@@ -146,14 +152,34 @@ def resolve_return_rule(model: ToolUseModel, how: str, return_rule: str | None) 
 
 
 def goal_arrays(
-    s: LearnedSegment, ap_p: FloatArray, ap_q: FloatArray, starts: Mapping[str, Pose]
+    s: LearnedSegment,
+    ap_p: FloatArray,
+    ap_q: FloatArray,
+    starts: Mapping[str, Pose],
+    tool_pose: tuple[FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """The base-frame goal of ``s`` as (position, quaternion) arrays."""
+    """The base-frame goal of ``s`` as (position, quaternion) arrays; a ``"tool"`` segment
+    needs ``tool_pose``, the other arm's hand where the segment starts."""
     if s.frame == "start":
-        return starts[s.arm].position, starts[s.arm].quaternion
+        return start_goal(s, starts)
     if s.frame == "base":
         return s.goal.position, s.goal.quaternion
+    if s.frame == "tool":
+        if tool_pose is None:
+            raise ModelError(f"segment {s.label} is in the tool frame: its goal needs the "
+                             "other arm's pose (tool_pose)")
+        return _compose(tool_pose[0], tool_pose[1], s.goal.position, s.goal.quaternion)
     return _compose(ap_p, ap_q, s.goal.position, s.goal.quaternion)
+
+
+def start_goal(s: LearnedSegment, starts: Mapping[str, Pose]) -> tuple[FloatArray, FloatArray]:
+    """The goal of a ``"start"`` segment: the arm's start pose of the plan, moved by the
+    segment's ``start_offset`` when it has one (learned from several demonstrations)."""
+    home = starts[s.arm]
+    if s.start_offset is None:
+        return home.position, home.quaternion
+    return _compose(home.position, home.quaternion, s.start_offset.position,
+                    s.start_offset.quaternion)
 
 
 def _segment_joints(s: LearnedSegment, t: FloatArray) -> FloatArray:
@@ -227,15 +253,24 @@ def plan_model(
             duration = s.duration * scale
             in_action = s.plan_frame == "action"
             use_dmp = how == "dmp" and duration > 0
+            # the frame the segment moves with: P', or the tool arm's hand for "tool"
+            f_p, f_q, f_rot, f_inv_p, f_inv_q = ap_p, ap_q, ap_rot, inv_p, inv_q
+            f_lprod: FloatArray | None = None
+            if s.frame == "tool":
+                f_p, f_q = current[model.tool_arm if s.arm != model.tool_arm
+                                   else model.button_arm]
+                f_rot, f_lprod = _rotation_matrix(f_q), _left_product(f_q)
+                f_inv_p, f_inv_q = -(f_rot.T @ f_p), f_q * _CONJ
             if use_dmp:
                 assert s.dmp is not None
                 g = s.goal
                 if in_action:
-                    sp, sq = _compose(inv_p, inv_q, here_p, here_q)
+                    sp, sq = _compose(f_inv_p, f_inv_q, here_p, here_q)
                 else:
                     sp, sq = here_p, here_q
                     if s.frame == "start":
-                        g = starts[s.arm]
+                        g = Pose(*start_goal(s, starts)) if s.start_offset is not None \
+                            else starts[s.arm]
                 t, z, zd, _ = s.dmp.rollout_linear(
                     sp, sq, g.position, g.quaternion, duration, dt
                 )
@@ -244,9 +279,9 @@ def plan_model(
                 end_q = unchart_one(g.quaternion, e[-1], sign)
                 pos, vel = z[:, :3], zd[:, :3]
                 if in_action:
-                    pos = ap_p + pos @ ap_rot.T
-                    vel = vel @ ap_rot.T
-                    end_q = _qmul(ap_q, end_q)
+                    pos = f_p + pos @ f_rot.T
+                    vel = vel @ f_rot.T
+                    end_q = _qmul(f_q, end_q)
                 else:
                     pos = pos.copy()
                 # the rollout starts where the arm is; drop the round-off of the frames
@@ -260,11 +295,11 @@ def plan_model(
                         inv_p, inv_q, ap_p, ap_rot, pending,
                     ))
                 pending.append(_Pending(target, g.quaternion, sign, in_action, e, zd[:, 3:],
-                                        here_q))
+                                        here_q, None if f_lprod is None else f_rot, f_lprod))
                 quat, omega = end_q[None, :], None
             else:
                 t = _grid(duration, dt) if duration > 0 else _ZERO1
-                gp, gq = goal_arrays(s, ap_p, ap_q, starts)
+                gp, gq = goal_arrays(s, ap_p, ap_q, starts, (f_p, f_q))
                 if duration > 0:
                     pos, quat, vel, omega = straight_line_arrays(here_p, here_q, gp, gq, t)
                 else:

@@ -57,6 +57,72 @@ class ReturnFollow:
         )
 
 
+@dataclass(frozen=True, eq=False)
+class SegmentVariation:
+    """What several demonstrations say about one motion segment (ProMP-style statistics of
+    the per-demonstration DMP weights, and the spreads behind the confidence figures)."""
+
+    n_demos: int
+    durations: FloatArray  #: ``(D,)`` s, each demonstration's segment duration
+    goal_spread: tuple[float, float]  #: (m, rad) RMS spread of the goal in the segment's frame
+    path_spread: float  #: m, max over the phase of the paths' RMS distance from their mean
+    weight_mean: FloatArray  #: ``(n_basis, 6)`` mean of the per-demonstration weights
+    #: ``(D, n_basis, 6)`` per-demonstration weights minus ``weight_mean``; the weights'
+    #: covariance is ``sum_d dev_d dev_d^T / (D - 1)`` (rank <= D - 1: kept as this factor)
+    weight_deviations: FloatArray
+
+    def __post_init__(self) -> None:
+        m = np.asarray(self.weight_mean, dtype=np.float64)
+        dev = np.asarray(self.weight_deviations, dtype=np.float64)
+        dur = np.asarray(self.durations, dtype=np.float64)
+        ok = (m.ndim == 2 and dev.ndim == 3 and dev.shape[1:] == m.shape
+              and dev.shape[0] == self.n_demos == len(dur) and self.n_demos >= 1
+              and all(np.all(np.isfinite(a)) for a in (m, dev, dur)))
+        if not ok:
+            raise ModelError(
+                f"a segment's variation has inconsistent arrays (weight_mean {m.shape}, "
+                f"weight_deviations {dev.shape}, {len(dur)} durations, n_demos "
+                f"{self.n_demos}); re-learn the model"
+            )
+        for a in (m, dev, dur):
+            a.setflags(write=False)
+        object.__setattr__(self, "weight_mean", m)
+        object.__setattr__(self, "weight_deviations", dev)
+        object.__setattr__(self, "durations", dur)
+        object.__setattr__(self, "goal_spread",
+                           (float(self.goal_spread[0]), float(self.goal_spread[1])))
+        object.__setattr__(self, "path_spread", float(self.path_spread))
+
+    def weight_covariance(self) -> FloatArray:
+        """``(6 n_basis, 6 n_basis)`` sample covariance of the flattened weights (row-major
+        ``(n_basis, 6)``); zero for one demonstration."""
+        a = self.weight_deviations.reshape(self.n_demos, -1)
+        out: FloatArray = a.T @ a / max(self.n_demos - 1, 1)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_demos": self.n_demos,
+            "durations": self.durations.tolist(),
+            "goal_spread": list(self.goal_spread),
+            "path_spread": self.path_spread,
+            "weight_mean": self.weight_mean.tolist(),
+            "weight_deviations": self.weight_deviations.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> SegmentVariation:
+        gs = d["goal_spread"]
+        return cls(
+            n_demos=int(d["n_demos"]),
+            durations=np.asarray(d["durations"], dtype=np.float64),
+            goal_spread=(float(gs[0]), float(gs[1])),
+            path_spread=float(d["path_spread"]),
+            weight_mean=np.asarray(d["weight_mean"], dtype=np.float64),
+            weight_deviations=np.asarray(d["weight_deviations"], dtype=np.float64),
+        )
+
+
 def _check_joints(label: str, joints: object) -> FloatArray | None:
     if joints is None:
         return None
@@ -95,6 +161,15 @@ class LearnedSegment:
     follow: ReturnFollow | None = field(default=None, compare=False, repr=False)
     #: ``(G, 7)`` rad: the arm's demonstrated joints s0..w2 on the phase grid, or None
     joints: FloatArray | None = field(default=None, compare=False, repr=False)
+    #: frame ``"start"`` learned from several demonstrations: the goal in the arm's start
+    #: frame (``start_from_goal``; replayed as ``start' @ start_offset``); None: the goal
+    #: is the arm's start pose itself (the rule)
+    start_offset: Pose | None = field(default=None, compare=False, repr=False)
+    #: several demonstrations: the frame comparison (:class:`~tooluse.model.frame_choice.
+    #: FrameChoice` as a dict: every candidate's spread, the rule, why)
+    frame_choice: Mapping[str, Any] | None = field(default=None, compare=False, repr=False)
+    #: several demonstrations: the weights' statistics and spreads (motions of "dmp" models)
+    variation: SegmentVariation | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "joints", _check_joints(self.label, self.joints))
@@ -123,12 +198,18 @@ class LearnedSegment:
             "dmp": None if self.dmp is None else self.dmp.to_dict(),
             "follow": None if self.follow is None else self.follow.to_dict(),
             "joints": None if self.joints is None else self.joints.tolist(),
+            "start_offset": None if self.start_offset is None else self.start_offset.to_dict(),
+            "frame_choice": None if self.frame_choice is None else dict(self.frame_choice),
+            "variation": None if self.variation is None else self.variation.to_dict(),
         }
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> LearnedSegment:
-        """From :meth:`to_dict`; ``follow`` and ``joints`` are optional (schema 1 has none)."""
+        """From :meth:`to_dict`; ``follow`` and ``joints`` are optional (schema 1 has none),
+        so are ``start_offset``, ``frame_choice`` and ``variation`` (schema <= 2 has none)."""
         follow, joints = d.get("follow"), d.get("joints")
+        offset, choice, variation = d.get("start_offset"), d.get("frame_choice"), \
+            d.get("variation")
         return cls(
             index=int(d["index"]),
             label=str(d["label"]),
@@ -147,4 +228,7 @@ class LearnedSegment:
             dmp=None if d["dmp"] is None else PoseDMP.from_dict(d["dmp"]),
             follow=None if follow is None else ReturnFollow.from_dict(follow),
             joints=None if joints is None else np.asarray(joints, dtype=np.float64),
+            start_offset=None if offset is None else Pose.from_dict(offset),
+            frame_choice=None if choice is None else dict(choice),
+            variation=None if variation is None else SegmentVariation.from_dict(variation),
         )

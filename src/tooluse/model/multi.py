@@ -1,0 +1,400 @@
+"""Learning one model from several demonstrations.
+
+1. **Structure.** Every demonstration is segmented on its own; all must give the same
+   sequence of primitives (per segment: label, arm, kind, phase and gripper command -- the
+   labels carry the primitive and the press cycle), else :class:`~tooluse.errors.ModelError`
+   names the first demonstration and segment that differ and shows both segment tables.
+2. **Frames.** For every motion the frame in which its goal varies least across the
+   demonstrations (:mod:`tooluse.model.frame_choice`); no clear winner: the rule of
+   :mod:`tooluse.model.frames` applied to the first demonstration. User overrides win.
+3. **Shape.** Each demonstration's segment is expressed in the chosen frame (its own P, tool
+   pose or start pose) and *phase-normalised*: its samples are mapped to the phase
+   ``u = (t - t_start) / (t_end - t_start)`` and resampled on one uniform grid (cubic spline in
+   position, slerp in orientation) of ``max(FIT_SAMPLES, longest segment)`` points, spanning
+   the mean duration. Phase rather than dynamic time warping: the segment boundaries already
+   align the events (grasp, press, release), and within a segment the teacher's motions
+   differ mainly by their speed, which a linear map of time takes out without DTW's
+   non-smooth time maps (a DMP needs a smooth demonstration).
+   The DMP fit is linear least squares in the targets and the boundary terms on a fixed
+   operator (docs/dmp.md): the stacked problem over D demonstrations, ``min sum_d |M W + B c_d
+   - y_d|^2``, is solved by ``W = pinv(M) (mean y - B mean c)``, the fit of the mean
+   trajectory; the orientation is averaged in the log chart at the mean goal. So the joint
+   fit is one fit, of the phase-normalised mean (positions and log charts). Each
+   demonstration is also fitted on its own with the same basis: the mean and deviations of
+   these weights are kept (:class:`~tooluse.model.segments.SegmentVariation`, ProMP-style);
+   with ``n_basis="auto"`` the basis is the largest that any demonstration needs.
+4. Holds keep the mean duration; durations of motions are the mean too; the demonstrated
+   joints are averaged on the phase grid.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
+
+from tooluse._schema import ARMS, other_arm
+from tooluse.demo import Demonstration
+from tooluse.dmp import PoseDMP
+from tooluse.dmp._linear import FIT_SAMPLES
+from tooluse.dmp.orientation import chart, unchart
+from tooluse.errors import ModelError, ToolUseError, ValidationError
+from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
+from tooluse.model._kernels import _compose_rows
+from tooluse.model.frame_choice import FrameChoice, choose, mean_quaternion, spread
+from tooluse.model.frames import FRAMES, check_overrides, choose_frame, follows_tool
+from tooluse.model.joints import arm_joint_columns, segment_joints
+from tooluse.model.learn import AUTO_N_BASIS, reproduction_error
+from tooluse.model.methods import check_method
+from tooluse.model.phase import PHASE_SAMPLES, phase_grid
+from tooluse.model.return_rule import release_profile, resolve_release_clearance
+from tooluse.model.segments import LearnedSegment, ReturnFollow, SegmentVariation
+from tooluse.segment import Segmentation, SegmentOptions, segment
+
+if TYPE_CHECKING:
+    from tooluse.model.core import ToolUseModel
+
+
+def _signature(seg: Segmentation) -> list[tuple[str, str, str, str, str]]:
+    return [(s.label, s.arm, s.kind, s.phase, "open" if s.gripper_command > 0.5 else "closed")
+            for s in seg.segments]
+
+
+def _name(k: int, demo: Demonstration) -> str:
+    return f"demonstration {k}" + (f" ({demo.source!r})" if demo.source else "")
+
+
+def check_structure(demos: Sequence[Demonstration], segs: Sequence[Segmentation]) -> None:
+    """Raise :class:`ModelError` unless every segmentation has the first one's primitives."""
+    ref = _signature(segs[0])
+    for k in range(1, len(segs)):
+        sig = _signature(segs[k])
+        if sig == ref:
+            continue
+        i = next((j for j, (a, b) in enumerate(zip(ref, sig, strict=False)) if a != b),
+                 min(len(ref), len(sig)))
+        a = " ".join(ref[i]) if i < len(ref) else "(none: it ends here)"
+        b = " ".join(sig[i]) if i < len(sig) else "(none: it ends here)"
+        raise ModelError(
+            f"{_name(k, demos[k])} does not segment like {_name(0, demos[0])}: the first "
+            f"difference is segment {i}: {b} vs {a} ({len(sig)} vs {len(ref)} segments). All "
+            "demonstrations must show the same primitives (arm, kind, press cycles) in the same "
+            "order; drop or re-record that one, or adjust the segmentation options.\n"
+            f"--- {_name(0, demos[0])}:\n{segs[0].summary()}\n"
+            f"--- {_name(k, demos[k])}:\n{segs[k].summary()}"
+        )
+
+
+def _inverse_rows(p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+    inv = Pose(p, q).inverse()
+    return inv.position, inv.quaternion
+
+
+def _mean_pose(poses: Sequence[Pose]) -> Pose:
+    return Pose(np.mean([p.position for p in poses], axis=0),
+                mean_quaternion(np.array([p.quaternion for p in poses])))
+
+
+def _normalise(
+    t: FloatArray, pos: FloatArray, quat: FloatArray, n: int
+) -> tuple[FloatArray, FloatArray]:
+    """Positions and quaternions resampled at ``n`` equally spaced phases (0 .. 1)."""
+    u = (t - t[0]) / (t[-1] - t[0])
+    u[-1] = 1.0
+    grid = np.linspace(0.0, 1.0, n)
+    p = CubicSpline(u, pos, axis=0)(grid) if len(u) > 2 else np.stack(
+        [np.interp(grid, u, pos[:, k]) for k in range(3)], axis=1)
+    q = Slerp(u, Rotation.from_quat(np.asarray(quat).copy()))(grid).as_quat()
+    return np.asarray(p), make_quaternions_continuous(q)
+
+
+def _fit_at(t: FloatArray, p: FloatArray, q: FloatArray, n_basis: int,
+            hyper: Mapping[str, Any]) -> PoseDMP:
+    return PoseDMP(n_basis=n_basis, **hyper).fit(t, p, q)
+
+
+def _auto_size(t: FloatArray, p: FloatArray, q: FloatArray, tolerance: tuple[float, float],
+               hyper: Mapping[str, Any]) -> tuple[int, PoseDMP]:
+    dmp = None
+    for n in AUTO_N_BASIS:
+        dmp = _fit_at(t, p, q, n, hyper)
+        dpos, dang = reproduction_error(dmp, t, p, q)
+        if dpos <= tolerance[0] and dang <= tolerance[1]:
+            return n, dmp
+    assert dmp is not None
+    return AUTO_N_BASIS[-1], dmp
+
+
+def joint_fit(
+    label: str,
+    pieces: Sequence[tuple[FloatArray, FloatArray, FloatArray]],
+    n_basis: int | str,
+    fit_tolerance: tuple[float, float],
+    hyper: Mapping[str, Any],
+) -> tuple[PoseDMP, SegmentVariation]:
+    """One DMP fitted to all demonstrations' ``(t, positions, quaternions)`` of a segment
+    (each in the segment's frame), and the per-demonstration statistics."""
+    durations = np.array([float(t[-1] - t[0]) for t, _, _ in pieces])
+    if np.any(durations <= 0.0):
+        k = int(np.argmin(durations))
+        raise ModelError(f"segment {label} of demonstration {k} lasts {durations[k]} s; a "
+                         "motion needs a positive duration")
+    n = max(FIT_SAMPLES, max(len(t) for t, _, _ in pieces))
+    tt = np.linspace(0.0, float(durations.mean()), n)
+    normal = [_normalise(t, p, q, n) for t, p, q in pieces]
+    try:
+        if n_basis == "auto":
+            fits = [_auto_size(tt, p, q, fit_tolerance, hyper) for p, q in normal]
+            size = max(s for s, _ in fits)
+            dmps = [d if s == size else _fit_at(tt, p, q, size, hyper)
+                    for (s, d), (p, q) in zip(fits, normal, strict=True)]
+        else:
+            size = int(n_basis)
+            dmps = [_fit_at(tt, p, q, size, hyper) for p, q in normal]
+        # the stacked least squares: the fit of the mean (positions; log charts at the
+        # mean goal)
+        g = mean_quaternion(np.array([q[-1] for _, q in normal]))
+        e_mean = np.mean([chart(g, q) for _, q in normal], axis=0)
+        p_mean = np.mean([p for p, _ in normal], axis=0)
+        joint = _fit_at(tt, p_mean, unchart(g, e_mean), size, hyper)
+    except ToolUseError as exc:
+        raise ModelError(f"cannot learn a DMP for segment {label}: {exc}") from exc
+    w = np.array([d.weights_ for d in dmps])
+    w_mean = w.mean(axis=0)
+    # the paths' spread on the phase grid (in the segment's frame)
+    idx = np.round(phase_grid(PHASE_SAMPLES) * (n - 1)).astype(int)
+    paths = np.array([p[idx] for p, _ in normal])
+    path_spread = float(np.max(np.sqrt(np.mean(
+        np.sum((paths - paths.mean(axis=0)) ** 2, axis=2), axis=0))))
+    goal = spread(np.array([p[-1] for p, _ in normal]), np.array([q[-1] for _, q in normal]))
+    variation = SegmentVariation(
+        n_demos=len(pieces),
+        durations=durations,
+        goal_spread=(goal.position, goal.angle),
+        path_spread=path_spread,
+        weight_mean=w_mean,
+        weight_deviations=w - w_mean,
+    )
+    return joint, variation
+
+
+def learn_many(
+    cls: type[ToolUseModel],
+    demos: Sequence[Demonstration],
+    *,
+    method: str,
+    segmentation: Sequence[Segmentation] | None,
+    segment_options: SegmentOptions | None,
+    frames: Any,
+    return_tolerance: tuple[float, float],
+    n_basis: Any,
+    fit_tolerance: tuple[float, float],
+    basis: str,
+    K: float,
+    alpha: float,
+    release_clearance: float | None,
+) -> ToolUseModel:
+    """:meth:`ToolUseModel.learn` for two or more demonstrations (see the module doc)."""
+    check_method(method)
+    for k, d in enumerate(demos):
+        if not isinstance(d, Demonstration):
+            raise ValidationError(f"demos[{k}] must be a tooluse.demo.Demonstration, got "
+                                  f"{type(d).__name__}")
+        if (d.tool, d.tool_arm) != (demos[0].tool, demos[0].tool_arm):
+            raise ModelError(
+                f"{_name(k, d)} shows the {d.tool} with the tool in the {d.tool_arm} arm, "
+                f"{_name(0, demos[0])} the {demos[0].tool} in the {demos[0].tool_arm} arm; "
+                "learn one model per tool and tool arm"
+            )
+    if n_basis != "auto" and (not isinstance(n_basis, int) or n_basis < 1):
+        raise ValidationError(f"n_basis must be a positive integer or 'auto', got {n_basis!r}")
+    if segmentation is not None and len(segmentation) != len(demos):
+        raise ValidationError(f"segmentation gives {len(segmentation)} segmentations for "
+                              f"{len(demos)} demonstrations; give one per demonstration or None")
+    clearance = resolve_release_clearance(release_clearance, demos[0].metadata)
+    segs = list(segmentation) if segmentation is not None else [
+        segment(d, segment_options) for d in demos]
+    check_structure(demos, segs)
+    overrides = check_overrides(frames, segs[0], FRAMES)
+    tool_arm = demos[0].tool_arm
+    aps = [d.action_point() for d in demos]
+    ap_invs = [ap.inverse() for ap in aps]
+    starts_d = []
+    for d, seg in zip(demos, segs, strict=True):
+        first = {a: next((x.start_index for x in seg.segments if x.arm == a), 0) for a in ARMS}
+        starts_d.append({a: d.arms[a].pose(first[a]) for a in ARMS})
+    start_poses = {a: _mean_pose([s[a] for s in starts_d]) for a in ARMS}
+    params: dict[str, Any] = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
+    if n_basis == "auto":
+        params["fit_tolerance"] = [float(fit_tolerance[0]), float(fit_tolerance[1])]
+    hyper = {"basis": basis, "K": K, "alpha": alpha}
+    columns = [{a: arm_joint_columns(d, a) for a in ARMS} for d in demos]
+    learned: list[LearnedSegment] = []
+    for k, s0 in enumerate(segs[0].segments):
+        per = [seg.segments[k] for seg in segs]
+        arm = s0.arm
+        recs = [d.arms[arm] for d in demos]
+        rule, rule_reason = choose_frame(s0.kind, s0.label, s0.index, starts_d[0][arm], recs[0],
+                                         s0.start_index, s0.end_index, return_tolerance, {})
+        choice: FrameChoice | None = None
+        offset: Pose | None = None
+        if s0.kind == "motion":
+            goals = [r.pose(x.end_index) for r, x in zip(recs, per, strict=True)]
+            frames_d = _candidate_frames(arm, tool_arm, aps, starts_d, demos, per)
+            cands = {}
+            for name, poses in frames_d.items():
+                rel = [f.inverse() @ g for f, g in zip(poses, goals, strict=True)]
+                cands[name] = (np.array([r.position for r in rel]),
+                               np.array([r.quaternion for r in rel]))
+            choice = choose(cands, rule)
+            frame, reason = choice.frame, choice.reason
+            if choice.clear and frame == "start":
+                offset = Pose(choice.spreads["start"].mean_position,
+                              choice.spreads["start"].mean_quaternion)
+            if not choice.clear:
+                reason = f"{reason} ({rule_reason})"
+        else:
+            frame, reason = rule, rule_reason
+        for key in (s0.label, s0.index):
+            if key in overrides:
+                frame = overrides[key]
+                offset = None
+                reason = "set by the user" + (f" (data: {choice.reason})" if choice else "")
+        path_frames = _path_frames(frame, arm, tool_arm, aps, demos, per)
+        pieces = []
+        for d, r, x, f in zip(demos, recs, per, path_frames, strict=True):
+            sl = slice(x.start_index, x.end_index + 1)
+            t = d.times[sl] - d.times[x.start_index]
+            pos, quat = r.positions[sl], r.quaternions[sl]
+            if f is not None:
+                fi = f.inverse()
+                pos, quat = _compose_rows(fi.position, fi.quaternion, pos, quat)
+            pieces.append((t, pos, quat))
+        dmp, follow, variation = None, None, None
+        if s0.kind == "motion" and method == "dmp":
+            dmp, variation = joint_fit(s0.label, pieces, n_basis, fit_tolerance, hyper)
+            start_f, goal_f = dmp.start_, dmp.goal_
+            if follows_tool(s0.kind, s0.phase, frame):
+                follow = _follow(s0.label, demos, recs, per, ap_invs, dmp.position.n_basis,
+                                 fit_tolerance, hyper)
+        else:
+            start_f = _mean_pose([Pose(p[0], q[0]) for _, p, q in pieces])
+            goal_f = _mean_pose([Pose(p[-1], q[-1]) for _, p, q in pieces])
+        joints = [segment_joints(d, c[arm], x.start_index, x.end_index)
+                  for d, c, x in zip(demos, columns, per, strict=True)]
+        learned.append(LearnedSegment(
+            index=len(learned),
+            label=s0.label,
+            arm=arm,
+            kind=s0.kind,
+            phase=s0.phase,
+            primitive=s0.primitive,
+            duration=float(np.mean([x.duration for x in per])),
+            gripper_command=s0.gripper_command,
+            frame=frame,
+            frame_reason=reason,
+            start=start_f,
+            goal=goal_f,
+            demo_t_start=s0.t_start,
+            demo_t_end=s0.t_end,
+            dmp=dmp,
+            follow=follow,
+            joints=None if any(j is None for j in joints) else np.mean(joints, axis=0),
+            start_offset=offset,
+            frame_choice=None if choice is None else choice.to_dict(),
+            variation=variation,
+        ))
+    seg0 = segs[0]
+    return cls(
+        tool=demos[0].tool,
+        tool_arm=tool_arm,
+        method=method,
+        segments=tuple(learned),
+        action_point=_mean_pose(aps),
+        start_poses=start_poses,
+        initial_gripper=dict(seg0.initial_gripper),
+        dmp_params=params if method == "dmp" else {},
+        segmentation={
+            "options": {k: getattr(seg0.options, k) for k in seg0.options.__dataclass_fields__},
+            "gripper_source": dict(seg0.gripper_source),
+            "notes": [f"demonstration {k}: {n}" for k, seg in enumerate(segs) for n in seg.notes],
+        },
+        source=" + ".join(d.source for d in demos),
+        metadata={"demo_duration": demos[0].duration, "demo_samples": demos[0].n_samples,
+                  "n_demos": len(demos)},
+        release_clearance=clearance,
+        demonstrations=tuple(
+            {"source": d.source, "duration": d.duration, "samples": d.n_samples,
+             "action_point": ap.to_dict()}
+            for d, ap in zip(demos, aps, strict=True)
+        ),
+    )
+
+
+def _other_pose(demo: Demonstration, arm: str, index: int) -> Pose:
+    return demo.arms[other_arm(arm)].pose(index)
+
+
+def _candidate_frames(
+    arm: str, tool_arm: str, aps: Sequence[Pose], starts: Sequence[Mapping[str, Pose]],
+    demos: Sequence[Demonstration], per: Sequence[Any],
+) -> dict[str, list[Pose]]:
+    """Per candidate frame, its pose in every demonstration (base frame)."""
+    out: dict[str, list[Pose]] = {"action": list(aps)}
+    if arm != tool_arm:  # the other arm holds the tool
+        out["tool"] = [_other_pose(d, arm, x.start_index) for d, x in zip(demos, per,
+                                                                            strict=True)]
+    out["base"] = [Pose.identity() for _ in demos]
+    out["start"] = [s[arm] for s in starts]
+    return out
+
+
+def _path_frames(
+    frame: str, arm: str, tool_arm: str, aps: Sequence[Pose], demos: Sequence[Demonstration],
+    per: Sequence[Any],
+) -> list[Pose | None]:
+    """The frame each demonstration's segment path is learned in (None: the base frame)."""
+    if frame == "action":
+        return list(aps)
+    if frame == "tool":
+        if arm == tool_arm:
+            raise ValidationError(f"segment {per[0].label} is the tool arm's: it cannot be "
+                                  "learned in the tool frame (the other arm holds no tool)")
+        return [_other_pose(d, arm, x.start_index) for d, x in zip(demos, per, strict=True)]
+    return [None for _ in demos]
+
+
+def _follow(
+    label: str, demos: Sequence[Demonstration], recs: Sequence[Any], per: Sequence[Any],
+    ap_invs: Sequence[Pose], n_basis: int, fit_tolerance: tuple[float, float],
+    hyper: Mapping[str, Any],
+) -> ReturnFollow:
+    """The follow-tool rule's data from all demonstrations (action frame, joint fit)."""
+    pieces, profiles = [], []
+    for d, r, x, inv in zip(demos, recs, per, ap_invs, strict=True):
+        sl = slice(x.start_index, x.end_index + 1)
+        t = d.times[sl] - d.times[x.start_index]
+        pa, qa = _compose_rows(inv.position, inv.quaternion, r.positions[sl], r.quaternions[sl])
+        pieces.append((t, pa, qa))
+        profiles.append(release_profile(t, pa))
+    dmp, _ = joint_fit(label, pieces, n_basis, fit_tolerance, hyper)
+    return ReturnFollow(dmp=dmp, start=dmp.start_, goal=dmp.goal_,
+                        distance=np.maximum.accumulate(np.mean(profiles, axis=0)))
+
+
+def demonstrated_spread(model: ToolUseModel) -> dict[str, Any]:
+    """Per motion segment: frame, goal spread (mm, deg), path spread (mm); for reports."""
+    out: dict[str, Any] = {}
+    for s in model.segments:
+        if s.variation is not None:
+            out[s.label] = {
+                "frame": s.frame,
+                "goal_spread_mm": s.variation.goal_spread[0] * 1000.0,
+                "goal_spread_deg": math.degrees(s.variation.goal_spread[1]),
+                "path_spread_mm": s.variation.path_spread * 1000.0,
+            }
+    return out
