@@ -197,7 +197,7 @@ class ToolUseModel:
                 raise ModelError(f"demos[0] must be a tooluse.demo.Demonstration, got "
                                  f"{type(demo).__name__}")
             if segmentation is not None and not isinstance(segmentation, Segmentation):
-                segmentation = list(segmentation)[0]
+                segmentation = next(iter(segmentation))
         if segmentation is not None and not isinstance(segmentation, Segmentation):
             raise ValidationError("segmentation must be a Segmentation (one demonstration) "
                                   f"or None, got {type(segmentation).__name__}")

@@ -81,7 +81,8 @@ def check_structure(demos: Sequence[Demonstration], segs: Sequence[Segmentation]
         b = " ".join(sig[i]) if i < len(sig) else "(none: it ends here)"
         raise ModelError(
             f"{_name(k, demos[k])} does not segment like {_name(0, demos[0])}: the first "
-            f"difference is segment {i}: {b} vs {a} ({len(sig)} vs {len(ref)} segments). All "
+            f"difference is segment {i}: {b} in demonstration {k}, {a} in demonstration 0 "
+            f"({len(sig)} vs {len(ref)} segments). All "
             "demonstrations must show the same primitives (arm, kind, press cycles) in the same "
             "order; drop or re-record that one, or adjust the segmentation options.\n"
             f"--- {_name(0, demos[0])}:\n{segs[0].summary()}\n"
@@ -284,8 +285,9 @@ def learn_many(
         else:
             start_f = _mean_pose([Pose(p[0], q[0]) for _, p, q in pieces])
             goal_f = _mean_pose([Pose(p[-1], q[-1]) for _, p, q in pieces])
-        joints = [segment_joints(d, c[arm], x.start_index, x.end_index)
-                  for d, c, x in zip(demos, columns, per, strict=True)]
+        joints_d = [segment_joints(d, c[arm], x.start_index, x.end_index)
+                    for d, c, x in zip(demos, columns, per, strict=True)]
+        joints = [j for j in joints_d if j is not None]
         learned.append(LearnedSegment(
             index=len(learned),
             label=s0.label,
@@ -303,7 +305,7 @@ def learn_many(
             demo_t_end=s0.t_end,
             dmp=dmp,
             follow=follow,
-            joints=None if any(j is None for j in joints) else np.mean(joints, axis=0),
+            joints=np.mean(joints, axis=0) if len(joints) == len(demos) else None,
             start_offset=offset,
             frame_choice=None if choice is None else choice.to_dict(),
             variation=variation,
