@@ -54,7 +54,9 @@ def _segment_table(seg: Any, title: str) -> Any:
 
 
 def learn(
-    demo: Annotated[Path, typer.Argument(help="Demonstration (.parquet, or .csv with --tool).")],
+    demo: Annotated[list[Path], typer.Argument(
+        help="Demonstration(s) (.parquet, or .csv with --tool); several: one model from all, "
+             "frames chosen by the data.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Model file to write (JSON).")],
     method: Annotated[
         str, typer.Option(help="dmp, sequential-cartesian or sequential-joint.")
@@ -71,27 +73,59 @@ def learn(
         str, typer.Option(help="Basis functions per DMP, or 'auto' (fit each to 0.5 mm).")
     ] = "auto",
 ) -> None:
-    """Segment a demonstration and learn a tool-use model; prints the segment table."""
+    """Segment demonstration(s) and learn a tool-use model; prints the segment table."""
     from tooluse.model import ToolUseModel, check_method
     from tooluse.segment import SegmentOptions, segment
 
     check_method(method)
     if overlap not in ("error", "split"):
         raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
-    d = _load_demo(demo, tool, tool_arm)
-    seg = segment(d, SegmentOptions(min_duration=min_duration, overlap=overlap))  # type: ignore[arg-type]
+    demos = [_load_demo(p, tool, tool_arm) for p in demo]
+    options = SegmentOptions(min_duration=min_duration, overlap=overlap)  # type: ignore[arg-type]
+    segs = [segment(d, options) for d in demos]
     if n_basis != "auto" and not n_basis.isdigit():
         raise ValidationError(f"--n-basis must be a positive integer or 'auto', got {n_basis!r}")
     basis_count: int | Literal["auto"] = "auto" if n_basis == "auto" else int(n_basis)
-    model = ToolUseModel.learn(d, method=method, segmentation=seg, n_basis=basis_count)
+    if len(demos) == 1:
+        model = ToolUseModel.learn(demos[0], method=method, segmentation=segs[0],
+                                   n_basis=basis_count)
+    else:
+        model = ToolUseModel.learn(demos, method=method, segmentation=segs,
+                                   n_basis=basis_count)
     model.save(output)
     console = _console()
-    console.print(_segment_table(seg, f"{d.tool}: {len(seg.primitives)} primitives"))
+    d, seg = demos[0], segs[0]
+    title = f"{d.tool}: {len(seg.primitives)} primitives"
+    console.print(_segment_table(seg, title if len(demos) == 1 else
+                                 f"{title} (demonstration 0 of {len(demos)})"))
     for note in seg.notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
     console.print(f"frames: {frames}", highlight=False, soft_wrap=True)
+    if len(demos) > 1:
+        console.print(_frame_table(model))
     console.print(f"wrote {method} model to {output}", highlight=False, soft_wrap=True)
+
+
+def _frame_table(model: Any) -> Any:
+    """Per motion: the frame used, whether the data had a clear winner, every spread."""
+    from rich.table import Table
+
+    table = Table(title=f"frames from {model.n_demos} demonstrations (goal spread mm / deg)")
+    cands = ("action", "tool", "base", "start")
+    for col in ("segment", "frame", "clear", *cands):
+        table.add_column(col)
+    for s in model.segments:
+        c = s.frame_choice
+        if c is None:
+            continue
+        cells = []
+        for k in cands:
+            v = c["candidates"].get(k)
+            cells.append("-" if v is None else
+                         f"{v['position_m'] * 1000:.1f} / {math.degrees(v['angle_rad']):.1f}")
+        table.add_row(s.label, s.frame, "yes" if c["clear"] else "no (rule)", *cells)
+    return table
 
 
 def plan(
@@ -120,6 +154,9 @@ def plan(
     p.to_parquet(output)
     console = _console()
     console.print(_plan_summary(p), highlight=False, soft_wrap=True)
+    if "confidence" in p.metadata:
+        console.print(_confidence_text(p.metadata["confidence"]), highlight=False,
+                      soft_wrap=True)
     console.print(f"wrote plan to {output}", highlight=False, soft_wrap=True)
 
 
@@ -134,6 +171,19 @@ def _plan_summary(p: Any) -> str:
             f"gripper {'open' if s.gripper_command > 0.5 else 'closed'}  {s.interpolation}, "
             f"frame {s.frame}"
         )
+    return "\n".join(lines)
+
+
+def _confidence_text(conf: Any) -> str:
+    """The plan's confidence figures (models from several demonstrations)."""
+    lines = [f"confidence: P' is {conf['mahalanobis']:.2f} (Mahalanobis) from the "
+             f"{conf['n_demos']} demonstrated action points, {conf['nearest_m'] * 1000:.0f} mm "
+             "from the nearest"]
+    for label, row in conf["segments"].items():
+        if "goal_spread_mm" in row:
+            lines.append(f"  {label:<14}frame {row['frame']:<7}goal spread "
+                         f"{row['goal_spread_mm']:.1f} mm / {row['goal_spread_deg']:.2f} deg, "
+                         f"path spread {row['path_spread_mm']:.1f} mm")
     return "\n".join(lines)
 
 
