@@ -73,6 +73,13 @@ def experiment(
             "'paper' go to <results>/<protocol>-paper-execution/."
         ),
     ] = "aware",
+    demos: Annotated[
+        int,
+        typer.Option(
+            help="Demonstrations per tool the models learn from (1 = the paper's setting; "
+            "more: frames chosen by the data; results go to <results>/<protocol>-demos-N/)."
+        ),
+    ] = 1,
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -106,6 +113,7 @@ def experiment(
         perception=perception or None,
         look=look,
         execution=execution,
+        demos=demos,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

@@ -148,6 +148,9 @@ def teach(
     seed: Annotated[int, typer.Option(help="Seed of the teacher's variation.")] = 0,
     speed: Annotated[float, typer.Option(help="Teacher speed factor.")] = 1.0,
     execution: Execution = "aware",
+    demos: Annotated[int, typer.Option(
+        help="Several demonstrations (different action points, seeds, speeds): -o is a "
+             "directory, demonstration 0 is the one of --demos 1.")] = 1,
 ) -> None:
     """Record a scripted kinesthetic demonstration on the simulated Baxter."""
     from tooluse._schema import check_arm
@@ -155,6 +158,9 @@ def teach(
 
     _check_tool(tool)
     check_arm("--tool-arm", tool_arm)
+    if demos != 1:
+        _teach_many(tool, output, action_point, yaw, tool_arm, seed, execution, demos)
+        return
     if action_point is None:
         p = teacher.seen_action_point(tool, tool_arm)
     else:
@@ -170,6 +176,22 @@ def teach(
         reason = monitor.get("failure_reason")
         verdict = "success" if monitor.get("success") else f"failed: {reason}"
         console.print(f"teacher run: {verdict}", highlight=False)
+
+
+def _teach_many(tool: str, output: Path, action_point: Any, yaw: float, tool_arm: str,
+                seed: int, execution: str, demos: int) -> None:
+    from tooluse.sim.teach_many import teach_many_to
+
+    if demos < 1:
+        raise ValidationError(f"--demos must be >= 1, got {demos}")
+    if output.suffix.lower() == ".parquet":
+        raise ValidationError(f"with --demos {demos}, -o is a directory, got {str(output)!r}")
+    seen = None if action_point is None else _pose(action_point, yaw)
+    paths = teach_many_to(output, tool, demos, tool_arm=tool_arm, seed=seed,
+                          execution=execution, seen=seen)
+    console = _console()
+    for p in paths:
+        console.print(f"wrote {p}", highlight=False)
 
 
 @sim_app.command("render")

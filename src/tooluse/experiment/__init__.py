@@ -204,8 +204,15 @@ def run_protocol(
     perception: str | None = None,
     look: str = "simulated",
     execution: str = "aware",
+    demos: int = 1,
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
+
+    ``demos`` > 1: the models learn from that many demonstrations
+    (:mod:`tooluse.sim.teach_many`: the first is the one of ``demos=1``); results go to
+    ``<results_dir>/<protocol>-demos-<n>/`` with the same run keys and seeds, and the
+    held-out points are accepted by the one-demonstration model, so runs pair across
+    ``demos`` run for run. ``demos=1`` (default) is the paper's setting, unchanged.
 
     ``execution`` is how plans are made and executed: ``"aware"`` (default: collision-aware
     IK following the demonstrated joints, the return that follows the tool, the plan
@@ -233,13 +240,25 @@ def run_protocol(
         raise ValidationError(f"look must be 'simulated', 'kinematic' or 'none', got {look!r}")
     if execution not in EXECUTIONS:
         raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got {execution!r}")
+    if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
+        raise ValidationError(f"demos must be an integer >= 1, got {demos!r}")
     name, trial_fn, notes = resolve_trial(trial)
     out = Path(results_dir) / (protocol if execution == "aware" else f"{protocol}-paper-execution")
+    if demos > 1:
+        out = out.with_name(f"{out.name}-demos-{demos}")
     methods = (baseline, "dmp")
-    trial_options = {"look": look, "execution": execution}
+    trial_options: dict[str, Any] = {"look": look, "execution": execution}
+    if demos > 1:
+        trial_options["demos"] = demos
     setup = TrialSetup(teach_seed=master_seed, options=trial_options)
     if name == "sim":
         demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers, execution)
+        if demos > 1:
+            from tooluse.sim.teach_many import teach_many_to
+
+            for tool in tools:
+                teach_many_to(demo_dir, tool, demos, tool_arm=tool_arm,
+                              seed=teach_seed(master_seed, tool), execution=execution)
         setup = TrialSetup(
             demo_dir=str(demo_dir), teach_seed=master_seed, options=trial_options
         )
@@ -247,8 +266,12 @@ def run_protocol(
     if name == "sim" and protocol == "extended":
         from tooluse.experiment.trial import goals_reachable
 
+        # the one-demonstration model accepts the points: the same points for every demos
+        one = {k: v for k, v in setup.options.items() if k != "demos"}
+        accept_setup = replace(setup, options=one)
+
         def accept(tool: str, pose: Any) -> bool:
-            return goals_reachable(tool, tool_arm, pose, setup)
+            return goals_reachable(tool, tool_arm, pose, accept_setup)
 
     specs = build_specs(
         protocol, tools, methods, tool_arm=tool_arm, master_seed=master_seed,

@@ -210,12 +210,49 @@ def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
     return _CACHE[key]
 
 
+def n_demos(setup: TrialSetup) -> int:
+    """How many demonstrations the models learn from (``setup.options["demos"]``, 1)."""
+    n = setup.options.get("demos", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValidationError(f"demos must be an integer >= 1, got {n!r}")
+    return n
+
+
+def load_demonstrations_for(spec: RunSpec, setup: TrialSetup) -> list[Any]:
+    """The ``n_demos(setup)`` demonstrations (:mod:`tooluse.sim.teach_many`); the first is
+    :func:`load_demonstration_for`'s, the others ``<demo_dir>/<tool>-<k>.parquet`` or taught
+    here with the experiment's teach seed of the tool."""
+    n = n_demos(setup)
+    out = [load_demonstration_for(spec, setup)]
+    for k in range(1, n):
+        key = ("demo", spec.tool, spec.tool_arm, setup.demo_dir, setup.teach_seed,
+               _execution(setup), k)
+        if key not in _CACHE:
+            many = importlib.import_module("tooluse.sim.teach_many")
+            path = None if setup.demo_dir is None else many.demo_file(setup.demo_dir,
+                                                                      spec.tool, k)
+            if path is not None and path.exists():
+                from tooluse.demo import Demonstration
+
+                _CACHE[key] = Demonstration.from_parquet(path)
+            else:
+                from tooluse.experiment import teach_seed
+
+                _CACHE[key] = many.teach_one(spec.tool, k, tool_arm=spec.tool_arm,
+                                             seed=teach_seed(setup.teach_seed, spec.tool),
+                                             execution=_execution(setup))
+        out.append(_CACHE[key])
+    return out
+
+
 def learn_model(spec: RunSpec, setup: TrialSetup) -> Any:
+    n = n_demos(setup)
     key = ("model", spec.tool, spec.tool_arm, spec.method, setup.demo_dir, setup.teach_seed,
-           _execution(setup))
+           _execution(setup), n)
     if key not in _CACHE:
         model_mod = importlib.import_module("tooluse.model")
-        demo = load_demonstration_for(spec, setup)
+        demo = load_demonstration_for(spec, setup) if n == 1 else \
+            load_demonstrations_for(spec, setup)
         _CACHE[key] = model_mod.ToolUseModel.learn(demo, method=spec.method)
     return _CACHE[key]
 

@@ -34,8 +34,6 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse._schema import ARMS, other_arm
 from tooluse.demo import Demonstration
@@ -44,7 +42,7 @@ from tooluse.dmp._linear import FIT_SAMPLES
 from tooluse.dmp.orientation import chart, unchart
 from tooluse.errors import ModelError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
-from tooluse.model._kernels import _compose_rows
+from tooluse.model._kernels import _CONJ, _compose, _compose_rows, _rotation_matrix
 from tooluse.model.frame_choice import FrameChoice, choose, mean_quaternion, spread
 from tooluse.model.frames import FRAMES, check_overrides, choose_frame, follows_tool
 from tooluse.model.joints import arm_joint_columns, segment_joints
@@ -90,9 +88,10 @@ def check_structure(demos: Sequence[Demonstration], segs: Sequence[Segmentation]
         )
 
 
-def _inverse_rows(p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    inv = Pose(p, q).inverse()
-    return inv.position, inv.quaternion
+def _inverse(pose: Pose) -> tuple[FloatArray, FloatArray]:
+    """``pose^-1`` as (position, quaternion) arrays (no Pose validation: the hot path)."""
+    q = pose.quaternion
+    return -(_rotation_matrix(q).T @ pose.position), q * _CONJ
 
 
 def _mean_pose(poses: Sequence[Pose]) -> Pose:
@@ -103,14 +102,23 @@ def _mean_pose(poses: Sequence[Pose]) -> Pose:
 def _normalise(
     t: FloatArray, pos: FloatArray, quat: FloatArray, n: int
 ) -> tuple[FloatArray, FloatArray]:
-    """Positions and quaternions resampled at ``n`` equally spaced phases (0 .. 1)."""
+    """Positions and quaternions resampled at ``n`` equally spaced phases (0 .. 1).
+
+    Linear between samples (quaternions: normalised linear interpolation of sign-continuous
+    neighbours): at the 100 Hz of a recording the chord of a step is ~1e-5 m off the arc
+    and nlerp ~1e-9 rad off slerp, far below any tolerance here, at a fraction of the
+    cost of a spline and scipy's Slerp.
+    """
     u = (t - t[0]) / (t[-1] - t[0])
     u[-1] = 1.0
-    grid = np.linspace(0.0, 1.0, n)
-    p = CubicSpline(u, pos, axis=0)(grid) if len(u) > 2 else np.stack(
-        [np.interp(grid, u, pos[:, k]) for k in range(3)], axis=1)
-    q = Slerp(u, Rotation.from_quat(np.asarray(quat).copy()))(grid).as_quat()
-    return np.asarray(p), make_quaternions_continuous(q)
+    x = np.interp(np.linspace(0.0, 1.0, n), u, np.arange(len(u), dtype=np.float64))
+    i = np.minimum(x.astype(np.intp), len(u) - 2)
+    f = (x - i)[:, None]
+    q = make_quaternions_continuous(np.asarray(quat, dtype=np.float64))
+    p = (1.0 - f) * pos[i] + f * pos[i + 1]
+    qq = (1.0 - f) * q[i] + f * q[i + 1]
+    qq /= np.linalg.norm(qq, axis=1)[:, None]
+    return np.asarray(p), qq
 
 
 def _fit_at(t: FloatArray, p: FloatArray, q: FloatArray, n_basis: int,
@@ -136,9 +144,14 @@ def joint_fit(
     n_basis: int | str,
     fit_tolerance: tuple[float, float],
     hyper: Mapping[str, Any],
-) -> tuple[PoseDMP, SegmentVariation]:
+    stats: bool = True,
+) -> tuple[PoseDMP, SegmentVariation | None]:
     """One DMP fitted to all demonstrations' ``(t, positions, quaternions)`` of a segment
-    (each in the segment's frame), and the per-demonstration statistics."""
+    (each in the segment's frame), and (``stats``) the per-demonstration statistics.
+
+    ``n_basis="auto"``: the smallest of :data:`AUTO_N_BASIS` with which the joint DMP
+    reproduces the phase-normalised mean within ``fit_tolerance``; the per-demonstration
+    fits use the same size."""
     durations = np.array([float(t[-1] - t[0]) for t, _, _ in pieces])
     if np.any(durations <= 0.0):
         k = int(np.argmin(durations))
@@ -148,20 +161,20 @@ def joint_fit(
     tt = np.linspace(0.0, float(durations.mean()), n)
     normal = [_normalise(t, p, q, n) for t, p, q in pieces]
     try:
-        if n_basis == "auto":
-            fits = [_auto_size(tt, p, q, fit_tolerance, hyper) for p, q in normal]
-            size = max(s for s, _ in fits)
-            dmps = [d if s == size else _fit_at(tt, p, q, size, hyper)
-                    for (s, d), (p, q) in zip(fits, normal, strict=True)]
-        else:
-            size = int(n_basis)
-            dmps = [_fit_at(tt, p, q, size, hyper) for p, q in normal]
         # the stacked least squares: the fit of the mean (positions; log charts at the
         # mean goal)
         g = mean_quaternion(np.array([q[-1] for _, q in normal]))
         e_mean = np.mean([chart(g, q) for _, q in normal], axis=0)
         p_mean = np.mean([p for p, _ in normal], axis=0)
-        joint = _fit_at(tt, p_mean, unchart(g, e_mean), size, hyper)
+        q_mean = unchart(g, e_mean)
+        if n_basis == "auto":
+            size, joint = _auto_size(tt, p_mean, q_mean, fit_tolerance, hyper)
+        else:
+            size = int(n_basis)
+            joint = _fit_at(tt, p_mean, q_mean, size, hyper)
+        if not stats:
+            return joint, None
+        dmps = [_fit_at(tt, p, q, size, hyper) for p, q in normal]
     except ToolUseError as exc:
         raise ModelError(f"cannot learn a DMP for segment {label}: {exc}") from exc
     w = np.array([d.weights_ for d in dmps])
@@ -244,13 +257,14 @@ def learn_many(
         choice: FrameChoice | None = None
         offset: Pose | None = None
         if s0.kind == "motion":
-            goals = [r.pose(x.end_index) for r, x in zip(recs, per, strict=True)]
+            goals = [(r.positions[x.end_index], r.quaternions[x.end_index])
+                     for r, x in zip(recs, per, strict=True)]
             frames_d = _candidate_frames(arm, tool_arm, aps, starts_d, demos, per)
             cands = {}
             for name, poses in frames_d.items():
-                rel = [f.inverse() @ g for f, g in zip(poses, goals, strict=True)]
-                cands[name] = (np.array([r.position for r in rel]),
-                               np.array([r.quaternion for r in rel]))
+                rel = [_compose(*_inverse(f), gp, gq)
+                       for f, (gp, gq) in zip(poses, goals, strict=True)]
+                cands[name] = (np.array([r[0] for r in rel]), np.array([r[1] for r in rel]))
             choice = choose(cands, rule)
             frame, reason = choice.frame, choice.reason
             if choice.clear and frame == "start":
@@ -272,8 +286,7 @@ def learn_many(
             t = d.times[sl] - d.times[x.start_index]
             pos, quat = r.positions[sl], r.quaternions[sl]
             if f is not None:
-                fi = f.inverse()
-                pos, quat = _compose_rows(fi.position, fi.quaternion, pos, quat)
+                pos, quat = _compose_rows(*_inverse(f), pos, quat)
             pieces.append((t, pos, quat))
         dmp, follow, variation = None, None, None
         if s0.kind == "motion" and method == "dmp":
@@ -383,7 +396,7 @@ def _follow(
         pa, qa = _compose_rows(inv.position, inv.quaternion, r.positions[sl], r.quaternions[sl])
         pieces.append((t, pa, qa))
         profiles.append(release_profile(t, pa))
-    dmp, _ = joint_fit(label, pieces, n_basis, fit_tolerance, hyper)
+    dmp, _ = joint_fit(label, pieces, n_basis, fit_tolerance, hyper, stats=False)
     return ReturnFollow(dmp=dmp, start=dmp.start_, goal=dmp.goal_,
                         distance=np.maximum.accumulate(np.mean(profiles, axis=0)))
 

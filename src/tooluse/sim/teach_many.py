@@ -1,0 +1,124 @@
+"""Several scripted demonstrations of one tool: different action points, seeds and speeds.
+
+Demonstration 0 is :func:`tooluse.sim.teacher.teach_run` at the seen action point with the
+given seed and speed 1 -- exactly the one demonstration of the paper's setting. Demonstration
+``k >= 1`` is taught at the seen point moved by :data:`DEMO_OFFSETS` ``[k - 1]`` (dx, dy, yaw;
+dy mirrored for a left tool arm; all inside the paper grid's rectangle, so the held-out
+points of the extended protocol -- drawn at random over that rectangle widened by 5 cm --
+are not among them), with seed ``seed + k`` (the teacher's tremor and pauses differ) and a
+speed drawn uniformly in ``SPEED_RANGE`` from ``numpy.random.default_rng(seed + k)``. A point
+at which the careful teacher cannot keep its clearances (``DemonstrationError``) is
+skipped for the next offset, and recorded.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from tooluse._schema import check_arm
+from tooluse.demo import Demonstration
+from tooluse.errors import DemonstrationError, ValidationError
+from tooluse.frames import Pose
+
+#: (dx m, dy m for a right tool arm, yaw rad) of demonstrations 1, 2, ... from the seen P;
+#: the later ones are spares for points the teacher refuses.
+DEMO_OFFSETS: tuple[tuple[float, float, float], ...] = (
+    (-0.10, 0.10, math.radians(15.0)),
+    (-0.15, -0.05, math.radians(-15.0)),
+    (-0.05, 0.15, math.radians(-10.0)),
+    (-0.20, 0.05, math.radians(10.0)),
+    (-0.10, 0.00, math.radians(-20.0)),
+    (-0.05, -0.08, math.radians(20.0)),
+    (-0.15, 0.20, math.radians(5.0)),
+    (-0.20, -0.08, math.radians(-5.0)),
+)
+#: Speed factors of demonstrations 1, 2, ... are uniform in this range.
+SPEED_RANGE = (0.85, 1.15)
+
+
+def demo_action_point(seen: Pose, offset: tuple[float, float, float], tool_arm: str) -> Pose:
+    """The seen P moved by ``offset`` (dy mirrored for a left tool arm), yawed about z."""
+    dx, dy, yaw = offset
+    sign = 1.0 if check_arm("tool_arm", tool_arm) == "right" else -1.0
+    rot = Rotation.from_euler("z", sign * yaw) * Rotation.from_quat(seen.quaternion)
+    return Pose(seen.position + np.array([dx, sign * dy, 0.0]), rot.as_quat())
+
+
+def teach_one(
+    tool: str,
+    k: int,
+    *,
+    tool_arm: str = "right",
+    seed: int = 0,
+    execution: str = "aware",
+    seen: Pose | None = None,
+) -> Demonstration:
+    """Demonstration ``k`` of the series (see the module doc); ``k = 0`` is
+    ``teacher.teach(tool, seen, seed=seed)``."""
+    from tooluse.sim import teacher
+
+    if k < 0:
+        raise ValidationError(f"demonstration index must be >= 0, got {k}")
+    p0 = seen if seen is not None else teacher.seen_action_point(tool, tool_arm)
+    if k == 0:
+        return teacher.teach(tool, p0, tool_arm=tool_arm, seed=seed, execution=execution)
+    rng = np.random.default_rng(seed + k)
+    speed = float(rng.uniform(*SPEED_RANGE))
+    refused = []
+    for offset in DEMO_OFFSETS[k - 1:] + DEMO_OFFSETS[:k - 1]:
+        p = demo_action_point(p0, offset, tool_arm)
+        try:
+            demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed + k, speed=speed,
+                                 execution=execution)
+        except DemonstrationError as exc:
+            refused.append(f"{np.round(p.position, 3).tolist()}: {exc}")
+            continue
+        return demo.with_metadata(demo_index=k, refused_points=refused)
+    raise DemonstrationError(
+        f"demonstration {k} of {tool}: the teacher refused every candidate point: "
+        + "; ".join(refused)
+    )
+
+
+def teach_many(
+    tool: str,
+    n: int,
+    *,
+    tool_arm: str = "right",
+    seed: int = 0,
+    execution: str = "aware",
+    seen: Pose | None = None,
+) -> list[Demonstration]:
+    """``n`` demonstrations of ``tool`` (see the module doc); the first is the paper's one."""
+    if not isinstance(n, int) or n < 1:
+        raise ValidationError(f"n (demonstrations) must be an integer >= 1, got {n!r}")
+    return [teach_one(tool, k, tool_arm=tool_arm, seed=seed, execution=execution, seen=seen)
+            for k in range(n)]
+
+
+def demo_file(directory: str | os.PathLike[str], tool: str, k: int) -> Path:
+    """``<dir>/<tool>.parquet`` for demonstration 0 (the one-demo layout), else
+    ``<dir>/<tool>-<k>.parquet``."""
+    return Path(directory) / (f"{tool}.parquet" if k == 0 else f"{tool}-{k}.parquet")
+
+
+def teach_many_to(
+    directory: str | os.PathLike[str], tool: str, n: int, **options: Any
+) -> list[Path]:
+    """Teach ``n`` demonstrations into ``directory`` (files of :func:`demo_file`); files
+    that exist are kept (resume)."""
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for k in range(n):
+        path = demo_file(out, tool, k)
+        if not path.exists():
+            teach_one(tool, k, **options).to_parquet(path)
+        paths.append(path)
+    return paths
