@@ -182,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         ok = ok and lr <= 1.0 and pr <= 1.0
         console.print(
             f"{r['demo']}: learn {r['learn ms']:.1f} ms = {lr:.2f} x budget "
-            f"({LEARN_MULTI_BUDGET_MS if r is multi else LEARN_BUDGET_MS:g} ms); plan {r['plan ms']:.2f} ms = {pr:.2f} x budget "
+            f"({LEARN_MULTI_BUDGET_MS if r is multi else LEARN_BUDGET_MS:g} ms); "
+            f"plan {r['plan ms']:.2f} ms = {pr:.2f} x budget "
             f"({PLAN_BUDGET_MS:g} ms); DMP plan / straight-line plan = "
             f"{r['plan ms'] / r['plan cartesian ms']:.2f}",
             highlight=False,
