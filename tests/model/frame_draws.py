@@ -73,3 +73,24 @@ def draw(
 def wrong_rule(true: str) -> str:
     """A rule frame that is *not* the true one (so a fallback counts as a miss)."""
     return "base" if true == "action" else "action"
+
+
+def recovery_rate(n_draws: int, n_demos: int = 3, seed: int = 12) -> dict[str, float]:
+    """Fraction of draws in which each true frame is chosen (the rule always wrong)."""
+    from tooluse.model.frame_choice import choose
+
+    rng = np.random.default_rng(seed)
+    hits = dict.fromkeys(TRUE_FRAMES, 0)
+    for _ in range(n_draws):
+        goals = draw(rng, n_demos)
+        for true in TRUE_FRAMES:
+            hits[true] += choose(goals[true], wrong_rule(true)).frame == true
+    return {k: v / n_draws for k, v in hits.items()}
+
+
+if __name__ == "__main__":  # the measurement in docs/model.md: python tests/model/frame_draws.py
+    import sys
+
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 2000
+    for demos in (3, 5):
+        print(f"{demos} demonstrations, {n} draws:", recovery_rate(n, demos))
