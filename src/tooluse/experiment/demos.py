@@ -54,26 +54,42 @@ def compare_demos(
     specs = build_specs("extended", tools, ("dmp",), tool_arm=tool_arm,
                         master_seed=master_seed, design=design, accept=accept,
                         perception=perception)
+    for n in counts:
+        run_experiment(specs, out / f"demos-{n}", trial=sim_trial, setup=_setup(base, n),
+                       workers=workers, progress=progress)
+    return summarise(out, counts, specs, base, perception)
+
+
+def _setup(base: TrialSetup, n: int) -> TrialSetup:
+    options = dict(base.options)
+    if n > 1:
+        options["demos"] = n
+    return TrialSetup(demo_dir=base.demo_dir, teach_seed=base.teach_seed, options=options)
+
+
+def summarise(
+    out: Path, counts: Sequence[int], specs: Sequence[Any], base: TrialSetup, perception: str
+) -> dict[str, Any]:
+    """Pair the stored runs of every count by key (runs missing in a count are left out of
+    its pairs) and collect the frames of each count's models."""
+    from tooluse.experiment.runner import load_results
+
+    tools = sorted({s.tool for s in specs})
+    wanted = {s.key for s in specs}
     rows: list[dict[str, Any]] = []
     frames: dict[str, Any] = {}
     for n in counts:
-        options = dict(base.options)
-        if n > 1:
-            options["demos"] = n
-        setup = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed, options=options)
-        got = run_experiment(specs, out / f"demos-{n}", trial=sim_trial, setup=setup,
-                             workers=workers, progress=progress)
-        wanted = {s.key for s in specs}
-        for r in got:
-            if r["key"] in wanted:
-                rows.append({**r, "method": f"dmp-{n}demo", "pair_key": r["key"]})
+        d = out / f"demos-{n}"
+        got = load_results(d) if d.exists() else []
+        rows += [{**r, "method": f"dmp-{n}demo", "pair_key": r["key"]} for r in got
+                 if r["key"] in wanted]
         for tool in tools:
-            model = learn_model(next(s for s in specs if s.tool == tool), setup)
+            model = learn_model(next(s for s in specs if s.tool == tool), _setup(base, n))
             frames.setdefault(tool, {})[str(n)] = {
                 s.label: {"frame": s.frame, "reason": s.frame_reason}
                 for s in model.segments if s.kind == "motion"
             }
-    summary: dict[str, Any] = {"counts": list(counts), "tools": list(tools),
+    summary: dict[str, Any] = {"counts": list(counts), "tools": tools,
                                "n_points": len(specs) // max(len(tools), 1),
                                "perception": perception, "success": {}, "mcnemar": {},
                                "frames": frames}
@@ -94,10 +110,32 @@ def compare_demos(
     failures: dict[str, dict[str, int]] = {}
     for r in rows:
         if not r["success"]:
-            d = failures.setdefault(r["method"], {})
-            d[r["failure_reason"]] = d.get(r["failure_reason"], 0) + 1
+            reasons = failures.setdefault(r["method"], {})
+            reasons[r["failure_reason"]] = reasons.get(r["failure_reason"], 0) + 1
     summary["failures"] = failures
     return summary
+
+
+def held_out_specs(
+    results_dir: str | os.PathLike[str], *, tools: Sequence[str] = TOOLS,
+    design: ExtendedDesign | None = None, tool_arm: str = "right", master_seed: int = 0,
+    perception: str = "truth",
+) -> tuple[list[Any], TrialSetup]:
+    """The DMP runs of :func:`compare_demos` and the one-demonstration setup (for running
+    the counts in separate processes, then :func:`summarise`)."""
+    from tooluse.experiment import build_specs
+    from tooluse.experiment.trial import goals_reachable
+
+    base = TrialSetup(demo_dir=str(Path(results_dir) / "demos"), teach_seed=master_seed,
+                      options={"look": "simulated", "execution": "aware"})
+
+    def accept(tool: str, pose: Any) -> bool:
+        return goals_reachable(tool, tool_arm, pose, base)
+
+    specs = build_specs("extended", tools, ("dmp",), tool_arm=tool_arm,
+                        master_seed=master_seed, design=design, accept=accept,
+                        perception=perception)
+    return specs, base
 
 
 def summary_markdown(summary: dict[str, Any]) -> str:
