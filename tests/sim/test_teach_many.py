@@ -45,3 +45,14 @@ def test_two_taught_demonstrations_give_a_model_with_data_frames() -> None:
     model = ToolUseModel.learn(demos)
     assert model.n_demos == 2
     assert all(s.frame_choice is not None for s in model.segments if s.kind == "motion")
+
+
+def test_each_demonstration_tries_its_own_point_then_spares() -> None:
+    from tooluse.sim.teach_many import PRIMARY, _candidates
+
+    for k in range(1, 9):
+        c = _candidates(k)
+        assert sorted(c) == sorted(DEMO_OFFSETS)  # every offset, once
+        if k <= PRIMARY:
+            assert c[0] == DEMO_OFFSETS[k - 1] and c[1] in DEMO_OFFSETS[PRIMARY:]
+    assert _candidates(1)[1] != _candidates(4)[1]  # refused points do not all share a spare

@@ -7,8 +7,11 @@ dy mirrored for a left tool arm; all inside the paper grid's rectangle, so the h
 points of the extended protocol -- drawn at random over that rectangle widened by 5 cm --
 are not among them), with seed ``seed + k`` (the teacher's tremor and pauses differ) and a
 speed drawn uniformly in ``SPEED_RANGE`` from ``numpy.random.default_rng(seed + k)``. A point
-at which the careful teacher cannot keep its clearances (``DemonstrationError``) is
-skipped for the next offset, and recorded.
+at which the careful teacher cannot keep its clearances (``DemonstrationError``), or whose run
+fails the monitor (the button missed, say: a teacher would do that one again), is skipped for
+a spare offset (``DEMO_OFFSETS[PRIMARY:]``, starting at spare ``(k - 1) mod #spares``), and
+recorded in the demonstration's ``metadata["refused_points"]``. Demonstration 0 is kept as it is,
+as in the one-demonstration experiment.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ DEMO_OFFSETS: tuple[tuple[float, float, float], ...] = (
     (-0.15, 0.20, math.radians(5.0)),
     (-0.20, -0.08, math.radians(-5.0)),
 )
+#: Demonstrations 1..PRIMARY use their own offset first; the offsets after it are spares.
+PRIMARY = 4
 #: Speed factors of demonstrations 1, 2, ... are uniform in this range.
 SPEED_RANGE = (0.85, 1.15)
 
@@ -71,7 +76,7 @@ def teach_one(
     rng = np.random.default_rng(seed + k)
     speed = float(rng.uniform(*SPEED_RANGE))
     refused = []
-    for offset in DEMO_OFFSETS[k - 1:] + DEMO_OFFSETS[:k - 1]:
+    for offset in _candidates(k):
         p = demo_action_point(p0, offset, tool_arm)
         try:
             demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed + k, speed=speed,
@@ -79,11 +84,25 @@ def teach_one(
         except DemonstrationError as exc:
             refused.append(f"{np.round(p.position, 3).tolist()}: {exc}")
             continue
+        monitor = demo.metadata.get("monitor") or {}
+        if not monitor.get("success", True):
+            refused.append(f"{np.round(p.position, 3).tolist()}: the teacher's run failed the "
+                           f"monitor ({monitor.get('failure_reason')})")
+            continue
         return demo.with_metadata(demo_index=k, refused_points=refused)
     raise DemonstrationError(
         f"demonstration {k} of {tool}: the teacher refused every candidate point: "
         + "; ".join(refused)
     )
+
+
+def _candidates(k: int) -> list[tuple[float, float, float]]:
+    """Offsets demonstration ``k >= 1`` tries, in order (see the module doc)."""
+    spares = list(DEMO_OFFSETS[PRIMARY:])
+    j = (k - 1) % len(spares)
+    first = [DEMO_OFFSETS[k - 1]] if k <= PRIMARY else []
+    rest = [o for o in DEMO_OFFSETS[:PRIMARY] if o not in first]
+    return first + spares[j:] + spares[:j] + rest
 
 
 def teach_many(
