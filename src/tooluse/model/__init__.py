@@ -10,7 +10,10 @@ One home per concept:
   (``"follow-tool"`` / ``"base"``, the release clearance);
 * :mod:`~tooluse.model.joints` and :mod:`~tooluse.model.phase` -- the demonstrated joints
   (posture reference) on the fixed phase grid;
-* :mod:`~tooluse.model.io` -- JSON files (schema 2; schema 1 still reads);
+* :mod:`~tooluse.model.multi` -- learning from several demonstrations (structure check,
+  joint fit); :mod:`~tooluse.model.frame_choice` -- frames chosen by the data;
+  :mod:`~tooluse.model.confidence` -- how far a new P' lies outside the demonstrated ones;
+* :mod:`~tooluse.model.io` -- JSON files (schema 3; schemas 1 and 2 still read);
 * :mod:`~tooluse.model._kernels` -- array helpers of the hot path.
 
 The learning core imports only numpy and scipy.
