@@ -469,60 +469,116 @@ class _PairLimit(mink.Limit):
             own = any(d in free for d in range(first, first + n))
             moves[b] = own or bool(moves[int(model.body_parentid[b])])
         self._moves = moves
-        self._fromto = np.empty(6)
-        self._jac1 = np.empty((3, model.nv))
-        self._jac2 = np.empty((3, model.nv))
+        # the pairs as Python lists (the per-pair loop reads them without numpy scalars)
+        pairs = self._pairs
+        body = model.geom_bodyid
+        self._g1, self._g2 = pairs.g1.tolist(), pairs.g2.tolist()
+        self._reach = pairs.reach.tolist()
+        self._cut = [r - 1e-12 for r in self._reach]
+        self._b1 = [int(body[g]) for g in self._g1]
+        self._b2 = [int(body[g]) for g in self._g2]
+        self._mv1_a = moves[np.asarray(self._b1, dtype=np.int64)]
+        self._mv2_a = moves[np.asarray(self._b2, dtype=np.int64)]
+        self._mv1, self._mv2 = self._mv1_a.tolist(), self._mv2_a.tolist()
+        self._margin_a = pairs.margin.copy()
+        n = max(1, len(pairs))
+        self._fromto_buf = np.empty((n, 6))
+        self._jac1_buf = np.zeros((n, 3, model.nv))
+        self._jac2_buf = np.zeros((n, 3, model.nv))
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
-        model, data = self.model, configuration.data
-        xpos = data.geom_xpos
-        pairs = self._pairs
-        near = pairs.candidates(data)
-        rows, bounds = [], []
-        fromto, jac1, jac2 = self._fromto, self._jac1, self._jac2
-        body = model.geom_bodyid
-        gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
-        moves = self._moves
-        for k in np.flatnonzero(near).tolist():
-            g1, g2 = int(pairs.g1[k]), int(pairs.g2[k])
-            reach = float(pairs.reach[k])
-            dist = mujoco.mj_geomDistance(model, data, g1, g2, reach, fromto)
-            if dist >= reach - 1e-12:
-                continue
-            normal = fromto[3:] - fromto[:3]
-            norm = float(np.linalg.norm(normal))
-            # MuJoCo's closest points run from g1 to g2 while apart, the other way round
-            # while penetrating
-            sign = -1.0 if dist >= 0 else 1.0
-            if norm < 1e-12:
-                # touching exactly: no closest-point direction; push along the line
-                # between the geoms' centres so the pair is never left unconstrained
-                normal = xpos[g2] - xpos[g1]
-                norm = float(np.linalg.norm(normal))
-                sign = -1.0
-                if norm < 1e-12:
-                    continue
-            normal = normal / norm
-            b1, b2 = int(body[g1]), int(body[g2])
-            row = np.zeros(model.nv)
-            if moves[b2]:
-                mujoco.mj_jac(model, data, jac2, None, fromto[3:], b2)
-                row += normal @ jac2
-            if moves[b1]:
-                mujoco.mj_jac(model, data, jac1, None, fromto[:3], b1)
-                row -= normal @ jac1
-            margin = float(pairs.margin[k])
-            rows.append(sign * row)
-            # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
-            # closing distance of one step, whatever dt is
-            # inside the margin the bound turns negative: the pair must separate again (by
-            # at most COLLISION_PUSH per step), so the curvature of the surfaces cannot
-            # let a pair creep in step by step along the constraint
-            bounds.append(max(gain * (dist - margin), -COLLISION_PUSH))
-        if not rows:
+        """One row per pair within its reach (:meth:`rows`)."""
+        rows, bounds = self.rows(configuration.data, dt)
+        if rows is None:
             return mink.Constraint()
-        return mink.Constraint(G=np.array(rows), h=np.array(bounds))
+        return mink.Constraint(G=rows, h=bounds)
+
+    def rows(self, data: mujoco.MjData, dt: float) -> tuple[FloatArray | None, FloatArray]:
+        """``G`` and ``h`` of the damper rows in ``data``'s pose (None: no pair in reach).
+
+        Only the exact distance query is per pair (one ``mj_geomDistance`` per
+        pre-filtered pair, one ``mj_jac`` per moving body of a pair in reach); the normals,
+        signs, rows and bounds are computed for all pairs in reach at once, with the same
+        floating-point operations, in the same order, as one pair at a time.
+        """
+        model = self.model
+        near = self._pairs.candidates(data)
+        g1, g2, reach, cut = self._g1, self._g2, self._reach, self._cut
+        buf = self._fromto_buf
+        geom_distance = mujoco.mj_geomDistance
+        hits: list[int] = []
+        dists: list[float] = []
+        j = 0
+        for k in np.flatnonzero(near).tolist():
+            dist = geom_distance(model, data, g1[k], g2[k], reach[k], buf[j])
+            if dist >= cut[k]:
+                continue
+            hits.append(k)
+            dists.append(dist)
+            j += 1
+        if not hits:
+            return None, np.zeros(0)
+        kk = np.array(hits)
+        fromto = buf[:j]
+        dist_a = np.array(dists)
+        normal = fromto[:, 3:] - fromto[:, :3]
+        # = np.linalg.norm of each row, bit for bit (elementwise squares, summed in order)
+        norm = np.sqrt((normal * normal).sum(axis=1))
+        # MuJoCo's closest points run from g1 to g2 while apart, the other way round
+        # while penetrating
+        sign = np.where(dist_a >= 0, -1.0, 1.0)
+        keep = np.ones(j, dtype=bool)
+        for i in np.flatnonzero(norm < 1e-12).tolist():
+            # touching exactly: no closest-point direction; push along the line between
+            # the geoms' centres so the pair is never left unconstrained
+            xpos = data.geom_xpos
+            k = hits[i]
+            normal[i] = xpos[g2[k]] - xpos[g1[k]]
+            norm[i] = np.sqrt((normal[i] * normal[i]).sum())
+            sign[i] = -1.0
+            if norm[i] < 1e-12:
+                keep[i] = False
+        normal = normal / norm[:, None] if keep.all() else normal
+        if not keep.all():
+            normal[keep] = normal[keep] / norm[keep, None]
+        jac1, jac2 = self._jac1_buf, self._jac2_buf
+        mv1, mv2, b1, b2 = self._mv1, self._mv2, self._b1, self._b2
+        jac = mujoco.mj_jac
+        for i, k in enumerate(hits):
+            if keep[i]:
+                if mv2[k]:
+                    jac(model, data, jac2[i], None, fromto[i, 3:], b2[k])
+                if mv1[k]:
+                    jac(model, data, jac1[i], None, fromto[i, :3], b1[k])
+        rows = np.zeros((j, model.nv))
+        m2 = self._mv2_a[kk] & keep
+        m1 = self._mv1_a[kk] & keep
+        if m2.any():
+            rows[m2] += _matvec(normal[m2], jac2[:j][m2])
+        if m1.any():
+            rows[m1] -= _matvec(normal[m1], jac1[:j][m1])
+        rows = sign[:, None] * rows
+        # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
+        # closing distance of one step, whatever dt is; inside the margin the bound turns
+        # negative: the pair must separate again (by at most COLLISION_PUSH per step), so
+        # the curvature of the surfaces cannot let a pair creep in step by step along
+        # the constraint
+        gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
+        bounds = np.maximum(gain * (dist_a - self._margin_a[kk]), -COLLISION_PUSH)
+        if not keep.all():
+            rows, bounds = rows[keep], bounds[keep]
+            if not len(bounds):
+                return None, bounds
+        return rows, bounds
+
+
+def _matvec(normal: FloatArray, jac: FloatArray) -> FloatArray:
+    """``normal[i] @ jac[i]`` for every i: (n, 3) x (n, 3, nv) -> (n, nv), summed in the
+    order ``normal @ jac`` sums one pair's (x, then y, then z)."""
+    return (normal[:, 0, None] * jac[:, 0, :] + normal[:, 1, None] * jac[:, 1, :]
+            + normal[:, 2, None] * jac[:, 2, :])
+
 
 def _score(result: IKResult) -> float:
     return result.position_error + 0.05 * result.orientation_error
