@@ -101,9 +101,21 @@ class PairArrays:
         self._plane_geom = self.g1[self._plane_k]
         self._plane_other = self.g2[self._plane_k]
         self._plane_reach = rbound[self._plane_other] + self.reach[self._plane_k]
+        self._lists: tuple[list[int], list[int], list[float], list[str], list[int]] | None = None
 
     def __len__(self) -> int:
         return len(self.g1)
+
+    def lists(self) -> tuple[list[int], list[int], list[float], list[str], list[int]]:
+        """``g1``, ``g2``, ``reach`` and the pair classes as Python lists, and the index of
+        each class's first pair (cached: the per-pair loops read these)."""
+        if self._lists is None:
+            first: dict[str, int] = {}
+            for k, cls in enumerate(self.pair_class):
+                first.setdefault(cls, k)
+            self._lists = (self.g1.tolist(), self.g2.tolist(), self.reach.tolist(),
+                           list(self.pair_class), sorted(first.values()))
+        return self._lists
 
     def candidates(self, data: mujoco.MjData) -> np.ndarray:
         """Boolean mask of the pairs that may be within their ``reach`` in ``data``'s pose."""
@@ -306,24 +318,34 @@ class CollisionModel:
                     if fresh:
                         sets.append(PairSet(ps.pair_class, ps.margin, fresh))
             arrays = self._arrays[key] = PairArrays(self.model, sets)
-        best: dict[str, Clearance] = {}
-        fromto = np.empty(6)
+        # only the pairs the pre-filter keeps need the exact distance; in a loop over every
+        # pair in order, a class's first pair enters (at its bound when it is not near),
+        # later pairs that are not near are skipped and only strictly closer ones replace
+        # the entry: so the near pairs and each class's first pair give the same result
+        g1, g2, reach, classes, first = arrays.lists()
         near = arrays.candidates(self.data)
-        for k in range(len(arrays)):
-            cls = arrays.pair_class[k]
-            cap = float(arrays.reach[k])
+        todo = np.flatnonzero(near).tolist()
+        todo = sorted(set(todo).union(first)) if first else todo
+        best: dict[str, tuple[float, int]] = {}
+        fromto = np.empty(6)
+        model, data = self.model, self.data
+        geom_distance = mujoco.mj_geomDistance
+        for k in todo:
+            cls = classes[k]
             if near[k]:
-                dist = float(mujoco.mj_geomDistance(self.model, self.data, int(arrays.g1[k]),
-                                                    int(arrays.g2[k]), cap, fromto))
+                dist = float(geom_distance(model, data, g1[k], g2[k], reach[k], fromto))
             elif cls in best:
                 continue
             else:
-                dist = cap
+                dist = reach[k]
             c = best.get(cls)
-            if c is None or dist < c.distance:
-                best[cls] = Clearance(cls, dist, self._body_name(int(arrays.g1[k])),
-                                      self._body_name(int(arrays.g2[k])), float(arrays.margin[k]))
-        return [best[c] for c in PAIR_CLASSES if c in best]
+            if c is None or dist < c[0]:
+                best[cls] = (dist, k)
+        out = {}
+        for cls, (dist, k) in best.items():
+            out[cls] = Clearance(cls, dist, self._body_name(g1[k]), self._body_name(g2[k]),
+                                 float(arrays.margin[k]))
+        return [out[c] for c in PAIR_CLASSES if c in out]
 
     def _body_name(self, geom: int) -> str:
         return str(self.model.body(int(self.model.geom_bodyid[geom])).name)

@@ -251,7 +251,11 @@ def check_plan(
 def _mat_to_xyzw(mat: FloatArray) -> FloatArray:
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, mat)
-    return np.roll(quat, -1)
+    return quat[_XYZW]
+
+
+#: wxyz -> xyzw (a gather: the same values np.roll(q, -1) gives, without its overhead)
+_XYZW = np.array([1, 2, 3, 0])
 
 
 class _Recorder:
@@ -527,7 +531,8 @@ def execute(
             q_new = commands[arm][k]
             qd = (q_new - q_cmd[arm]) / dt
             acts = names.arm_actuators[arm]
-            data.ctrl[acts] = np.clip(q_new + ff * qd, ctrl_lo[acts], ctrl_hi[acts])
+            data.ctrl[acts] = np.minimum(np.maximum(q_new + ff * qd, ctrl_lo[acts]),
+                                         ctrl_hi[acts])
             data.ctrl[names.finger_actuators[arm]] = finger_positions(targets[arm][2][k])
             q_cmd[arm] = q_new
         if weld_on and targets[scene.tool_arm][2][k] > 0.5:

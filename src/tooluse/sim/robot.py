@@ -104,7 +104,7 @@ def _absolute_mesh_paths(spec: mujoco.MjSpec, xml: Path) -> None:
 
 def finger_positions(opening: float) -> tuple[float, float]:
     """Finger joint targets ``(l, r)`` for a normalised opening (0 closed .. 1 open)."""
-    o = float(np.clip(opening, 0.0, 1.0))
+    o = _clip01(float(opening))
     left = FINGER_CLOSED + o * (FINGER_OPEN - FINGER_CLOSED)
     return left, -left
 
@@ -112,7 +112,12 @@ def finger_positions(opening: float) -> tuple[float, float]:
 def opening_from_fingers(q_left: float, q_right: float) -> float:
     """Normalised opening (0 closed .. 1 open) from the two finger joint positions."""
     mean = 0.5 * (q_left - q_right)
-    return float(np.clip((mean - FINGER_CLOSED) / (FINGER_OPEN - FINGER_CLOSED), 0.0, 1.0))
+    return _clip01(float((mean - FINGER_CLOSED) / (FINGER_OPEN - FINGER_CLOSED)))
+
+
+def _clip01(x: float) -> float:
+    """``np.clip(x, 0, 1)`` for one float (NaN stays NaN), without numpy's call overhead."""
+    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
 def _add_torso_collision(spec: mujoco.MjSpec) -> None:
