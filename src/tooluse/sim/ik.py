@@ -28,13 +28,18 @@ An infeasible QP raises :class:`IKInfeasible`; the executor holds the arm and re
 
 from __future__ import annotations
 
+import ctypes
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import daqp
 import mink
 import mujoco
 import numpy as np
+
+# mink's own objective assembly (the same H and c as mink.solve_ik builds)
+from mink.solve_ik import _compute_qp_objective as _mink_objective
 
 from tooluse._schema import ARMS, check_arm
 from tooluse.errors import SimulationError, ValidationError
@@ -230,9 +235,8 @@ class ArmIK:
 
     def _solve_qp(self, tasks: list[mink.Task], dt: float, limits: list[mink.Limit]) -> FloatArray:
         try:
-            v = mink.solve_ik(self.configuration, tasks, dt, solver="daqp",
-                              damping=self.damping, limits=limits,
-                              constraints=self._constraints or None)
+            v = solve_ik_daqp(self.configuration, tasks, dt, damping=self.damping,
+                              limits=limits, constraints=self._constraints or None)
         except mink.NoSolutionFound as exc:
             raise IKInfeasible(
                 f"the {self.arm} arm's collision-aware IK has no solution ({exc}): its "
@@ -261,10 +265,8 @@ class ArmIK:
             [self.frame_task, self.posture_task] if with_posture else [self.frame_task]
         )
         if self.collision is None:
-            v = mink.solve_ik(
-                self.configuration, tasks, dt, solver="daqp", damping=self.damping,
-                limits=limits,
-            )
+            v = solve_ik_daqp(self.configuration, tasks, dt, damping=self.damping,
+                              limits=limits)
         else:
             v = self._solve_qp(tasks, dt, limits)
         self.configuration.integrate_inplace(v, dt)
@@ -367,14 +369,8 @@ class ArmIK:
             limits = [self.config_limit, self.velocity_limit]
             start = self.configuration.q.copy()
             for _ in range(iterations):
-                v = mink.solve_ik(
-                    self.configuration,
-                    [self.frame_task, self.posture_task],
-                    dt,
-                    solver="daqp",
-                    damping=self.damping,
-                    limits=limits,
-                )
+                v = solve_ik_daqp(self.configuration, [self.frame_task, self.posture_task],
+                                  dt, damping=self.damping, limits=limits)
                 q_next = self.configuration.q + v * dt  # hinge joints only: nq == nv
                 self.configuration.update(start + np.clip(q_next - start, -bound, bound))
             return self.configuration.q.copy()
@@ -401,6 +397,58 @@ class ArmIK:
     def current_error(self, target: Pose) -> tuple[float, float]:
         """Pose error (m, rad) of the configuration left by the last solve/track call."""
         return self._errors(target)
+
+
+_SENSE_DTYPE = np.dtype(ctypes.c_int)
+
+
+def solve_ik_daqp(
+    configuration: mink.Configuration,
+    tasks: list[mink.Task],
+    dt: float,
+    *,
+    damping: float,
+    limits: list[mink.Limit],
+    constraints: list[mink.Task] | None = None,
+) -> FloatArray:
+    """``mink.solve_ik(..., solver="daqp")`` without its per-call overhead, bit for bit.
+
+    The objective, the limits' rows and the equality rows come from mink's own functions;
+    they are stacked into DAQP's one constraint matrix (inequalities, then equalities with
+    sense 5) exactly as qpsolvers' DAQP interface stacks them, and DAQP solves the same
+    problem. Left out: mink's configuration-limit *warning* (``check_limits`` with
+    ``safety_break=False`` only logs) and qpsolvers' problem and solution objects.
+    Raises :class:`mink.NoSolutionFound` as ``mink.solve_ik`` does.
+    """
+    H, c = _mink_objective(configuration, tasks, damping)
+    blocks = []
+    for limit in limits:
+        inequality = limit.compute_qp_inequalities(configuration, dt)
+        if not inequality.inactive:
+            blocks.append((inequality.G, inequality.h))
+    if constraints:
+        eq = [(task.compute_jacobian(configuration),
+               -task.gain * task.compute_error(configuration)) for task in constraints]
+    else:
+        eq = []
+    mineq = sum(len(h) for _, h in blocks)
+    meq = sum(len(b) for _, b in eq)
+    n = c.size
+    a_tot = np.empty((mineq + meq, n))
+    upper = np.empty(mineq + meq)
+    row = 0
+    for g, h in (*blocks, *eq):
+        m = len(h)
+        a_tot[row:row + m] = g
+        upper[row:row + m] = h
+        row += m
+    lower = np.full(mineq + meq, -1e30)
+    sense = np.zeros(mineq + meq, dtype=_SENSE_DTYPE)
+    sense[mineq:] = 5
+    x, _obj, exitflag, _info = daqp.solve(H, c, a_tot, upper, lower, sense, primal_start=None)
+    if exitflag <= 0:
+        raise mink.NoSolutionFound("daqp")
+    return np.asarray(x) / dt
 
 
 def _box_rows(nv: int, dofs: np.ndarray) -> FloatArray:
