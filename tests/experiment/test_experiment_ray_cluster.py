@@ -1,0 +1,122 @@
+"""``--backend ray`` on a real cluster: a Ray head started with ``ray start`` on the
+loopback address, a small protocol sent to it with ``ray_address``, and the rows compared
+with the local pool's (the frozen rows of test_experiment_identity.py).
+
+Skipped when ray (the optional ``ray`` extra) is not installed. The head runs in a session
+of its own and the teardown ends exactly that session's processes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from tooluse.experiment.trial import sim_available
+
+HAVE_SIM, MISSING = sim_available()
+SRC = Path(__file__).resolve().parents[2] / "src"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _session_pids(sid: int) -> list[int]:
+    """Processes of session ``sid`` (the head and every process it started)."""
+    out = subprocess.run(["ps", "-e", "-o", "pid=,sid="], capture_output=True, text=True)
+    pids = []
+    for line in out.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and int(parts[1]) == sid:
+            pids.append(int(parts[0]))
+    return pids
+
+
+def _stop(head: subprocess.Popen[bytes]) -> None:
+    sid = head.pid  # start_new_session: the head leads its own session
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        for pid in _session_pids(sid):
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + 15
+        while _session_pids(sid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        if not _session_pids(sid):
+            break
+    head.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def ray_head() -> Iterator[str]:
+    pytest.importorskip("ray", reason="ray is an optional extra (pip install 'tooluse[ray]')")
+    ray_bin = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
+    if ray_bin is None:
+        pytest.skip("the ray command is not installed beside this Python")
+    port = _free_port()
+    temp = tempfile.mkdtemp(prefix="ray-")  # short: Ray's socket paths must stay < 108 chars
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(SRC), *filter(None, [os.environ.get("PYTHONPATH")])]), "RAY_USAGE_STATS_ENABLED": "0"}
+    head = subprocess.Popen(
+        [ray_bin, "start", "--head", f"--port={port}", "--node-ip-address=127.0.0.1",
+         "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+         f"--temp-dir={temp}", "--block"],
+        env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )
+    address = f"127.0.0.1:{port}"
+    try:
+        import ray
+
+        deadline = time.monotonic() + 120
+        while True:  # the head is up once a driver can connect
+            if head.poll() is not None:
+                err = head.stderr.read().decode(errors="replace") if head.stderr else ""
+                pytest.skip(f"ray start --head failed: {err[-500:]}")
+            try:
+                ray.init(address=address, log_to_driver=False)
+                ray.shutdown()
+                break
+            except (ConnectionError, RuntimeError):
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(1.0)
+        yield address
+    finally:
+        _stop(head)
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+@pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
+def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(ray_head: str,
+                                                                tmp_path: Path) -> None:
+    from test_experiment_identity import COLUMNS, FROZEN  # this folder is on sys.path
+
+    from tooluse.experiment import run_protocol
+
+    want = json.loads(FROZEN.read_text())["rows"]
+    result = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
+                          execution="aware", backend="ray", ray_address=ray_head,
+                          progress=False, video=False, timelines=False)
+    assert len(result.rows) == 4
+    for row in result.rows:
+        assert {c: row[c] for c in COLUMNS} == want[row["key"]], row["key"]
+    # a resume against the cluster finds every run stored and runs nothing
+    again = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
+                         execution="aware", backend="ray", ray_address=ray_head,
+                         progress=False, video=False, timelines=False)
+    assert [r["key"] for r in again.rows] == [r["key"] for r in result.rows]
+    assert [r["wall_time_s"] for r in again.rows] == [r["wall_time_s"] for r in result.rows]
