@@ -120,3 +120,15 @@ def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(ray_head: str,
                          progress=False, video=False, timelines=False)
     assert [r["key"] for r in again.rows] == [r["key"] for r in result.rows]
     assert [r["wall_time_s"] for r in again.rows] == [r["wall_time_s"] for r in result.rows]
+
+
+def test_a_worker_without_the_demonstrations_stops_instead_of_teaching_anew(
+        tmp_path: Path) -> None:
+    """A node that cannot see the results directory must not teach a demonstration of its
+    own (another seed: other rows); the run raises instead and nothing is stored."""
+    from tooluse.experiment.scenarios import paper_protocol
+    from tooluse.experiment.trial import TrialSetup, load_demonstration_for
+
+    spec = paper_protocol(("glue-pen",), ("dmp",), configs=["c00"])[0]
+    with pytest.raises(FileNotFoundError, match="every node mounts"):
+        load_demonstration_for(spec, TrialSetup(demo_dir=str(tmp_path / "elsewhere")))

@@ -13,6 +13,7 @@ import hashlib
 import importlib
 import json
 import os
+import platform
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -204,6 +205,14 @@ def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
             from tooluse.demo import Demonstration
 
             _CACHE[key] = Demonstration.from_parquet(demo_path(setup.demo_dir, spec.tool))
+        elif setup.demo_dir is not None:
+            # not a ToolUseError: the experiment stops (nothing is stored for this run)
+            # instead of recording a run learned from another demonstration than the rest
+            raise FileNotFoundError(
+                f"the demonstration {demo_path(setup.demo_dir, spec.tool)} is not there on "
+                f"this worker (host {platform.node()!r}); on a cluster put the results "
+                "directory on a filesystem every node mounts at the same path, then resume"
+            )
         else:
             _CACHE[key] = teach_demonstration(spec.tool, spec.tool_arm, setup.teach_seed,
                                               execution)
