@@ -119,7 +119,7 @@ def main() -> None:
         assert episode is not None
         sim_time = episode.duration
         best_cpu, med_wall = min(cpus), statistics.median(walls)
-        target_rt = ">= 10x" if name == "aware" else ">= 5x"
+        target_rt = ">= 20x" if name == "aware" else ">= 5x"
         print_table(
             f"full {tool} episode from the teacher's plan, {name} execution ({sim_time:.1f} s "
             f"simulated, {len(episode)} ticks)",
