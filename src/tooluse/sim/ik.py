@@ -421,18 +421,18 @@ def solve_ik_daqp(
     Raises :class:`mink.NoSolutionFound` as ``mink.solve_ik`` does.
     """
     H, c = _mink_objective(configuration, tasks, damping)
-    blocks = []
+    blocks: list[tuple[np.ndarray, np.ndarray]] = []
     for limit in limits:
         inequality = limit.compute_qp_inequalities(configuration, dt)
         if not inequality.inactive:
-            blocks.append((inequality.G, inequality.h))
-    if constraints:
-        eq = [(task.compute_jacobian(configuration),
-               -task.gain * task.compute_error(configuration)) for task in constraints]
-    else:
-        eq = []
-    mineq = sum(len(h) for _, h in blocks)
-    meq = sum(len(b) for _, b in eq)
+            assert inequality.G is not None and inequality.h is not None
+            blocks.append((np.asarray(inequality.G), np.asarray(inequality.h)))
+    eq: list[tuple[np.ndarray, np.ndarray]] = []
+    for task in constraints or ():
+        eq.append((np.asarray(task.compute_jacobian(configuration)),
+                   np.asarray(-task.gain * task.compute_error(configuration))))
+    mineq = sum(int(h.shape[0]) for _, h in blocks)
+    meq = sum(int(b.shape[0]) for _, b in eq)
     n = c.size
     a_tot = np.empty((mineq + meq, n))
     upper = np.empty(mineq + meq)
