@@ -48,7 +48,8 @@ PARTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("reach check (key poses, plain IK)", (("sim/executor.py", "check_reachable"),)),
     ("IK sweep (the commands)", (("sim/plan_check.py", "sweep"),)),
     ("  of it: collision rows", (("sim/ik.py", "compute_qp_inequalities"),)),
-    ("  of it: QP solve (daqp)", (("qpsolvers/solve_problem.py", "solve_problem"),)),
+    ("  of it: the QP (mink tasks, limits incl. the rows, DAQP)",
+     (("mink/solve_ik.py", "solve_ik"), ("sim/ik.py", "solve_ik_daqp"))),
     ("plan check (clearances along the sweep)", (("sim/plan_check.py", "evaluate_sweep"),)),
     ("physics (mj_step)", (("~", "<built-in method mujoco._functions.mj_step>"),)),
     ("recording and contact bookkeeping", (("sim/executor.py", "record"),)),
@@ -60,7 +61,7 @@ PARTS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("timeline", (("experiment/report.py", "plot_timeline"),)),
 )
 #: parts that are inside another one (not added to the total)
-NESTED = {"  of it: collision rows", "  of it: QP solve (daqp)"}
+NESTED = {"  of it: collision rows", "  of it: the QP (mink tasks, limits incl. the rows, DAQP)"}
 
 
 def _cumulative(stats: pstats.Stats, keys: tuple[tuple[str, str], ...]) -> float:
