@@ -8,19 +8,32 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from tooluse._paths import check_output_path, os_error_message
+from tooluse.errors import OutputPathError
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it replaces ``path`` atomically.
+
+    ``path`` is checked first (:func:`tooluse._paths.check_output_path`): a folder, a
+    dangling link, a path under a file, an unwritable folder or a name too long raise
+    :class:`~tooluse.errors.OutputPathError` before anything is created.
 
     Use it for writers that want a file name (pyarrow, rosbags, imageio)::
 
         with atomic_path("demo.parquet") as tmp:
             pq.write_table(table, tmp)
     """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    target = check_output_path(path, what="output file")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                                        dir=target.parent)
+    except OSError as exc:  # nothing was written: the path is the user's to fix
+        raise OutputPathError(
+            f"output file {str(target)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
     os.close(fd)
     tmp = Path(tmp_name)
     tmp.unlink()  # writers that refuse to overwrite (rosbags) get a fresh name

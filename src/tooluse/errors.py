@@ -17,6 +17,11 @@ class ValidationError(ToolUseError, ValueError):
     """An input (array, argument, option) is malformed: wrong shape, NaN, out of range."""
 
 
+class OutputPathError(ValidationError):
+    """An output path cannot be written as given (a directory, under a file, one of the
+    inputs, a dangling link, too long, an unknown extension); nothing was written."""
+
+
 class DemonstrationError(ValidationError):
     """A recorded demonstration is unusable as it stands (bad timestamps, units, quaternions)."""
 
@@ -71,6 +76,7 @@ __all__ = [
     "FileFormatError",
     "MissingDependencyError",
     "ModelError",
+    "OutputPathError",
     "PerceptionError",
     "SchemaVersionError",
     "SegmentationError",

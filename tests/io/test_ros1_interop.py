@@ -64,7 +64,8 @@ def test_read_a_bag_written_by_ros(tmp_path: Path) -> None:
     res = subprocess.run([SYSTEM_PYTHON, "-c", _WRITER, str(path), json.dumps(defs)],
                          capture_output=True, text=True, check=False, timeout=120)
     assert res.returncode == 0, res.stderr
-    demo = read_bag(path, tool="tacker", tool_arm="right")
+    # the writer's presses last one 10 ms sample: read them without the debounce
+    demo = read_bag(path, tool="tacker", tool_arm="right", min_press=0.0)
     k = np.arange(200)
     np.testing.assert_array_equal(demo.times, k * 10_000_000 / 1e9)
     np.testing.assert_array_equal(demo.arms["left"].positions[:, 0], 0.5 + 0.001 * k)

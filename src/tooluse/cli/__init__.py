@@ -1,17 +1,19 @@
 """The ``tooluse`` command line: thin typer commands over the library.
 
 Each area registers its commands from its own module (``learn``, ``sim``, ``io``,
-``experiment``); user errors (:class:`~tooluse.errors.ToolUseError`) end in a one-line
-message and exit code 2, never a traceback.
+``experiment``); user errors (:class:`~tooluse.errors.ToolUseError`, and an
+:class:`OSError` on a path) end in a one-line message and exit code 2, never a traceback;
+anything else is a bug: exit code 1 with the traceback.
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+import traceback
+from typing import NoReturn
 
 import typer
-from rich.console import Console
 
 from tooluse.errors import ToolUseError
 
@@ -22,7 +24,6 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-err_console = Console(stderr=True)
 
 #: Modules under tooluse.cli that define ``register(app)``; each adds its commands.
 _COMMAND_MODULES = ("learn", "sim", "io", "experiment", "perception")
@@ -42,13 +43,39 @@ def _register_all() -> None:
 _register_all()
 
 
+def one_line(text: str) -> str:
+    """``text`` with every run of whitespace (newlines included) folded into one space."""
+    return " ".join(str(text).split())
+
+
+def _fail(message: str) -> NoReturn:
+    sys.stderr.write(f"error: {one_line(message)}\n")
+    sys.stderr.flush()
+    sys.exit(2)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the ``tooluse`` script."""
+    """Entry point of the ``tooluse`` script.
+
+    Exit codes: 0 done; 1 a bug (the traceback is printed) or a failed simulated run
+    (``sim run``); 2 a user error: any :class:`~tooluse.errors.ToolUseError` or an
+    :class:`OSError` on a path (one line on stderr, ``error: ...``), or a bad option.
+    """
     try:
         app(args=argv, standalone_mode=True)
     except ToolUseError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        sys.exit(2)
+        _fail(str(exc) or type(exc).__name__)
+    except OSError as exc:
+        from tooluse._paths import os_error_message
+
+        _fail(os_error_message(exc))
+    except Exception:
+        traceback.print_exc()
+        sys.stderr.write(
+            "tooluse: internal error (a bug, not your input); please report it with the "
+            "traceback above\n"
+        )
+        sys.exit(1)
 
 
 if __name__ == "__main__":  # pragma: no cover

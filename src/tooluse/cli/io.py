@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import ValidationError
 
 
@@ -58,15 +59,22 @@ def import_bag(
         str | None,
         typer.Option(help="Fixed action point x,y,z,qx,qy,qz,qw in the base frame (no markers)."),
     ] = None,
+    min_press: Annotated[
+        float,
+        typer.Option(help="Debounce (s): a cuff-button press shorter than this is not a "
+                     "press (0: off)."),
+    ] = 0.05,  # tooluse.io.rosbag.DEFAULT_MIN_PRESS (not imported: keeps the CLI start fast)
     progress: Annotated[bool, typer.Option(help="Show the progress bar.")] = True,
 ) -> None:
     """Read a Baxter recording into a Demonstration (.parquet) for `tooluse learn`."""
     from rich.console import Console
 
-    from tooluse.io.rosbag import TopicMap, parse_pose, read_bag
+    from tooluse.io.rosbag import TopicMap, check_min_press, parse_pose, read_bag
 
     if time_source not in ("header", "receive"):
         raise ValidationError(f"--time must be 'header' or 'receive', got {time_source!r}")
+    check_min_press(min_press)
+    check_output_path(output, what="-o", inputs=[bag, topic_map])
     topics = TopicMap.from_file(topic_map) if topic_map is not None else None
     with _progress(f"reading {bag.name}", progress) as update:
         demo = read_bag(
@@ -79,14 +87,27 @@ def import_bag(
             base_from_camera=parse_pose(camera_pose) if camera_pose else None,
             action_point=parse_pose(action_point) if action_point else None,
             progress=update,
+            min_press=min_press,
         )
     demo.to_parquet(output)
     active = {a: float(r.activation.mean()) for a, r in demo.arms.items()}
-    Console().print(
+    console = Console()
+    console.print(
         f"{bag} -> {output}: {demo.n_samples} samples over {demo.duration:.2f} s; active "
         f"left {100 * active['left']:.0f} %, right {100 * active['right']:.0f} %",
-        highlight=False,
+        highlight=False, soft_wrap=True,
     )
+    blips = demo.metadata.get("ignored_button_blips", [])
+    if blips:
+        listed = ", ".join(
+            f"{b['kind']} on {b['topic']} at {b['t']:.3f} s ({1000 * b['duration']:.0f} ms)"
+            for b in blips
+        )
+        console.print(
+            f"ignored {len(blips)} cuff-button blip(s) shorter than {min_press:g} s "
+            f"(--min-press): {listed}",
+            highlight=False, soft_wrap=True, markup=False,
+        )
 
 
 def export(
@@ -111,6 +132,7 @@ def export(
     from tooluse.io.export import export_plan
     from tooluse.plan import Plan
 
+    check_output_path(output, what="-o", inputs=[plan_file], folder=ros2)
     plan = Plan.from_parquet(plan_file)
     with _progress("solving IK" if not poses_only else "writing", progress) as update:
         out = export_plan(plan, output, ros2=ros2, storage=storage, poses_only=poses_only,

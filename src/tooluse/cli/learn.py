@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import FileFormatError, ValidationError
 
 
@@ -76,6 +77,7 @@ def learn(
     from tooluse.segment import SegmentOptions, segment
 
     check_method(method)
+    check_output_path(output, what="-o", inputs=[demo])
     if overlap not in ("error", "split"):
         raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
     d = _load_demo(demo, tool, tool_arm)
@@ -114,6 +116,7 @@ def plan(
 
     if not all(math.isfinite(v) for v in (*action_point, yaw)):
         raise ValidationError(f"--action-point and --yaw must be finite, got {action_point}, {yaw}")
+    check_output_path(output, what="-o", inputs=[model_path])
     model = ToolUseModel.load(model_path)
     p = model.plan(yaw_pose(action_point, math.radians(yaw)), duration_scale=duration_scale,
                    dt=dt, method=method)
@@ -211,6 +214,7 @@ def plot_demo(
     tool_arm: Annotated[str | None, typer.Option(help="Tool arm (CSV only).")] = None,
 ) -> None:
     """Plot S1, S2, the grippers and the end-effector positions over time (Figs. 11-13)."""
+    check_output_path(output, what="-o", inputs=[demo], suffixes=figure_suffixes())
     d = _load_demo(demo, tool, tool_arm)
     from tooluse.segment import segment
 
@@ -219,14 +223,27 @@ def plot_demo(
     _console().print(f"wrote {output}", highlight=False, soft_wrap=True)
 
 
+def figure_suffixes() -> tuple[str, ...]:
+    """Extensions matplotlib can write (``.png``, ``.pdf``, ``.svg`` ...); none means PNG."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return ("", *(f".{k}" for k in FigureCanvasBase.get_supported_filetypes()))
+
+
 def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
-    """The signal plot of a demonstration with its segments shaded (matplotlib Agg)."""
+    """The signal plot of a demonstration with its segments shaded (matplotlib Agg).
+
+    The format follows the extension of ``output`` (PNG when it has none); an extension
+    matplotlib cannot write raises :class:`~tooluse.errors.OutputPathError`.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from tooluse._atomic import atomic_path
+
+    output = check_output_path(output, what="figure", suffixes=figure_suffixes())
 
     arms = (d.tool_arm, d.button_arm)
     fig, axes = plt.subplots(5, 1, figsize=(9, 8), sharex=True,
@@ -256,7 +273,9 @@ def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
     fig.suptitle(f"{d.tool} demonstration: activation, gripper and end-effector positions")
     fig.tight_layout()
     suffix = output.suffix or ".png"
-    with atomic_path(output) as tmp:
-        fig.savefig(tmp, format=suffix.lstrip("."), dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(output) as tmp:
+            fig.savefig(tmp, format=suffix.lstrip(".").lower(), dpi=110)
+    finally:
+        plt.close(fig)
     return output

@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse._schema import TOOLS
 from tooluse.errors import ValidationError
 
@@ -70,6 +71,7 @@ def perceive(
     from tooluse.sim.scene import build_scene
 
     _cv2()  # fail before building anything when OpenCV is missing
+    check_output_path(output, what="--output", suffixes=(".png",))
     if tool != "none" and tool not in TOOLS:
         raise ValidationError(f"--tool must be none or one of {list(TOOLS)}, got {tool!r}")
     if noise < 0:

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import ValidationError
 
 sim_app = typer.Typer(
@@ -93,6 +94,10 @@ def run(
     if action_point is None:
         raise ValidationError("--action-point X Y Z is required (metres, base frame)")
     p = _pose(action_point, yaw)
+    if episode_path is not None:
+        check_output_path(episode_path, what="--episode", inputs=[model_path, video])
+    if video is not None:
+        check_output_path(video, what="--video", inputs=[model_path], suffixes=(".mp4", ".gif"))
     model = ToolUseModel.load(model_path)
     scene = build_scene(model.tool, model.tool_arm, p)
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
@@ -155,6 +160,7 @@ def teach(
 
     _check_tool(tool)
     check_arm("--tool-arm", tool_arm)
+    check_output_path(output, what="-o")
     if action_point is None:
         p = teacher.seen_action_point(tool, tool_arm)
     else:
@@ -193,8 +199,7 @@ def render(
     if tool is not None:
         _check_tool(tool)
     check_arm("--tool-arm", tool_arm)
-    if output.suffix.lower() != ".png":
-        raise ValidationError(f"-o {str(output)!r} must be a .png file")
+    check_output_path(output, what="-o", suffixes=(".png",))
     p = _pose(action_point, yaw) if action_point is not None else None
     scene = build_scene(tool, tool_arm, p)
     save_frame(scene, output, camera, width, height)

@@ -35,15 +35,29 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tooluse._atomic import atomic_path
+from tooluse._paths import check_output_path, os_error_message
 from tooluse._schema import ARMS
 from tooluse.demo import Demonstration
-from tooluse.errors import MissingDependencyError, UnreachableError, ValidationError
+from tooluse.errors import (
+    MissingDependencyError,
+    OutputPathError,
+    UnreachableError,
+    ValidationError,
+)
 from tooluse.frames import FloatArray, Pose
 from tooluse.io import baxter
 from tooluse.plan import Plan
 
 JointSolver = Callable[[str, Pose, "NDArray[np.float64] | None"], "NDArray[np.float64]"]
 _NS = 1_000_000_000
+#: Highest resampling rate (Hz) of :func:`export_plan` (Baxter's joint controllers: 1 kHz).
+MAX_EXPORT_RATE = 1000.0
+#: Most samples per arm an export may hold (one hour at 500 Hz).
+MAX_EXPORT_SAMPLES = 1_800_000
+#: How long an exported cuff-button press is held (s), at most half-way to the next toggle.
+EXPORT_PRESS_LENGTH = 0.1
+#: Latest bag start time (s since the epoch): ROS 1 stores seconds as uint32.
+MAX_START_TIME = float(2**32 - 1)
 
 
 def sim_joint_solver(
@@ -79,12 +93,35 @@ def sim_joint_solver(
     return solve
 
 
+def check_rate(rate: object, duration: float) -> float:
+    """A resampling rate (Hz): a number in (0, :data:`MAX_EXPORT_RATE`] that gives at most
+    :data:`MAX_EXPORT_SAMPLES` samples over ``duration`` (checked before allocating)."""
+    if isinstance(rate, bool) or not isinstance(rate, int | float | np.integer | np.floating):
+        raise ValidationError(f"rate must be a number of Hz, got {type(rate).__name__}")
+    r = float(rate)
+    if not (r > 0 and np.isfinite(r)):
+        raise ValidationError(f"rate must be a positive number of Hz, got {rate!r}")
+    if r > MAX_EXPORT_RATE:
+        raise ValidationError(
+            f"rate {r:g} Hz is above {MAX_EXPORT_RATE:g} Hz (Baxter's joint controllers run at "
+            "1 kHz); pass a lower --rate"
+        )
+    n = duration * r + 2
+    if n > MAX_EXPORT_SAMPLES:
+        raise ValidationError(
+            f"rate {r:g} Hz over the plan's {duration:.6g} s gives {n:.3g} samples, more than "
+            f"{MAX_EXPORT_SAMPLES}; pass a lower --rate"
+        )
+    return r
+
+
 def _sample_times(plan: Plan, rate: float | None) -> FloatArray:
     if rate is None:
         return np.asarray(plan.times, dtype=np.float64)
-    if not (rate > 0 and np.isfinite(rate)):
-        raise ValidationError(f"rate must be a positive number of Hz, got {rate!r}")
+    rate = check_rate(rate, plan.duration)
     t = np.arange(plan.times[0], plan.times[-1], 1.0 / rate)
+    if len(t) == 0:
+        return np.asarray(plan.times[-1:], dtype=np.float64)
     return np.append(t, plan.times[-1]) if plan.times[-1] - t[-1] > 1e-9 else t
 
 
@@ -241,8 +278,19 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
         with atomic_path(path) as tmp:
             yield tmp
         return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    holder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    check_output_path(path, what="bag folder", folder=True)
+    if path.is_dir() and not (path / "metadata.yaml").is_file():
+        raise OutputPathError(
+            f"bag folder {str(path)!r} exists and is not a ROS 2 bag (no metadata.yaml); "
+            "refusing to replace it: pass a new folder name"
+        )
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        holder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
+    except OSError as exc:
+        raise OutputPathError(
+            f"bag folder {str(path)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
     try:
         inner = holder / path.name
         yield inner
@@ -258,9 +306,24 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
 def _start_ns(start_time: float | None) -> int:
     if start_time is None:
         return _time.time_ns()
-    if not (np.isfinite(start_time) and start_time >= 0):
-        raise ValidationError(f"start_time must be seconds >= 0 (epoch), got {start_time!r}")
-    return round(start_time * _NS)
+    if isinstance(start_time, bool) or not isinstance(
+        start_time, int | float | np.integer | np.floating
+    ):
+        raise ValidationError(f"start_time must be a number of seconds, got {start_time!r}")
+    if not (np.isfinite(start_time) and 0 <= start_time <= MAX_START_TIME):
+        raise ValidationError(
+            f"start_time must be seconds since the epoch in [0, {MAX_START_TIME:.0f}] (ROS "
+            f"time), got {start_time!r}"
+        )
+    return round(float(start_time) * _NS)
+
+
+def _check_gripper_id(gripper_id: object) -> int:
+    if isinstance(gripper_id, bool) or not isinstance(gripper_id, int | np.integer) or not (
+        0 <= int(gripper_id) < 2**32
+    ):
+        raise ValidationError(f"gripper_id must be an integer in [0, 2**32), got {gripper_id!r}")
+    return int(gripper_id)
 
 
 def _gripper_command_msg(w: _BagWriter, gripper_id: int, opening: float, seq: int) -> Any:
@@ -297,7 +360,10 @@ def export_plan(
         gripper_id: ``EndEffectorCommand.id`` (the gripper's hardware id).
     """
     p = Path(path)
+    if not isinstance(plan, Plan):
+        raise ValidationError(f"plan must be a tooluse Plan, got {type(plan).__name__}")
     if p.suffix.lower() == ".csv":
+        check_output_path(p, what="export path")
         if poses_only:
             raise ValidationError(
                 f"{str(p)!r}: a joint_recorder CSV holds joint angles; drop --poses-only or "
@@ -307,7 +373,13 @@ def export_plan(
                                                    progress=progress)
         return write_joint_csv(p, times, joints, grippers)
 
+    if ros2 and storage not in ("sqlite3", "mcap"):
+        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
     t0 = _start_ns(start_time)
+    gripper_id = _check_gripper_id(gripper_id)
+    if rate is not None:
+        check_rate(rate, plan.duration)
+    check_output_path(p, what="export path", folder=ros2)
     with _bag_path(p, ros2) as tmp:
         w = _BagWriter(tmp, ros2, storage)
         if poses_only:
@@ -359,11 +431,24 @@ def export_demonstration(
     activation toggle becomes a press of the arm's ``lower_button`` at that sample (the
     release is published half-way to the next sample); gripper commands are published
     where they change; joint states when the demonstration has them.
+
+    Each press is held for :data:`EXPORT_PRESS_LENGTH` (at most half the time to the next
+    toggle), so that the import's debounce (``min_press``, 0.05 s by default) keeps it.
     """
     p = Path(path)
+    if not isinstance(demo, Demonstration):
+        raise ValidationError(f"demo must be a tooluse Demonstration, got {type(demo).__name__}")
+    if ros2 and storage not in ("sqlite3", "mcap"):
+        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
     t0 = _start_ns(start_time)
+    gripper_id = _check_gripper_id(gripper_id)
+    if isinstance(marker_id, bool) or not isinstance(marker_id, int) or not (
+        0 <= marker_id < 2**32
+    ):
+        raise ValidationError(f"marker_id must be an integer in [0, 2**32), got {marker_id!r}")
+    check_output_path(p, what="export path", folder=ros2)
     ns = t0 + np.round((demo.times - demo.times[0]) * _NS).astype(np.int64)
-    mid = np.append((ns[:-1] + ns[1:]) // 2, ns[-1] + 1)
+    press_ns = round(EXPORT_PRESS_LENGTH * _NS)
     with _bag_path(p, ros2) as tmp:
         w = _BagWriter(tmp, ros2, storage)
         T = w.T
@@ -389,13 +474,18 @@ def export_demonstration(
                           command="", command_sender="", command_sequence=0))
             act = np.asarray(rec.activation, dtype=bool)
             toggles = np.concatenate([[act[0]], act[1:] != act[:-1]])
+            press_at = ns[toggles]
+            after = np.append(press_at[1:], ns[-1] + 2 * press_ns)
+            release = press_at + np.maximum(np.minimum(press_ns, (after - press_at) // 2), 1)
+            held = np.searchsorted(press_at, ns, side="right") - 1
+            pressed = (held >= 0) & (ns < release[np.maximum(held, 0)])
             topic = f"/robot/digital_io/{arm}_lower_button/state"
             for k in range(demo.n_samples):
                 w.add(int(ns[k]), topic, baxter.DigitalIOState,
-                      T[baxter.DigitalIOState](state=int(toggles[k]), **{input_only: True}))
-                if toggles[k]:
-                    w.add(int(mid[k]), topic, baxter.DigitalIOState,
-                          T[baxter.DigitalIOState](state=0, **{input_only: True}))
+                      T[baxter.DigitalIOState](state=int(pressed[k]), **{input_only: True}))
+            for r in release.tolist():
+                w.add(int(r), topic, baxter.DigitalIOState,
+                      T[baxter.DigitalIOState](state=0, **{input_only: True}))
             for seq, k in enumerate(_changes(rec.gripper_command)):
                 w.add(int(ns[k]), f"/robot/end_effector/{arm}_gripper/command",
                       baxter.EndEffectorCommand,

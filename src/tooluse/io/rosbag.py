@@ -44,6 +44,11 @@ from tooluse.io import baxter
 TimeSource = Literal["header", "receive"]
 ProgressCallback = Callable[[int, int], None]
 _NS = 1_000_000_000
+#: Debounce of the cuff buttons (s): a press shorter than this is not a press (a worn
+#: button chatters for a few ms to ~30 ms; a deliberate press lasts 0.1 s or more).
+DEFAULT_MIN_PRESS = 0.05
+#: Largest accepted ``min_press`` (s).
+MAX_MIN_PRESS = 5.0
 
 
 def _default_buttons() -> dict[str, tuple[str, ...]]:
@@ -69,12 +74,25 @@ class TopicMap:
     base_frame: str = "base"
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name == "activation_buttons":
+                continue
+            value = getattr(self, f.name)
+            if not isinstance(value, str) or not value.strip():
+                raise ValidationError(
+                    f"TopicMap.{f.name} must be a non-empty topic name (a string), got {value!r}"
+                )
+            if f.name != "base_frame":
+                _template(f"TopicMap.{f.name}", value, "left")
         buttons = self.activation_buttons
-        if isinstance(buttons, str | Sequence):
-            seq = (buttons,) if isinstance(buttons, str) else tuple(buttons)
-            resolved = {arm: tuple(t.format(arm=arm) for t in seq) for arm in ARMS}
-        else:
-            unknown = sorted(set(buttons) - set(ARMS))
+        if isinstance(buttons, str) or (
+            isinstance(buttons, Sequence) and not isinstance(buttons, Mapping)
+        ):
+            seq = _topic_list("TopicMap.activation_buttons", buttons)
+            resolved = {arm: tuple(_template("TopicMap.activation_buttons", t, arm) for t in seq)
+                        for arm in ARMS}
+        elif isinstance(buttons, Mapping):
+            unknown = sorted(set(map(str, buttons)) - set(ARMS))
             if unknown:
                 raise ValidationError(
                     f"TopicMap.activation_buttons has keys {unknown}; use the arm names "
@@ -82,9 +100,14 @@ class TopicMap:
                 )
             resolved = {}
             for arm in ARMS:
-                given: Any = buttons.get(arm, ())
-                listed = (given,) if isinstance(given, str) else tuple(given)
-                resolved[arm] = tuple(str(t).format(arm=arm) for t in listed)
+                name = f"TopicMap.activation_buttons[{arm!r}]"
+                listed = _topic_list(name, buttons.get(arm, ()))
+                resolved[arm] = tuple(_template(name, t, arm) for t in listed)
+        else:
+            raise ValidationError(
+                "TopicMap.activation_buttons must be a topic, a list of topics, or a table "
+                f"{{arm: topics}}, got {type(buttons).__name__} {buttons!r}"
+            )
         for arm, topics in resolved.items():
             if not topics:
                 raise ValidationError(
@@ -95,7 +118,7 @@ class TopicMap:
 
     def topic(self, name: str, arm: str) -> str:
         """The topic of signal ``name`` (a field name) for ``arm``."""
-        return str(getattr(self, name)).format(arm=check_arm("arm", arm))
+        return _template(f"TopicMap.{name}", str(getattr(self, name)), check_arm("arm", arm))
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -104,6 +127,8 @@ class TopicMap:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str = "topic map") -> TopicMap:
+        if not isinstance(data, Mapping):
+            raise ValidationError(f"{source} must be a table/object, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -118,17 +143,40 @@ class TopicMap:
         p = Path(path)
         if not p.is_file():
             raise ValidationError(f"topic map file {str(p)!r} does not exist")
-        text = p.read_text(encoding="utf-8")
         try:
+            text = p.read_text(encoding="utf-8")
             data = tomllib.loads(text) if p.suffix.lower() == ".toml" else json.loads(text)
-        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        except (UnicodeDecodeError, ValueError, RecursionError) as exc:  # JSON/TOML errors
             raise ValidationError(
                 f"topic map file {str(p)!r} is not valid {p.suffix.lstrip('.') or 'JSON'}: "
-                f"{exc}"
+                f"{_one_line(str(exc)) or type(exc).__name__}"
             ) from exc
         if not isinstance(data, dict):
             raise ValidationError(f"topic map file {str(p)!r} must hold one table/object")
         return cls.from_dict(data, source=repr(str(p)))
+
+
+def _topic_list(name: str, value: object) -> tuple[str, ...]:
+    listed = (value,) if isinstance(value, str) else value
+    if not isinstance(listed, Sequence) or isinstance(listed, Mapping) or not all(
+        isinstance(t, str) and t.strip() for t in listed
+    ):
+        raise ValidationError(
+            f"{name} must be a topic name or a list of topic names (strings), got {value!r}"
+        )
+    return tuple(listed)
+
+
+def _template(name: str, template: str, arm: str) -> str:
+    """``template`` with ``{arm}`` replaced; any other ``{field}`` is a ValidationError."""
+    try:
+        return template.format(arm=arm)
+    except (KeyError, IndexError, ValueError, AttributeError) as exc:
+        raise ValidationError(
+            f"{name} {template!r} is not a valid topic template ({type(exc).__name__}: "
+            f"{exc}); only {{arm}} is replaced (by left/right): write other braces as "
+            "{{ and }}"
+        ) from exc
 
 
 # ---------------------------------------------------------------------------- opening bags
@@ -144,13 +192,19 @@ class _Bag:
         return self.ros_version == 2
 
 
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
 def _fail(path: Path, exc: BaseException) -> BagError:
     hint = (
         "it may be truncated or not a bag; for a ROS 1 bag cut short, try `rosbag reindex`"
         if path.suffix == ".bag" or path.is_file()
         else "it may be truncated, or its metadata.yaml does not match its storage files"
     )
-    return BagError(f"bag {str(path)!r} cannot be read ({type(exc).__name__}: {exc}); {hint}")
+    return BagError(
+        f"bag {str(path)!r} cannot be read ({type(exc).__name__}: {_one_line(str(exc))}); {hint}"
+    )
 
 
 def _open_bag(path: str | os.PathLike[str]) -> _Bag:
@@ -418,8 +472,9 @@ def _decode_alvar(raw: bytes | memoryview, cdr: bool
 
 def _fail_msg(topic: str, index: int, exc: BaseException) -> BagError:
     return BagError(
-        f"message {index} on {topic} cannot be decoded ({type(exc).__name__}: {exc}); the bag "
-        "is corrupt or the topic carries a different message definition"
+        f"message {index} on {topic} cannot be decoded ({type(exc).__name__}: "
+        f"{_one_line(str(exc))}); the bag is corrupt or the topic carries a different "
+        "message definition"
     )
 
 
@@ -441,11 +496,70 @@ def _toggles(press_times: Iterable[NDArray[np.int64]], base_t: NDArray[np.int64]
     return (count % 2) == 1
 
 
+@dataclass(frozen=True)
+class ButtonBlip:
+    """A change of a cuff button's state shorter than ``min_press``, ignored by the import."""
+
+    topic: str
+    kind: str  #: "press" (a press too short to count) or "release" (a bounce inside a press)
+    t_ns: int  #: when it started (the button topic's clock)
+    duration: float  #: s
+
+    def to_dict(self, t0_ns: int) -> dict[str, Any]:
+        return {"topic": self.topic, "kind": self.kind, "t": (self.t_ns - t0_ns) / _NS,
+                "duration": self.duration}
+
+
+def check_min_press(value: object) -> float:
+    """The debounce time (s): a finite number in [0, :data:`MAX_MIN_PRESS`]."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValidationError(f"min_press must be a number of seconds, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and 0.0 <= v <= MAX_MIN_PRESS):
+        raise ValidationError(
+            f"min_press must be in [0, {MAX_MIN_PRESS:g}] s (0 turns the debounce off), got "
+            f"{value!r}"
+        )
+    return v
+
+
 def _press_edges(times: NDArray[np.int64], pressed: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Every press edge (no debounce)."""
+    return _debounced_press_edges(times, pressed)[0]
+
+
+def _debounced_press_edges(
+    times: NDArray[np.int64], pressed: NDArray[np.bool_], min_press: float = 0.0,
+    end_ns: int | None = None, topic: str = "",
+) -> tuple[NDArray[np.int64], list[ButtonBlip]]:
+    """Press times of a button, debounced: the button's state changes only when the new
+    state holds for at least ``min_press`` s (until the next message of the other state,
+    or ``end_ns`` for the last one). Shorter runs are ignored and returned as blips: a short
+    press is not a press, a short release inside a press does not end it."""
     order = np.argsort(times, kind="stable")
-    t, p = times[order], pressed[order]
-    before = np.concatenate([[False], p[:-1]])  # unpressed before the bag starts
-    return t[p & ~before]
+    t, p = times[order], np.asarray(pressed, dtype=bool)[order]
+    if len(t) == 0:
+        return np.zeros(0, dtype=np.int64), []
+    change = np.flatnonzero(p[1:] != p[:-1]) + 1
+    starts = np.concatenate([[0], change])
+    run_t0 = t[starts]
+    last = int(t[-1]) if end_ns is None else max(int(t[-1]), int(end_ns))
+    run_t1 = np.append(t[change], last)
+    min_ns = min_press * _NS
+    state = False  # unpressed before the bag starts
+    edges: list[int] = []
+    blips: list[ButtonBlip] = []
+    for s, t0, t1 in zip(p[starts].tolist(), run_t0.tolist(), run_t1.tolist(), strict=True):
+        if s == state:
+            continue
+        if t1 - t0 < min_ns:
+            blips.append(ButtonBlip(topic, "press" if s else "release", int(t0),
+                                    (t1 - t0) / _NS))
+            continue
+        state = s
+        if s:
+            edges.append(int(t0))
+    return np.asarray(edges, dtype=np.int64), blips
 
 
 # ---------------------------------------------------------------------------- transforms
@@ -587,6 +701,7 @@ def read_bag(
     base_from_camera: Pose | None = None,
     action_point: Pose | None = None,
     progress: ProgressCallback | None = None,
+    min_press: float = DEFAULT_MIN_PRESS,
 ) -> Demonstration:
     """Read a Baxter recording (ROS 1 ``.bag`` or ROS 2 bag folder) into a Demonstration.
 
@@ -601,21 +716,48 @@ def read_bag(
             looked up in ``/tf_static`` when the markers are not in the base frame.
         action_point: a fixed action point (base frame) instead of reading markers.
         progress: called as ``progress(done, total)`` messages while reading.
+        min_press: debounce of the cuff buttons (s, default :data:`DEFAULT_MIN_PRESS`): a
+            button state (pressed, or released inside a press) that lasts less than this is
+            ignored; the ignored blips are listed in ``metadata["ignored_button_blips"]``
+            (``topic``, ``kind``, ``t`` s from the start, ``duration`` s). 0 turns it off.
 
     Raises:
         BagError: missing topic (the message lists what the bag has), wrong message type,
             empty, truncated or corrupt bag, unknown marker id or camera frame.
     """
+    if not isinstance(tool_arm, str):
+        raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {tool_arm!r}")
     check_arm("tool_arm", tool_arm)
-    if tool not in TOOLS:
+    if not isinstance(tool, str) or tool not in TOOLS:
         raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
-    if time_source not in ("header", "receive"):
+    if not isinstance(time_source, str) or time_source not in ("header", "receive"):
         raise ValidationError(f"time_source must be 'header' or 'receive', got {time_source!r}")
-    tm = topics or TopicMap()
+    if marker_id is not None and (
+        isinstance(marker_id, bool) or not isinstance(marker_id, int | np.integer)
+        or not 0 <= int(marker_id) < 2**32
+    ):
+        raise ValidationError(f"marker_id must be None or an integer >= 0, got {marker_id!r}")
+    for name, pose in (("base_from_camera", base_from_camera), ("action_point", action_point)):
+        if pose is not None and not isinstance(pose, Pose):
+            raise ValidationError(f"{name} must be a tooluse Pose or None, got {pose!r}")
+    if progress is not None and not callable(progress):
+        raise ValidationError(f"progress must be a callable(done, total) or None, got {progress!r}")
+    min_press = check_min_press(min_press)
+    if topics is None:
+        tm = TopicMap()
+    elif isinstance(topics, TopicMap):
+        tm = topics
+    elif isinstance(topics, Mapping):
+        tm = TopicMap.from_dict(topics, source="topics")
+    else:
+        raise ValidationError(
+            f"topics must be a TopicMap (or a dict of its fields) or None, got "
+            f"{type(topics).__name__} {topics!r}"
+        )
     bag = _open_bag(path)
     try:
         return _read(bag, tm, tool, tool_arm, marker_id, time_source, base_from_camera,
-                     action_point, progress)
+                     action_point, progress, min_press)
     finally:
         bag.reader.close()
 
@@ -630,6 +772,7 @@ def _read(
     base_from_camera: Pose | None,
     action_point: Pose | None,
     progress: ProgressCallback | None,
+    min_press: float = DEFAULT_MIN_PRESS,
 ) -> Demonstration:
     streams: dict[str, _Stream] = {}
 
@@ -737,6 +880,7 @@ def _read(
         )
 
     arms: dict[str, ArmRecording] = {}
+    blips: list[ButtonBlip] = []
     for arm in ARMS:
         t_arm, values = poses[arm]
         pose = values[first] if arm == tool_arm else _hold(t_arm, values, base_t)
@@ -758,7 +902,11 @@ def _read(
             if not bs.raws:
                 continue  # a button that never published was never pressed
             pressed = _decode_button(bs.topic, bs.raws, cdr)
-            presses.append(_press_edges(np.asarray(bs.stamps, dtype=np.int64), pressed))
+            edges, ignored = _debounced_press_edges(
+                np.asarray(bs.stamps, dtype=np.int64), pressed, min_press, int(base_t[-1]),
+                bs.topic)
+            presses.append(edges)
+            blips.extend(ignored)
         arms[arm] = ArmRecording(
             positions=pose[:, :3],
             quaternions=pose[:, 3:7],
@@ -793,6 +941,9 @@ def _read(
         "t0_ns": int(base_t[0]),
         "dropped_duplicate_stamps": int(dropped),
         "silent_button_topics": silent_buttons,
+        "min_press": min_press,
+        "ignored_button_blips": [b.to_dict(int(base_t[0]))
+                                 for b in sorted(blips, key=lambda b: (b.t_ns, b.topic))],
         "topics": tm.to_dict(),
         "message_counts": {s.topic: len(s.raws) for s in streams.values() if s.raws},
     })
@@ -950,4 +1101,15 @@ def parse_pose(text: str) -> Pose:
     return Pose(np.array(vals[:3]), np.array(vals[3:]))
 
 
-__all__ = ["ProgressCallback", "TimeSource", "TopicMap", "bag_topics", "parse_pose", "read_bag"]
+__all__ = [
+    "DEFAULT_MIN_PRESS",
+    "MAX_MIN_PRESS",
+    "ButtonBlip",
+    "ProgressCallback",
+    "TimeSource",
+    "TopicMap",
+    "bag_topics",
+    "check_min_press",
+    "parse_pose",
+    "read_bag",
+]

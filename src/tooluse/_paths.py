@@ -1,0 +1,177 @@
+"""Output paths: refuse, before anything is written, a path that cannot (or must not) be written.
+
+Every writer of tooluse (the library's ``to_parquet``/``save``/``export_*`` through
+:func:`tooluse._atomic.atomic_path`, and every CLI command with ``-o``) checks its output
+with :func:`check_output_path`. A refused path raises :class:`~tooluse.errors.OutputPathError`
+naming the path and the fix; nothing is created or changed. The rules (docs/errors.md):
+
+- not empty, not ``.``/``..``, no NUL byte;
+- not an existing directory (unless the output is a folder, e.g. a ROS 2 bag);
+- not a dangling symbolic link, and no folder on the way is a dangling link;
+- its folder is a folder (not a regular file) and writable; missing folders are created;
+- its name leaves room for the temporary file beside it (``NAME_MAX`` - 16 bytes);
+- one of ``suffixes`` when the writer picks the format from the extension;
+- not one of the command's ``inputs`` (the same file after resolving links): writing it
+  would replace the user's input.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from tooluse.errors import OutputPathError
+
+#: Bytes a file name must leave free for the temporary name beside it
+#: (``.{name}.XXXXXXXX.tmp`` in :func:`tooluse._atomic.atomic_path`).
+TEMP_NAME_RESERVE = 16
+_DEFAULT_NAME_MAX = 255
+_DEFAULT_PATH_MAX = 4096
+
+
+def _limit(folder: Path, name: str, default: int) -> int:
+    try:
+        value = os.pathconf(folder, name)
+    except (OSError, ValueError, AttributeError):
+        return default
+    return int(value) if value and value > 0 else default
+
+
+def _existing_ancestor(path: Path, shown: str, what: str) -> Path:
+    """The nearest existing folder above ``path``; refuses a file or a dangling link on the way."""
+    current = path.parent
+    while True:
+        if current.is_symlink() and not current.exists():
+            raise OutputPathError(
+                f"{what} {shown!r} cannot be created: {str(current)!r} is a symbolic link to "
+                f"{os.readlink(current)!r}, which does not exist; fix the link or pass another "
+                "path"
+            )
+        if current.exists():
+            if not current.is_dir():
+                raise OutputPathError(
+                    f"{what} {shown!r} cannot be created: {str(current)!r} is a file, not a "
+                    "folder; pass a path in a folder"
+                )
+            return current
+        if current.parent == current:
+            return current
+        current = current.parent
+
+
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether ``a`` and ``b`` name the same file (after resolving links; hard links too)."""
+    try:
+        if os.path.realpath(a) == os.path.realpath(b):
+            return True
+        return os.path.exists(a) and os.path.exists(b) and os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def check_output_path(
+    path: str | os.PathLike[str],
+    *,
+    what: str = "output",
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+    suffixes: Iterable[str] | None = None,
+    folder: bool = False,
+) -> Path:
+    """Return ``path`` as a Path if it can be written; else raise :class:`OutputPathError`.
+
+    Args:
+        what: how the message names the path ("-o", "model file", ...).
+        inputs: the files the command reads; the output may not be one of them.
+        suffixes: allowed extensions (lower case, with the dot), when the writer picks its
+            format from the name.
+        folder: the output is a folder (a ROS 2 bag): an existing folder is allowed.
+    """
+    try:
+        text = os.fspath(path)
+    except TypeError as exc:
+        raise OutputPathError(f"{what} must be a path, got {type(path).__name__}") from exc
+    if isinstance(text, bytes):
+        text = os.fsdecode(text)
+    if text.strip() in ("", "."):
+        raise OutputPathError(
+            f"{what} {text!r} is empty (or the current folder); pass a file name, e.g. "
+            "-o model.json"
+        )
+    if "\0" in text:
+        raise OutputPathError(f"{what} {text!r} contains a NUL byte; pass a plain file name")
+    p = Path(text)
+    if p.name in ("", ".", ".."):
+        raise OutputPathError(f"{what} {text!r} names a folder; pass a file name inside it")
+    if p.is_symlink() and not p.exists():
+        raise OutputPathError(
+            f"{what} {text!r} is a symbolic link to {os.readlink(p)!r}, which does not exist; "
+            "remove the link or pass another path"
+        )
+    if p.is_dir() and not folder:
+        raise OutputPathError(
+            f"{what} {text!r} is an existing folder; pass a file name inside it or another path"
+        )
+    if folder and p.exists() and not p.is_dir() and not p.is_file():
+        raise OutputPathError(f"{what} {text!r} exists and is neither a file nor a folder")
+    ancestor = _existing_ancestor(p.absolute(), text, what)
+    name_max = _limit(ancestor, "PC_NAME_MAX", _DEFAULT_NAME_MAX)
+    for part in p.parts[:-1]:
+        if len(os.fsencode(part)) > name_max:
+            raise OutputPathError(
+                f"{what} {text!r} has a folder name of {len(os.fsencode(part))} bytes; the file "
+                f"system allows {name_max}: pass a shorter path"
+            )
+    n = len(os.fsencode(p.name))
+    if n + TEMP_NAME_RESERVE > name_max:
+        raise OutputPathError(
+            f"{what} {text!r} has a file name of {n} bytes; at most "
+            f"{name_max - TEMP_NAME_RESERVE} fit (the file system allows {name_max}, and the "
+            "temporary file beside it needs the rest): pass a shorter name"
+        )
+    path_max = _limit(ancestor, "PC_PATH_MAX", _DEFAULT_PATH_MAX)
+    if len(os.fsencode(str(p.absolute()))) + TEMP_NAME_RESERVE >= path_max:
+        raise OutputPathError(
+            f"{what} {text!r} is too long ({len(os.fsencode(str(p.absolute())))} bytes as an "
+            f"absolute path; the limit is {path_max}): pass a shorter path"
+        )
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputPathError(
+            f"{what} {text!r} cannot be written: the folder {str(ancestor)!r} is not writable; "
+            "pass a path in a folder you can write to"
+        )
+    if suffixes is not None:
+        allowed = sorted({s.lower() for s in suffixes})
+        if p.suffix.lower() not in allowed:
+            got = p.suffix or "no extension"
+            raise OutputPathError(
+                f"{what} {text!r} has {got!r}; the format is chosen by the extension: use one "
+                f"of {', '.join(allowed)}"
+            )
+    for source in inputs:
+        if source is not None and same_file(p, source):
+            raise OutputPathError(
+                f"{what} {text!r} is the input {os.fspath(source)!r} (the same file); writing "
+                "it would replace your input: pass another output path"
+            )
+    return p
+
+
+def os_error_message(exc: OSError) -> str:
+    """One line for an :class:`OSError` on a user path: what failed, on which path, the fix."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    paths = [p for p in (exc.filename, exc.filename2) if p is not None]
+    where = " -> ".join(repr(os.fsdecode(p)) if isinstance(p, bytes) else repr(str(p))
+                        for p in paths)
+    hint = {
+        "FileNotFoundError": "check the path",
+        "FileExistsError": "pass another path",
+        "IsADirectoryError": "pass a file, not a folder",
+        "NotADirectoryError": "a part of the path is a file, not a folder",
+        "PermissionError": "check the permissions, or pass a path you can access",
+    }.get(type(exc).__name__, "check the path and the disk")
+    text = f"{reason}: {where}" if where else reason
+    return " ".join(f"{text}; {hint}".split())
+
+
+__all__ = ["TEMP_NAME_RESERVE", "check_output_path", "os_error_message", "same_file"]
