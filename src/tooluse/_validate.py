@@ -97,7 +97,7 @@ def _fail(name: str, want: str, value: object, fix: str = "") -> ValidationError
     return ValidationError(f"{name} must be {want}, got {seen(value)}{tail}")
 
 
-def _is_number(value: object) -> bool:
+def is_number(value: object) -> bool:
     """A real scalar: Python or numpy int/float, not a bool, a string or an array."""
     if isinstance(value, bool | np.bool_):
         return False
@@ -126,7 +126,7 @@ def as_float(
         want = f"a number <= {high:g}{u}"
     else:
         want = f"a finite number{u}"
-    if not _is_number(value):
+    if not is_number(value):
         raise _fail(name, want, value, fix)
     try:
         v = float(value)  # type: ignore[arg-type]
@@ -175,17 +175,19 @@ def as_array(
     entries beyond it.
     """
     if shape is None:
-        want_shape = "an array of numbers"
+        want = "an array of numbers"
+        want_shape = "any"
     else:
         dims = ["N" if s is None else str(s) for s in shape]
         want_shape = "(" + ", ".join(dims) + (",)" if len(dims) == 1 else ")")
+        want = f"an array of numbers of shape {want_shape}"
     if isinstance(value, str | bytes | Mapping):
-        raise _fail(name, f"an array of numbers of shape {want_shape}", value, fix)
+        raise _fail(name, want, value, fix)
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged nesting, unconvertible objects
         raise ValidationError(
-            f"{name} must be an array of numbers of shape {want_shape}, got {seen(value)} "
+            f"{name} must be {want}, got {seen(value)} "
             f"(not a rectangular array of numbers){'; ' + fix if fix else ''}"
         ) from exc
     if raw.dtype.kind not in "iuf":
@@ -207,16 +209,20 @@ def as_array(
     if not finite.all():
         index = tuple(int(i) for i in np.argwhere(~finite)[0])
         raise ValidationError(
-            f"{name} has a non-finite value {float(arr[index])!r} at index {index}; "
+            f"{name} has a non-finite value {float(arr[index])!r} at index {_index(index)}; "
             f"{fix or 'pass finite numbers'}"
         )
     if max_abs is not None and arr.size and float(np.max(np.abs(arr))) > max_abs:
         index = tuple(int(i) for i in np.unravel_index(int(np.argmax(np.abs(arr))), arr.shape))
         raise ValidationError(
-            f"{name} has the value {float(arr[index])!r} at index {index}, beyond the limit "
-            f"|value| <= {max_abs:g}; {fix or 'check the units of the data'}"
+            f"{name} has the value {float(arr[index])!r} at index {_index(index)}, beyond the "
+            f"limit |value| <= {max_abs:g}; {fix or 'check the units of the data'}"
         )
     return arr
+
+
+def _index(index: tuple[int, ...]) -> str:
+    return str(index[0]) if len(index) == 1 else str(index)
 
 
 def check_mapping(name: str, value: object, fix: str = "") -> Mapping[Any, Any]:
@@ -307,6 +313,7 @@ __all__ = [
     "check_mapping",
     "check_n_basis",
     "check_size",
+    "is_number",
     "rollout_samples",
     "seen",
 ]

@@ -19,6 +19,8 @@ import math
 
 import numpy as np
 
+from tooluse import _validate as _v
+from tooluse.errors import ValidationError
 from tooluse.frames import FloatArray, Pose
 
 
@@ -39,8 +41,18 @@ def straight_line(
 
     ``times`` run from 0 to the duration ``T = times[-1]``; ``T`` must be > 0.
     """
+    _v.check_instance("start", start, Pose, "build one with Pose(position, quaternion_xyzw)")
+    _v.check_instance("goal", goal, Pose, "build one with Pose(position, quaternion_xyzw)")
+    t = _v.as_array("times", times, (None,))
+    _v.check_size("the number of times", len(t), _v.MAX_ROLLOUT_SAMPLES,
+                  "sample the line more coarsely")
+    if len(t) < 1 or t[0] < 0.0 or np.any(np.diff(t) < 0.0):
+        raise ValidationError(
+            f"times must be a non-empty, non-decreasing array from 0 (s), got {_v.seen(t)}"
+        )
+    _v.check_duration("times[-1] (the duration)", t[-1])
     return straight_line_arrays(
-        start.position, start.quaternion, goal.position, goal.quaternion, times
+        start.position, start.quaternion, goal.position, goal.quaternion, t
     )
 
 

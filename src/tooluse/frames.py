@@ -13,6 +13,7 @@ validation at the boundary and the batched forms the rest of tooluse uses.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from tooluse._validate import MAX_MAGNITUDE, seen
 from tooluse.errors import ValidationError
 
 FloatArray = NDArray[np.float64]
@@ -28,9 +30,30 @@ FloatArray = NDArray[np.float64]
 QUATERNION_NORM_TOLERANCE = 1e-3
 
 
+def _as_float_array(name: str, values: ArrayLike) -> FloatArray:
+    """``values`` as float64; strings, ragged lists, objects, bools and complex numbers are a
+    ValidationError (numpy would parse ``"1"`` and ``True`` as numbers)."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64:
+        return values
+    if isinstance(values, str | bytes):
+        raise ValidationError(f"{name} must be an array of numbers, got {seen(values)}")
+    try:
+        raw = np.asarray(values)
+    except (TypeError, ValueError) as exc:
+        raise ValidationError(
+            f"{name} must be a rectangular array of numbers, got {seen(values)}"
+        ) from exc
+    if raw.dtype.kind not in "iuf":
+        raise ValidationError(
+            f"{name} must hold numbers, got {seen(values)} (dtype {raw.dtype}); "
+            "pass an array of floats"
+        )
+    return np.asarray(raw, dtype=np.float64)
+
+
 def check_finite(name: str, values: ArrayLike) -> FloatArray:
     """Return ``values`` as float64, or raise naming the first non-finite entry."""
-    arr = np.asarray(values, dtype=np.float64)
+    arr = _as_float_array(name, values)
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         index = tuple(int(i) for i in bad)
@@ -43,7 +66,7 @@ def check_finite(name: str, values: ArrayLike) -> FloatArray:
 
 def check_shape(name: str, values: ArrayLike, shape: tuple[int | None, ...]) -> FloatArray:
     """Return ``values`` as a finite float64 array of ``shape`` (``None`` = any length)."""
-    arr = np.asarray(values, dtype=np.float64)
+    arr = _as_float_array(name, values)
     ok = arr.ndim == len(shape) and all(
         want is None or got == want for got, want in zip(arr.shape, shape, strict=False)
     )
@@ -96,6 +119,11 @@ class Pose:
 
     def __post_init__(self) -> None:
         p = check_shape("Pose.position", self.position, (3,))
+        if float(np.max(np.abs(p))) > MAX_MAGNITUDE:
+            raise ValidationError(
+                f"Pose.position must be within {MAX_MAGNITUDE:g} m of the origin, got "
+                f"{seen(p)}; positions are in metres"
+            )
         q = check_shape("Pose.quaternion", self.quaternion, (4,))
         q = check_quaternions("Pose.quaternion", q)
         p.setflags(write=False)
@@ -110,8 +138,9 @@ class Pose:
     @classmethod
     def from_xyz_rpy(cls, xyz: ArrayLike, rpy: ArrayLike = (0.0, 0.0, 0.0)) -> Pose:
         """From a position and extrinsic roll-pitch-yaw angles (rad), as in URDF."""
-        quat = Rotation.from_euler("xyz", np.asarray(rpy, dtype=np.float64)).as_quat()
-        return cls(np.asarray(xyz, dtype=np.float64), quat)
+        angles = check_shape("rpy", rpy, (3,))
+        quat = Rotation.from_euler("xyz", angles).as_quat()
+        return cls(check_shape("xyz", xyz, (3,)), quat)
 
     @classmethod
     def from_matrix(cls, matrix: ArrayLike) -> Pose:
@@ -148,11 +177,17 @@ class Pose:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Pose:
-        try:
-            return cls(np.asarray(data["position"]), np.asarray(data["quaternion_xyzw"]))
-        except KeyError as exc:
+        if not isinstance(data, Mapping):
             raise ValidationError(
-                f"a pose needs keys 'position' and 'quaternion_xyzw', got {sorted(data)}"
+                f"a pose must be a mapping with keys 'position' and 'quaternion_xyzw', got "
+                f"{seen(data)}"
+            )
+        try:
+            return cls(data["position"], data["quaternion_xyzw"])
+        except KeyError as exc:
+            keys = sorted(str(k) for k in data)
+            raise ValidationError(
+                f"a pose needs keys 'position' and 'quaternion_xyzw', got {seen(keys)}"
             ) from exc
 
     def distance_to(self, other: Pose) -> tuple[float, float]:

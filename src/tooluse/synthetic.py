@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
+from tooluse import _validate as _v
 from tooluse._schema import ARMS, TOOLS, other_arm
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import ValidationError
@@ -42,6 +43,9 @@ NEUTRAL_POSES: dict[str, Pose] = {
     "left": Pose.from_xyz_rpy((0.58, 0.45, 0.22), (np.pi, 0.0, 0.0)),
     "right": Pose.from_xyz_rpy((0.58, -0.45, 0.22), (np.pi, 0.0, 0.0)),
 }
+#: Highest sample rate (Hz) and most press cycles a synthetic demonstration takes.
+MAX_RATE = 10_000.0
+MAX_PRESS_CYCLES = 100
 #: Measured opening of a gripper closed on the tool / on a button (fingers stop on it).
 CLOSED_ON_OBJECT = 0.25
 
@@ -225,14 +229,35 @@ def synthetic_demo(
         speed: divides every duration (a faster teacher).
         seed: seed or Generator for noise, jitter and chatter.
     """
-    if tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
-    if tool_arm not in ARMS:
-        raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {tool_arm!r}")
-    if press_cycles < 1:
-        raise ValidationError(f"press_cycles must be >= 1, got {press_cycles}")
-    if rate <= 0 or speed <= 0:
-        raise ValidationError(f"rate and speed must be > 0, got rate={rate}, speed={speed}")
+    if not isinstance(tool, str) or tool not in TOOLS:
+        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {_v.seen(tool)}")
+    if not isinstance(tool_arm, str) or tool_arm not in ARMS:
+        raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {_v.seen(tool_arm)}")
+    press_cycles = _v.as_int("press_cycles", press_cycles, low=1, high=MAX_PRESS_CYCLES)
+    rate = _v.as_float("rate", rate, low=0.0, low_open=True, high=MAX_RATE, unit="Hz")
+    speed = _v.check_duration_scale("speed", speed)
+    jitter = _v.as_float("jitter", jitter, low=0.0, high=1.0,
+                         fix="a fraction of the sample period")
+    noise = _v.as_float("noise", noise, low=0.0, high=1.0, unit="m (and rad)")
+    for name, value in (("lead_idle", lead_idle), ("trail_idle", trail_idle), ("gap", gap),
+                        ("dwell", dwell)):
+        _v.as_float(name, value, low=0.0, high=_v.MAX_DURATION, unit="s")
+    for name, value in (("move_time", move_time), ("press_time", press_time)):
+        _v.check_duration(name, value)
+    if action_point is not None:
+        _v.check_instance("action_point", action_point, Pose)
+    if neutral is not None:
+        _v.check_mapping("neutral", neutral, "pass {'left': Pose, 'right': Pose} or None")
+        for arm in ARMS:
+            if arm not in neutral:
+                raise ValidationError(f"neutral lacks the arm {arm!r}; give a Pose for both arms")
+            _v.check_instance(f"neutral[{arm!r}]", neutral[arm], Pose)
+    if not (seed is None or isinstance(seed, np.random.Generator) or (
+        isinstance(seed, int | np.integer) and not isinstance(seed, bool) and seed >= 0
+    )):
+        raise ValidationError(
+            f"seed must be an integer >= 0, a numpy Generator or None, got {_v.seen(seed)}"
+        )
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     geo = TOOL_GEOMETRY[tool]
     ap = action_point if action_point is not None else DEFAULT_ACTION_POINT
@@ -312,6 +337,8 @@ def synthetic_demo(
 
     # ------------------------------------------------------------ sampling
     period = 1.0 / rate
+    _v.check_size("the number of samples (duration x rate)", int(t_end * rate) + 1,
+                  _v.MAX_PLAN_SAMPLES, "lower the rate or shorten the timings")
     n = int(np.floor(t_end * rate + 1e-9)) + 1
     times: FloatArray = np.arange(n, dtype=np.float64) * period
     if jitter > 0:

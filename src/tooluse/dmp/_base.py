@@ -10,8 +10,42 @@ from __future__ import annotations
 
 from typing import Any, Self
 
+import numpy as np
+
+from tooluse import _validate
 from tooluse.dmp import _linear, _params
-from tooluse.dmp._core import FloatArray, check_positive
+from tooluse.dmp._core import FloatArray
+from tooluse.errors import ValidationError
+
+
+def check_state_core(core: object, n_basis: int, dims: int) -> None:
+    """An online rollout's linear state fits a DMP of ``n_basis`` terms in ``dims`` dims."""
+    zu, coef = getattr(core, "zu", None), getattr(core, "coef", None)
+    ok = (
+        isinstance(core, _linear.LinearState)
+        and isinstance(zu, np.ndarray) and zu.shape == (3, dims)
+        and isinstance(coef, np.ndarray) and coef.shape == (n_basis + 3, dims)
+        and _validate.is_number(core.t) and _validate.is_number(core.duration)
+    )
+    if not ok:
+        raise ValidationError(
+            f"state does not belong to this DMP ({n_basis} basis functions, {dims} dims); "
+            "pass what this DMP's start_state() or step() returned"
+        )
+
+
+def check_step(state: _linear.LinearState, dt: object) -> float:
+    """``dt`` of one online step: in ``[MIN_DT, MAX_DT]`` and not needing more than
+    ``MAX_ROLLOUT_SAMPLES`` internal substeps (checked before looping)."""
+    h = _validate.check_dt("dt", dt)
+    n = h * (_linear.FIT_SAMPLES - 1) / state.duration
+    if not n <= _validate.MAX_ROLLOUT_SAMPLES:
+        raise ValidationError(
+            f"dt {h:g} s is {h / state.duration:.3g} times the DMP's duration "
+            f"{state.duration:g} s and would need {n:.3g} substeps, more than the limit of "
+            f"{_validate.MAX_ROLLOUT_SAMPLES}; step in smaller increments"
+        )
+    return h
 
 
 class Hyperparameters:
@@ -94,10 +128,20 @@ class LinearDMP(Hyperparameters):
 
     # -- shared pieces of rollout / start_state / step -------------------------------------
     def _duration(self, duration: float | None) -> float:
-        return self.model_.duration if duration is None else check_positive("duration", duration)
+        if duration is None:
+            return self.model_.duration
+        return _validate.check_duration("duration", duration)
 
     def _dt(self, dt: float | None) -> float:
-        return self.model_.dt if dt is None else check_positive("dt", dt)
+        """The step (s): the demo's by default, else a validated one."""
+        return self.model_.dt if dt is None else _validate.check_dt("dt", dt)
+
+    def _check_state(self, state: object, kind: type) -> None:
+        """``state`` is a ``kind`` of a DMP shaped like this one (a :meth:`start_state`)."""
+        _validate.check_instance("state", state, kind,
+                                 "pass what start_state() or step() returned")
+        core = getattr(state, "core", state)
+        check_state_core(core, self._p.n_basis, self.model_.weights.shape[1])
 
     def _rollout(
         self,
@@ -109,8 +153,10 @@ class LinearDMP(Hyperparameters):
         goal_velocity: FloatArray,
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """The linear DMP's batch rollout (resolved arguments; cached forced response)."""
+        dt = self._dt(dt)
+        _validate.rollout_samples(duration, dt)
         return _linear.rollout(
-            self._p, self.model_.weights, start, goal, duration, self._dt(dt),
+            self._p, self.model_.weights, start, goal, duration, dt,
             start_velocity, goal_velocity, self._responses,
         )  # fmt: skip
 
@@ -129,7 +175,7 @@ class LinearDMP(Hyperparameters):
     def _step(
         self, state: _linear.LinearState, dt: float, target: FloatArray | None
     ) -> _linear.LinearState:
-        return _linear.step(self._p, self.model_.weights, state, dt, target)
+        return _linear.step(self._p, self.model_.weights, state, check_step(state, dt), target)
 
     # -- persistence ---------------------------------------------------------------------
     def _learned_extra(self) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from scipy.linalg import expm
 from scipy.signal import lfilter
 
+from tooluse import _validate
 from tooluse.errors import ValidationError
 
 FloatArray = NDArray[np.float64]
@@ -123,8 +124,9 @@ def phase(t: FloatArray | float, tau: float, alpha: float) -> FloatArray:
 
 
 def check_times(times: object, name: str = "times") -> FloatArray:
-    """Validate demo timestamps: 1-D, finite, at least MIN_SAMPLES, strictly increasing."""
-    t = np.asarray(times, dtype=np.float64)
+    """Validate demo timestamps: 1-D, finite, at least MIN_SAMPLES and at most
+    ``MAX_FIT_SAMPLES``, strictly increasing, spanning ``[MIN_DURATION, MAX_DURATION]``."""
+    t = _validate.as_array(name, times)
     if t.ndim != 1:
         raise ValidationError(
             f"{name} must have shape (N,) (seconds), got shape {t.shape}; "
@@ -135,12 +137,8 @@ def check_times(times: object, name: str = "times") -> FloatArray:
             f"{name} has {t.shape[0]} samples; a DMP needs at least {MIN_SAMPLES}: "
             "record a longer demonstration or at a higher rate"
         )
-    if not np.all(np.isfinite(t)):
-        i = int(np.argwhere(~np.isfinite(t))[0, 0])
-        raise ValidationError(
-            f"{name} has a non-finite value {t[i]!r} at index {i}; "
-            "remove or interpolate the missing samples"
-        )
+    _validate.check_size(f"the number of {name}", t.shape[0], _validate.MAX_FIT_SAMPLES,
+                         "downsample the demonstration")
     dt = np.diff(t)
     if np.any(dt <= 0.0):
         i = int(np.argwhere(dt <= 0.0)[0, 0])
@@ -149,18 +147,18 @@ def check_times(times: object, name: str = "times") -> FloatArray:
             f"{name} must be strictly increasing, but has {kind} timestamps at index {i}..{i + 1} "
             f"({t[i]!r} then {t[i + 1]!r}); sort the samples and drop duplicates first"
         )
+    span = float(t[-1] - t[0])
+    if not _validate.MIN_DURATION <= span <= _validate.MAX_DURATION:
+        raise ValidationError(
+            f"{name} span {span:.6g} s; a DMP's duration must be in "
+            f"[{_validate.MIN_DURATION:g}, {_validate.MAX_DURATION:g}] s: pass times in seconds"
+        )
     return t
 
 
 def check_positive(name: str, value: object) -> float:
     """A finite, strictly positive float."""
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"{name} must be a positive number, got {value!r}") from exc
-    if not np.isfinite(v) or v <= 0.0:
-        raise ValidationError(f"{name} must be a finite number > 0, got {value!r}")
-    return v
+    return _validate.as_float(name, value, low=0.0, low_open=True)
 
 
 def endpoint_velocity(t: FloatArray, x: FloatArray, at_end: bool) -> FloatArray:

@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from tooluse import _validate
 from tooluse.dmp import basis as _basis
-from tooluse.dmp._core import FloatArray, check_positive
+from tooluse.dmp._core import FloatArray
 from tooluse.dmp._linear import LinearModel, LinearParams
 from tooluse.errors import FileFormatError, ModelError, SchemaVersionError, ValidationError
 
@@ -32,16 +33,24 @@ def make_params(
     alpha_goal: object,
 ) -> LinearParams:
     kind, n = _basis.check_basis(basis, n_basis)
-    k = check_positive("K", K)
-    d = 2.0 * math.sqrt(k) if D is None else check_positive("D", D)
+    k = _gain("K", K, _validate.GAIN_RANGE, "the stiffness (default 625)")
+    d = 2.0 * math.sqrt(k) if D is None else _gain(
+        "D", D, _validate.DAMPING_RANGE, "the damping (None: critical, 2 sqrt(K))"
+    )
     return LinearParams(
         n_basis=n,
         basis=kind,
         K=k,
         D=d,
-        alpha=check_positive("alpha", alpha),
-        alpha_goal=check_positive("alpha_goal", alpha_goal),
+        alpha=_gain("alpha", alpha, _validate.DECAY_RANGE, "the phase decay (default 12)"),
+        alpha_goal=_gain(
+            "alpha_goal", alpha_goal, _validate.DECAY_RANGE, "the goal filter (default 10)"
+        ),
     )
+
+
+def _gain(name: str, value: object, bounds: tuple[float, float], what: str) -> float:
+    return _validate.as_float(name, value, low=bounds[0], high=bounds[1], fix=f"{name} is {what}")
 
 
 def params_to_dict(p: LinearParams) -> dict[str, Any]:
@@ -79,7 +88,7 @@ def model_from_dict(data: dict[str, Any], n_basis: int) -> LinearModel:
             duration=float(data["duration"]),
             dt=float(data["dt"]),
         )
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise FileFormatError(
             f"a DMP's 'learned' entry is malformed ({exc!r}); re-save the model"
         ) from exc
@@ -96,7 +105,31 @@ def model_from_dict(data: dict[str, Any], n_basis: int) -> LinearModel:
             f"a DMP's learned arrays have inconsistent shapes (weights {weights.shape}, "
             f"start {dims}, n_basis {n_basis}); re-save the model"
         )
+    check_learned(m)
     return m
+
+
+#: Largest absolute learned weight accepted from a file (fitted ones are O(1e3) times the
+#: data's extent).
+MAX_WEIGHT = 1e12
+
+
+def check_learned(m: LinearModel) -> None:
+    """A stored model is as valid as a freshly fitted one: finite, within the limits."""
+    limits = _validate.MAX_MAGNITUDE
+    for name in ("start", "goal", "start_velocity", "goal_velocity"):
+        _validate.as_array(f"a DMP's learned {name}", getattr(m, name), max_abs=limits,
+                           fix="re-save the model")
+    _validate.as_array("a DMP's learned weights", m.weights, max_abs=MAX_WEIGHT,
+                       fix="re-save the model")
+    duration = _validate.check_duration("a DMP's learned duration", m.duration)
+    dt = _validate.as_float("a DMP's learned dt", m.dt, low=0.0, low_open=True, unit="s",
+                            fix="re-save the model")
+    if duration / dt > _validate.MAX_FIT_SAMPLES:
+        raise FileFormatError(
+            f"a DMP's learned dt {dt:g} s gives {duration / dt:.3g} samples over its duration "
+            f"{duration:g} s, more than {_validate.MAX_FIT_SAMPLES}; re-save the model"
+        )
 
 
 def check_header(data: object, kind: str) -> dict[str, Any]:
@@ -123,13 +156,21 @@ def params_from_dict(data: dict[str, Any]) -> LinearParams:
 
 
 def vector(name: str, value: object, dims: int) -> FloatArray:
-    """A finite float vector of length ``dims``."""
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.shape != (dims,):
-        raise ValidationError(f"{name} must have shape ({dims},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValidationError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
+    """A finite float vector of length ``dims`` with entries within ``MAX_MAGNITUDE``."""
+    return _validate.as_array(name, value, (dims,), max_abs=_validate.MAX_MAGNITUDE)
+
+
+def angular_velocity(name: str, value: object) -> FloatArray:
+    """A finite angular velocity ``(3,)`` (rad/s) of norm at most ``MAX_ANGULAR_VELOCITY``."""
+    w = _validate.as_array(name, value, (3,))
+    limit = _validate.MAX_ANGULAR_VELOCITY
+    norm = float(np.linalg.norm(w)) if float(np.max(np.abs(w))) <= limit else math.inf
+    if norm > limit:
+        raise ValidationError(
+            f"{name} is {_validate.seen(w)} rad/s, of norm beyond the limit of "
+            f"{limit:g} rad/s; pass an angular velocity in rad/s"
+        )
+    return w
 
 
 def not_fitted(kind: str) -> ModelError:

@@ -23,6 +23,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from tooluse._validate import check_n_basis, seen
 from tooluse.errors import ValidationError
 
 FloatArray = NDArray[np.float64]
@@ -35,11 +36,9 @@ DOMAIN_MARGIN = 0.25
 
 def check_basis(kind: object, n_basis: object) -> tuple[BasisKind, int]:
     """Validate a basis name and size."""
-    if kind not in BASIS_KINDS:
-        raise ValidationError(f"basis must be one of {BASIS_KINDS}, got {kind!r}")
-    if isinstance(n_basis, bool) or not isinstance(n_basis, int | np.integer) or n_basis < 1:
-        raise ValidationError(f"n_basis must be an integer >= 1, got {n_basis!r}")
-    return kind, int(n_basis)  # type: ignore[return-value]
+    if not isinstance(kind, str) or kind not in BASIS_KINDS:
+        raise ValidationError(f"basis must be one of {BASIS_KINDS}, got {seen(kind)}")
+    return kind, check_n_basis("n_basis", n_basis)  # type: ignore[return-value]
 
 
 def evaluate(kind: BasisKind, n_basis: int, xi: FloatArray) -> FloatArray:

@@ -400,12 +400,12 @@ class OrientationDMP(LinearDMP):
         if start_angular_velocity is None:
             v0 = m.start_velocity * scale
         else:
-            w0 = _params.vector("start_angular_velocity", start_angular_velocity, 3)
+            w0 = _params.angular_velocity("start_angular_velocity", start_angular_velocity)
             v0 = -np.asarray(np.linalg.solve(right_jacobian(e0), w0), dtype=np.float64)
         if goal_angular_velocity is None:
             vg = np.zeros(3)
         else:  # at the goal e = 0 and J_r = I, so de/dt = -omega
-            wg = _params.vector("goal_angular_velocity", goal_angular_velocity, 3)
+            wg = _params.angular_velocity("goal_angular_velocity", goal_angular_velocity)
             vg = -wg - m.goal_velocity * scale
         return q0, qg, e0, tau, v0, vg
 
@@ -446,6 +446,7 @@ class OrientationDMP(LinearDMP):
         self, state: OrientationState, dt: float, goal: ArrayLike | None = None
     ) -> OrientationState:
         """Advance by ``dt`` s; ``goal`` (xyzw) switches the goal online (filtered in the chart)."""
+        self._check_state(state, OrientationState)
         target = None
         if goal is not None:
             target = chart(state.reference, _one_quaternion("goal", goal))

@@ -8,8 +8,9 @@ from typing import Any, NamedTuple, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tooluse import _validate
 from tooluse.dmp import _linear, _params
-from tooluse.dmp._base import Hyperparameters
+from tooluse.dmp._base import Hyperparameters, check_state_core, check_step
 from tooluse.dmp._core import FloatArray, check_times
 from tooluse.dmp.orientation import (
     OrientationDMP,
@@ -245,7 +246,9 @@ class PoseDMP(Hyperparameters):
         """
         velocities = (start_velocity, goal_velocity, start_angular_velocity, goal_angular_velocity)
         z0, zg, tau, v0, vg, q0, qg = self._resolve(start, goal, duration, velocities)
-        t, z, zd, zdd = self._rollout6(z0, zg, tau, self.position._dt(dt), v0, vg)
+        h = self.position._dt(dt)
+        _validate.rollout_samples(tau, h)
+        t, z, zd, zdd = self._rollout6(z0, zg, tau, h, v0, vg)
         q, omega, omega_dot = orientation_outputs(qg, q0, z[:, 3:], zd[:, 3:], zdd[:, 3:])
         return PoseTrajectory(t, z[:, :3], zd[:, :3], zdd[:, :3], q, omega, omega_dot)
 
@@ -268,12 +271,16 @@ class PoseDMP(Hyperparameters):
 
     def step(self, state: PoseState, dt: float, goal: Pose | None = None) -> PoseState:
         """Advance by ``dt`` s; ``goal`` (a Pose) switches the goal online (filtered)."""
+        _validate.check_instance("state", state, PoseState,
+                                 "pass what start_state() or step() returned")
+        check_state_core(state.core, self.position.n_basis, 6)
+        h = check_step(state.core, dt)
         target = None
         if goal is not None:
             g = _check_pose("goal", goal)
             assert g is not None
             target = np.concatenate([g.position, chart(state.reference, g.quaternion)])
-        core = _linear.step(self.position._p, self._joint_weights(), state.core, dt, target)
+        core = _linear.step(self.position._p, self._joint_weights(), state.core, h, target)
         return PoseState(core, state.reference, state.sign)
 
     def to_dict(self) -> dict[str, Any]:

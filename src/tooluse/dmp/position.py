@@ -8,6 +8,7 @@ from typing import Self
 import numpy as np
 from numpy.typing import ArrayLike
 
+from tooluse import _validate
 from tooluse.dmp import _linear, _params
 from tooluse.dmp._base import LinearDMP
 from tooluse.dmp._core import FloatArray, check_times, rollout_grid
@@ -36,7 +37,7 @@ PositionState = _linear.LinearState
 
 
 def check_positions(name: str, positions: ArrayLike, n: int) -> FloatArray:
-    arr = np.asarray(positions, dtype=np.float64)
+    arr = _validate.as_array(name, positions, max_abs=_validate.MAX_MAGNITUDE)
     if arr.ndim == 1:
         raise ValidationError(
             f"{name} must have shape (N, D), got {arr.shape}; for one dimension pass "
@@ -149,12 +150,15 @@ class PositionDMP(LinearDMP):
 
     def step(self, state: PositionState, dt: float, goal: ArrayLike | None = None) -> PositionState:
         """Advance ``state`` by ``dt`` seconds; ``goal`` switches the goal online (filtered)."""
+        self._check_state(state, _linear.LinearState)
         target = None if goal is None else _params.vector("goal", goal, state.zu.shape[1])
         return self._step(state, dt, target)
 
     def times_for(self, duration: float | None = None, dt: float | None = None) -> FloatArray:
         """The sample times :meth:`rollout` would use."""
-        return rollout_grid(self._duration(duration), self._dt(dt))
+        tau, h = self._duration(duration), self._dt(dt)
+        _validate.rollout_samples(tau, h)
+        return rollout_grid(tau, h)
 
     def _state_text(self) -> str:
         return f"fitted D={self.n_dims_}"

@@ -24,6 +24,7 @@ import math
 from collections.abc import Mapping
 from typing import Any, Literal
 
+from tooluse._validate import seen
 from tooluse.errors import ValidationError
 from tooluse.frames import Pose
 from tooluse.model._kernels import _compose, _distance
@@ -37,16 +38,24 @@ def check_overrides(
     frames: Mapping[str | int, str] | None, seg: Segmentation
 ) -> dict[str | int, str]:
     """Validated per-segment frame overrides (by label or index)."""
+    if frames is not None and not isinstance(frames, Mapping):
+        raise ValidationError(
+            f"frames must be a mapping from segment labels or indices to frame names, got "
+            f"{seen(frames)}"
+        )
     overrides = dict(frames or {})
     labels = {s.label for s in seg.segments}
     for key, value in overrides.items():
-        if value not in FRAMES:
+        if not isinstance(value, str) or value not in FRAMES:
             raise ValidationError(
-                f"frames[{key!r}] is {value!r}; use one of {list(FRAMES)}"
+                f"frames[{seen(key)}] is {seen(value)}; use one of {list(FRAMES)}"
             )
-        if not (key in labels or (isinstance(key, int) and 0 <= key < len(seg.segments))):
+        is_index = isinstance(key, int) and not isinstance(key, bool) and (
+            0 <= key < len(seg.segments)
+        )
+        if not (key in labels or is_index):
             raise ValidationError(
-                f"frames names segment {key!r}, which does not exist; the segments are "
+                f"frames names segment {seen(key)}, which does not exist; the segments are "
                 f"{[s.label for s in seg.segments]}"
             )
     return overrides

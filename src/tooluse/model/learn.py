@@ -12,14 +12,17 @@ joints on the phase grid when the demonstration has them (:mod:`tooluse.model.jo
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from tooluse import _validate
 from tooluse._schema import ARMS
 from tooluse.demo import Demonstration
 from tooluse.dmp import PoseDMP
+from tooluse.dmp._params import DEFAULT_ALPHA_GOAL, make_params
 from tooluse.dmp.orientation import unchart_near
 from tooluse.errors import ModelError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
@@ -115,6 +118,19 @@ def _fit(
         raise ModelError(f"cannot learn a DMP for segment {label}: {exc}") from exc
 
 
+def _tolerance(name: str, value: object) -> tuple[float, float]:
+    """A (metres, radians) pair of positive tolerances."""
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence) or len(value) != 2:
+        raise ValidationError(
+            f"{name} must be a pair (metres, radians) of numbers > 0, got "
+            f"{_validate.seen(value)}"
+        )
+    return (
+        _validate.as_float(f"{name}[0]", value[0], low=0.0, low_open=True, unit="m"),
+        _validate.as_float(f"{name}[1]", value[1], low=0.0, low_open=True, unit="rad"),
+    )
+
+
 def learn_model(
     cls: type[ToolUseModel],
     demo: Demonstration,
@@ -132,7 +148,25 @@ def learn_model(
     release_clearance: float | None,
 ) -> ToolUseModel:
     """:meth:`ToolUseModel.learn` (see there for the arguments)."""
+    _validate.check_instance("demo", demo, Demonstration,
+                             "load one with tooluse.demo.load_demonstration(path)")
     check_method(method)
+    if segmentation is not None:
+        _validate.check_instance("segmentation", segmentation, Segmentation,
+                                 "pass tooluse.segment.segment(demo) or None")
+    if segment_options is not None:
+        _validate.check_instance("segment_options", segment_options, SegmentOptions,
+                                 "pass tooluse.segment.SegmentOptions(...) or None")
+    return_tolerance = _tolerance("return_tolerance", return_tolerance)
+    fit_tolerance = _tolerance("fit_tolerance", fit_tolerance)
+    if not (isinstance(n_basis, str) and n_basis == "auto"):
+        n_basis = _validate.as_int(
+            "n_basis", n_basis, low=1, high=_validate.MAX_N_BASIS,
+            fix="or 'auto' (the smallest basis that reproduces each segment)",
+        )
+    # the pose DMPs' hyperparameters, validated once before any fit
+    make_params(AUTO_N_BASIS[0] if n_basis == "auto" else n_basis, basis, K, None, alpha,
+                DEFAULT_ALPHA_GOAL)
     clearance = resolve_release_clearance(release_clearance, demo.metadata)
     seg = segmentation if segmentation is not None else segment(demo, segment_options)
     overrides = check_overrides(frames, seg)
@@ -143,8 +177,6 @@ def learn_model(
     first_index = {a: next((x.start_index for x in seg.segments if x.arm == a), 0)
                    for a in ARMS}
     start_poses = {a: demo.arms[a].pose(first_index[a]) for a in ARMS}
-    if n_basis != "auto" and (not isinstance(n_basis, int) or n_basis < 1):
-        raise ValidationError(f"n_basis must be a positive integer or 'auto', got {n_basis!r}")
     params: dict[str, Any] = {"n_basis": n_basis, "basis": basis, "K": K, "alpha": alpha}
     if n_basis == "auto":
         params["fit_tolerance"] = [float(fit_tolerance[0]), float(fit_tolerance[1])]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+from tooluse._validate import seen
 from tooluse.errors import ValidationError
 
 Method = Literal["dmp", "sequential-cartesian", "sequential-joint"]
@@ -11,6 +12,6 @@ METHODS: tuple[str, ...] = ("dmp", "sequential-cartesian", "sequential-joint")
 
 
 def check_method(method: object) -> str:
-    if method not in METHODS:
-        raise ValidationError(f"method must be one of {list(METHODS)}, got {method!r}")
+    if not isinstance(method, str) or method not in METHODS:
+        raise ValidationError(f"method must be one of {list(METHODS)}, got {seen(method)}")
     return str(method)

@@ -21,7 +21,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from tooluse import _validate
 from tooluse._schema import ARMS, check_arm
+from tooluse._validate import seen
 from tooluse.baseline import straight_line_arrays
 from tooluse.dmp.orientation import (
     angular_velocity,
@@ -165,6 +167,33 @@ def _segment_joints(s: LearnedSegment, t: FloatArray) -> FloatArray:
     return evaluate(s.joints, u)
 
 
+def check_plan_size(model: ToolUseModel, scale: float, dt: float) -> int:
+    """The number of plan rows, checked against the limits before anything is allocated:
+    every segment's (scaled) duration 0 or in ``[MIN_DURATION, MAX_DURATION]`` (holds keep
+    theirs and need only be <= ``MAX_DURATION``), at most ``MAX_ROLLOUT_SAMPLES`` per
+    segment and ``MAX_PLAN_SAMPLES`` in all."""
+    total = 1
+    for s in model.segments:
+        d = s.duration if s.kind == "hold" else s.duration * scale
+        what = "duration" if s.kind == "hold" else "duration x duration_scale"
+        if not (math.isfinite(d) and 0.0 <= d <= _validate.MAX_DURATION):
+            raise ModelError(
+                f"segment {s.label}: its {what} is {d:g} s, outside [0, "
+                f"{_validate.MAX_DURATION:g}] s; re-learn the model or use a smaller "
+                "duration_scale"
+            )
+        if s.kind != "hold" and 0.0 < d < _validate.MIN_DURATION:
+            raise ValidationError(
+                f"segment {s.label}: its duration x duration_scale is {d:g} s, shorter than "
+                f"{_validate.MIN_DURATION:g} s; use a larger duration_scale"
+            )
+        if d > 0:
+            total += _validate.rollout_samples(d, dt, f"segment {s.label}")
+    _validate.check_size("the number of plan rows", total, _validate.MAX_PLAN_SAMPLES,
+                         "pass a larger dt or a smaller duration_scale")
+    return total
+
+
 def plan_model(
     model: ToolUseModel,
     action_point: Pose,
@@ -181,25 +210,23 @@ def plan_model(
             f"this model was learned with method {model.method!r} and has no DMPs; "
             "learn it with method='dmp' to replay DMPs"
         )
-    if not isinstance(action_point, Pose):
-        raise ValidationError(
-            f"action_point must be a tooluse.frames.Pose, got {type(action_point).__name__}"
-        )
-    scale = float(duration_scale)
-    if not math.isfinite(scale) or scale <= 0:
-        raise ValidationError(
-            f"duration_scale must be a finite number > 0, got {duration_scale!r}"
-        )
-    if not math.isfinite(dt) or dt <= 0:
-        raise ValidationError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+    _validate.check_instance("action_point", action_point, Pose,
+                             "build one with tooluse.frames.yaw_pose(xyz, yaw)")
+    scale = _validate.check_duration_scale("duration_scale", duration_scale)
+    dt = _validate.check_dt("dt", dt)
     rule = resolve_return_rule(model, how, return_rule)
     follow = rule == "follow-tool"
     starts = dict(model.start_poses)
+    if start_poses is not None:
+        _validate.check_mapping("start_poses", start_poses,
+                                "pass {'left': Pose(...), 'right': Pose(...)} or None")
     for arm, pose in (start_poses or {}).items():
+        if not isinstance(arm, str):
+            raise ValidationError(f"start_poses key must be 'left' or 'right', got {seen(arm)}")
         check_arm("start_poses key", arm)
-        if not isinstance(pose, Pose):
-            raise ValidationError(f"start_poses[{arm!r}] must be a Pose, got {pose!r}")
+        _validate.check_instance(f"start_poses[{arm!r}]", pose, Pose)
         starts[arm] = pose
+    check_plan_size(model, scale, dt)
 
     ap_p, ap_q = action_point.position, action_point.quaternion
     ap_rot = _rotation_matrix(ap_q)

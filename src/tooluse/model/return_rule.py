@@ -36,6 +36,7 @@ from typing import Any, Literal
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from tooluse._validate import is_number, seen
 from tooluse.baseline import min_jerk
 from tooluse.errors import ValidationError
 from tooluse.frames import FloatArray
@@ -52,10 +53,10 @@ FORCED_RELEASE_FRACTION = 0.25
 
 
 def check_return_rule(value: object) -> str:
-    if value not in RETURN_RULES:
+    if not isinstance(value, str) or value not in RETURN_RULES:
         raise ValidationError(
             f"return_rule must be one of {list(RETURN_RULES)} or None (the model's default), "
-            f"got {value!r}"
+            f"got {seen(value)}"
         )
     return str(value)
 
@@ -63,12 +64,12 @@ def check_return_rule(value: object) -> str:
 def check_release_clearance(value: object, name: str = "release_clearance") -> float:
     """A release clearance in metres: finite, > 0 and < 1 m."""
     try:
-        r = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+        r = float(value) if is_number(value) else math.nan  # type: ignore[arg-type]
+    except OverflowError:
         r = math.nan
-    if isinstance(value, bool) or not math.isfinite(r) or not 0.0 < r < 1.0:
+    if not math.isfinite(r) or not 0.0 < r < 1.0:
         raise ValidationError(
-            f"{name} must be a finite distance in metres with 0 < r < 1, got {value!r}; it is "
+            f"{name} must be a finite distance in metres with 0 < r < 1, got {seen(value)}; it is "
             "how far the hand withdraws from where it left the button before the return stops "
             f"following the tool (default {DEFAULT_RELEASE_CLEARANCE} m)"
         )
