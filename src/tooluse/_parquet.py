@@ -70,8 +70,9 @@ def read_columns(
         )
     try:
         header = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
+    except (ValueError, RecursionError) as exc:  # bad JSON or UTF-8, too deep, huge ints
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({reason})") from exc
     if not isinstance(header, dict):
         raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
     check_schema(kind, header, version, repr(str(p)))

@@ -285,31 +285,49 @@ class Demonstration:
         metadata: Mapping[str, Any] | None = None,
         action_point: Pose | None = None,
     ) -> Demonstration:
-        """Build from flat columns; ``action_point`` stands in for missing ``action_*`` columns."""
-        def col(name: str) -> NDArray[Any]:
+        """Build from flat columns; ``action_point`` stands in for missing ``action_*`` columns.
+
+        Each column must be one-dimensional and numeric (``*_active`` may also be boolean;
+        ``time`` may be an Arrow/numpy timestamp or duration, read as seconds from the first
+        sample); anything else raises :class:`FileFormatError` naming the column and the
+        type found.
+        """
+        if not isinstance(cols, Mapping):
+            raise FileFormatError(
+                f"columns must be a mapping of column name to values, got {type(cols).__name__}"
+            )
+        if "time" not in cols:
+            raise FileFormatError(
+                f"column 'time' is missing (found {sorted(map(str, cols))[:40]}); see "
+                "docs/formats.md for the column names"
+            )
+        times = _time_column(cols["time"])
+        n = len(times)
+
+        def col(name: str, kind: str = "number") -> NDArray[Any]:
             if name not in cols:
                 raise FileFormatError(
-                    f"column {name!r} is missing (found {sorted(cols)}); see docs/formats.md "
-                    "for the column names"
+                    f"column {name!r} is missing (found {sorted(map(str, cols))[:40]}); see "
+                    "docs/formats.md for the column names"
                 )
-            return np.asarray(cols[name])
+            return _column(name, cols[name], n, kind)
 
-        times = col("time").astype(np.float64)
         arms = {}
         for arm in ARMS:
-            pose = np.stack([col(f"{arm}_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
-            gripper = col(f"{arm}_gripper").astype(np.float64)
+            pose = np.stack([col(f"{arm}_{c}") for c in _POSE_COLS], axis=1)
+            gripper = col(f"{arm}_gripper")
             command = (
-                np.asarray(cols[f"{arm}_gripper_command"], dtype=np.float64)
+                col(f"{arm}_gripper_command")
                 if f"{arm}_gripper_command" in cols
                 else gripper.copy()
             )
-            active = col(f"{arm}_active")
+            active = col(f"{arm}_active", "activation")
             if active.dtype != np.bool_:
-                active = active.astype(np.float64) > 0.5
+                _finite(f"column {arm}_active", active)
+                active = active > 0.5
             arms[arm] = ArmRecording(pose[:, :3], pose[:, 3:], gripper, command, active)
         if "action_x" in cols:
-            ap = np.stack([col(f"action_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
+            ap = np.stack([col(f"action_{c}") for c in _POSE_COLS], axis=1)
             ap_p, ap_q = ap[:, :3], ap[:, 3:]
         elif action_point is not None:
             ap_p, ap_q = action_point.position, action_point.quaternion
@@ -318,12 +336,17 @@ class Demonstration:
                 "the action point is missing: the file has no action_x..action_qw columns; "
                 "add them or pass action_point=Pose(...)"
             )
-        joint_names = tuple(c[len("joint_"):] for c in cols if c.startswith("joint_"))
-        joints = (
-            np.stack([np.asarray(cols[f"joint_{j}"], dtype=np.float64) for j in joint_names], 1)
-            if joint_names
-            else None
+        joint_names = tuple(
+            c[len("joint_"):] for c in cols if isinstance(c, str) and c.startswith("joint_")
         )
+        joints = np.stack([col(f"joint_{j}") for j in joint_names], 1) if joint_names else None
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise FileFormatError(
+                f"metadata must be a mapping (a JSON object), got {type(metadata).__name__} "
+                f"{_seen(metadata)}"
+            )
+        if not isinstance(source, str):
+            raise FileFormatError(f"source must be a string, got {_seen(source)}")
         return cls(
             times=times,
             arms=arms,
@@ -350,6 +373,24 @@ class Demonstration:
             not_ours_hint="hand-made data: use Demonstration.from_csv",
         )
         units = header.get("units", {})
+        if not isinstance(units, Mapping):
+            raise FileFormatError(
+                f"{str(p)!r}: the header's 'units' must be an object like "
+                f'{{"position": "m", "time": "s"}}, got {type(units).__name__} {_seen(units)}; '
+                "write the file again"
+            )
+        for key in ("tool", "tool_arm", "source"):
+            if key in header and not isinstance(header[key], str):
+                raise FileFormatError(
+                    f"{str(p)!r}: the header's {key!r} must be a string, got "
+                    f"{type(header[key]).__name__} {_seen(header[key])}; write the file again"
+                )
+        meta = header.get("metadata", {})
+        if not isinstance(meta, Mapping):
+            raise FileFormatError(
+                f"{str(p)!r}: the header's 'metadata' must be an object, got "
+                f"{type(meta).__name__} {_seen(meta)}; write the file again"
+            )
         expected_units = {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"}
         for key, unit in expected_units.items():
             if key in units and units[key] != unit:
@@ -357,13 +398,16 @@ class Demonstration:
                     f"{str(p)!r} declares {key} in {units[key]!r}; tooluse reads {key} in "
                     f"{unit!r}: convert the columns and the units entry"
                 )
-        return cls.from_columns(
-            cols,
-            tool=header["tool"],
-            tool_arm=header["tool_arm"],
-            source=header.get("source", ""),
-            metadata=header.get("metadata", {}),
-        )
+        try:
+            return cls.from_columns(
+                cols,
+                tool=header["tool"],
+                tool_arm=header["tool_arm"],
+                source=header.get("source", ""),
+                metadata=meta,
+            )
+        except FileFormatError as exc:
+            raise FileFormatError(f"{str(p)!r}: {exc}") from exc
 
     @classmethod
     def from_csv(
@@ -378,16 +422,14 @@ class Demonstration:
         p = Path(path)
         if not p.is_file():
             raise FileFormatError(f"CSV file {str(p)!r} does not exist")
+        cols = _read_csv(p)
         try:
-            data = np.genfromtxt(p, delimiter=",", names=True, dtype=np.float64, ndmin=1)
-        except ValueError as exc:
-            raise FileFormatError(f"{str(p)!r} is not a numeric CSV with a header: {exc}") from exc
-        if data.dtype.names is None:
-            raise FileFormatError(f"{str(p)!r} has no header row naming the columns")
-        cols = {name: np.atleast_1d(data[name]) for name in data.dtype.names}  # type: ignore[call-overload]
-        return cls.from_columns(
-            cols, tool=tool, tool_arm=tool_arm, source=f"csv:{p.name}", action_point=action_point
-        )
+            return cls.from_columns(
+                cols, tool=tool, tool_arm=tool_arm, source=f"csv:{p.name}",
+                action_point=action_point,
+            )
+        except FileFormatError as exc:
+            raise FileFormatError(f"{str(p)!r}: {exc}") from exc
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         cols = self.to_columns()
@@ -396,6 +438,133 @@ class Demonstration:
         with atomic_path(path) as tmp:
             np.savetxt(tmp, body, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
         return Path(path)
+
+
+def _seen(value: object) -> str:
+    from tooluse._validate import seen
+
+    return seen(value)
+
+
+def _kind_name(arr: NDArray[Any]) -> str:
+    """What a column holds, for a message: 'strings', 'lists', 'structs', ... or its dtype."""
+    if arr.dtype.kind == "O":
+        kinds = sorted({type(v).__name__ for v in arr.ravel()[:1000] if v is not None})
+        names = {"str": "strings", "bytes": "bytes", "ndarray": "lists", "list": "lists",
+                 "dict": "structs", "NoneType": "nulls"}
+        return ", ".join(names.get(k, f"{k} values") for k in kinds) or "nulls"
+    if arr.dtype.kind in "US":
+        return "strings"
+    if arr.dtype.kind == "V":
+        return "structs"
+    return f"{arr.dtype} values"
+
+
+def _column(name: str, values: object, n: int, kind: str = "number") -> FloatArray:
+    """One column as float64 ``(n,)`` (or bool for an activation column), else a
+    FileFormatError naming the column and the type found."""
+    try:
+        arr = np.asarray(values)
+    except (ValueError, TypeError) as exc:
+        raise FileFormatError(
+            f"column {name!r} is not a flat column of numbers ({exc}); write one number per "
+            "sample"
+        ) from exc
+    if arr.ndim != 1:
+        raise FileFormatError(
+            f"column {name!r} must be one-dimensional (one value per sample), got shape "
+            f"{arr.shape}"
+        )
+    if len(arr) != n:
+        raise FileFormatError(
+            f"column {name!r} has {len(arr)} values but 'time' has {n}; every column needs "
+            "one value per sample"
+        )
+    if arr.dtype.kind == "b":
+        if kind == "activation":
+            return arr
+        raise FileFormatError(f"column {name!r} holds booleans; it must hold numbers")
+    if arr.dtype.kind == "O" and len(arr) and all(
+        isinstance(v, bool | np.bool_) for v in arr
+    ) and kind == "activation":
+        return arr.astype(bool)
+    if arr.dtype.kind not in "iuf":
+        want = "booleans or numbers (0/1)" if kind == "activation" else "numbers"
+        raise FileFormatError(f"column {name!r} holds {_kind_name(arr)}; it must hold {want}")
+    return np.asarray(arr, dtype=np.float64)
+
+
+def _time_column(values: object) -> FloatArray:
+    """The ``time`` column in seconds: numbers as they are; timestamps (any unit) as seconds
+    from the first sample; durations as seconds."""
+    try:
+        raw = np.asarray(values)
+    except (ValueError, TypeError) as exc:
+        raise FileFormatError(f"column 'time' is not a flat column of numbers ({exc})") from exc
+    if raw.ndim == 1 and raw.dtype.kind == "M":
+        if len(raw) and np.any(np.isnat(raw)):
+            raise FileFormatError(
+                f"column 'time' has a null timestamp at sample {int(np.argmax(np.isnat(raw)))}; "
+                "drop that sample"
+            )
+        if len(raw) == 0:
+            return np.zeros(0)
+        return np.asarray((raw - raw[0]) / np.timedelta64(1, "s"), dtype=np.float64)
+    if raw.ndim == 1 and raw.dtype.kind == "m":
+        if np.any(np.isnat(raw)):
+            raise FileFormatError("column 'time' has a null duration; drop that sample")
+        return np.asarray(raw / np.timedelta64(1, "s"), dtype=np.float64)
+    return _column("time", raw, len(raw) if raw.ndim == 1 else -1)
+
+
+def _read_csv(p: Path) -> dict[str, FloatArray]:
+    """A CSV with a header row of column names, then one row of numbers per sample
+    (``*_active`` may hold true/false); every failure is a FileFormatError."""
+    import csv
+
+    try:
+        with p.open(encoding="utf-8", newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise FileFormatError(f"{str(p)!r} is not a text CSV file ({exc})") from exc
+    if not rows:
+        raise FileFormatError(
+            f"{str(p)!r} is empty; a demonstration CSV has a header row naming the columns "
+            "(see docs/formats.md) and one row per sample"
+        )
+    names = [c.strip() for c in rows[0]]
+    if names and names[0].startswith("#"):
+        names[0] = names[0].lstrip("#").strip()
+    if any(not c for c in names) or len(set(names)) != len(names):
+        raise FileFormatError(
+            f"{str(p)!r} has a header row with empty or repeated column names: {names[:40]}"
+        )
+    body = rows[1:]
+    if not body:
+        raise FileFormatError(f"{str(p)!r} has a header row but no samples")
+    cols: dict[str, list[Any]] = {c: [] for c in names}
+    for i, row in enumerate(body, start=2):
+        if len(row) != len(names):
+            raise FileFormatError(
+                f"{str(p)!r} line {i} has {len(row)} values; the header names {len(names)} "
+                "columns"
+            )
+        for name, cell in zip(names, row, strict=True):
+            text = cell.strip()
+            try:
+                value: Any = float(text)
+            except ValueError:
+                low = text.lower()
+                if name.endswith("_active") and low in ("true", "false"):
+                    value = 1.0 if low == "true" else 0.0
+                else:
+                    what = "is empty" if not text else f"holds {text[:40]!r}, not a number"
+                    raise FileFormatError(
+                        f"{str(p)!r} line {i}: column {name!r} {what}; write one number per "
+                        "cell"
+                    ) from None
+            cols[name].append(value)
+    return {name: np.asarray(values, dtype=np.float64) for name, values in cols.items()}
 
 
 def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demonstration:

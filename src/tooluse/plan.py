@@ -89,8 +89,43 @@ class PlanStep:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> PlanStep:
-        return cls(**dict(data))
+    def from_dict(cls, data: Mapping[str, Any], source: str = "plan step") -> PlanStep:
+        """From :meth:`to_dict`, every field checked (FileFormatError naming the field)."""
+        from tooluse._fields import Fields
+
+        return _step_from_dict(Fields(source, "write the plan again"), "step", data)
+
+
+#: Most steps a plan file may list (a tool use has a handful per arm).
+MAX_PLAN_STEPS = 10_000
+_STEP_KEYS = ("arm", "kind", "label", "t_start", "t_end", "gripper_command", "interpolation",
+              "frame", "segment_index")
+
+
+def _step_from_dict(f: Any, path: str, data: object) -> PlanStep:
+    d = f.mapping(path, data)
+    unknown = sorted(str(k) for k in d if k not in _STEP_KEYS)
+    if unknown:
+        f.fail(path, f"has unknown keys {unknown}; a step has {list(_STEP_KEYS)}")
+    t_start = f.number(f"{path}.t_start", f.get(path, d, "t_start"))
+    t_end = f.number(f"{path}.t_end", f.get(path, d, "t_end"))
+    if t_end < t_start:
+        f.fail(f"{path}.t_end", f"is {t_end!r}, before t_start {t_start!r}")
+    return PlanStep(
+        arm=f.string(f"{path}.arm", f.get(path, d, "arm"), ARMS),
+        kind=f.string(f"{path}.kind", f.get(path, d, "kind"), ("motion", "hold")),
+        label=f.string(f"{path}.label", f.get(path, d, "label")),
+        t_start=t_start,
+        t_end=t_end,
+        gripper_command=f.number(f"{path}.gripper_command", f.get(path, d, "gripper_command"),
+                                 low=0.0, high=1.0),
+        interpolation=f.string(f"{path}.interpolation",
+                               f.get(path, d, "interpolation", "cartesian"),
+                               ("cartesian", "joint")),
+        frame=f.string(f"{path}.frame", f.get(path, d, "frame", "action"), ("action", "base")),
+        segment_index=f.integer(f"{path}.segment_index", f.get(path, d, "segment_index", -1),
+                                low=-1),
+    )
 
 
 @dataclass(frozen=True)
@@ -278,15 +313,27 @@ class Plan:
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Plan:
+        from tooluse._fields import Fields
+
         p = Path(path)
         header, table = read_columns(
             p, "plan", PLAN_SCHEMA_VERSION, required=("steps", "action_point", "tool", "tool_arm")
         )
+        f = Fields(repr(str(p)), "write the plan again (tooluse plan)")
+        steps = tuple(
+            _step_from_dict(f, f"steps[{i}]", s)
+            for i, s in enumerate(f.sequence("steps", header["steps"], max_len=MAX_PLAN_STEPS))
+        )
+        action_point = f.pose("action_point", header["action_point"])
+        tool = f.string("tool", header["tool"], TOOLS)
+        tool_arm = f.string("tool_arm", header["tool_arm"], ARMS)
+        method = f.string("method", header.get("method", "dmp"))
+        metadata = f.mapping("metadata", header.get("metadata", {}))
         try:
-            times = table["time"]
+            times = _float_column(p, "time", table["time"])
             arms = {}
             for arm in ARMS:
-                c = {k: table[f"{arm}_{k}"] for k in _COLS}
+                c = {k: _float_column(p, f"{arm}_{k}", table[f"{arm}_{k}"]) for k in _COLS}
                 arms[arm] = ArmPlan(
                     positions=np.column_stack([c["x"], c["y"], c["z"]]),
                     quaternions=np.column_stack([c["qx"], c["qy"], c["qz"], c["qw"]]),
@@ -297,16 +344,16 @@ class Plan:
                 )
         except KeyError as exc:
             raise FileFormatError(f"{str(p)!r} lacks plan column {exc}") from exc
-        return cls(
+        return f.wrap("plan", lambda: cls(
             times=times,
             arms=arms,
-            steps=tuple(PlanStep.from_dict(s) for s in header["steps"]),
-            action_point=Pose.from_dict(header["action_point"]),
-            tool=header["tool"],
-            tool_arm=header["tool_arm"],
-            method=header.get("method", "dmp"),
-            metadata=header.get("metadata", {}),
-        )
+            steps=steps,
+            action_point=action_point,
+            tool=tool,
+            tool_arm=tool_arm,
+            method=method,
+            metadata=metadata,
+        ))
 
 
 def _read_joint_reference(
@@ -323,7 +370,21 @@ def _read_joint_reference(
             f"{str(path)!r} has part of the joint reference of the {arm} arm: {missing} are "
             "missing; write the plan again"
         )
-    return np.column_stack([np.asarray(table[n], dtype=np.float64) for n in names])
+    return np.column_stack([_float_column(path, n, table[n]) for n in names])
+
+
+def _float_column(path: Path, name: str, values: object) -> FloatArray:
+    """A plan column as float64 (NaN kept: the caller checks finiteness), else a
+    FileFormatError naming the column and what it holds."""
+    arr = np.asarray(values)
+    if arr.ndim != 1 or arr.dtype.kind not in "iuf":
+        kinds = sorted({type(v).__name__ for v in arr.ravel()[:100]}) if arr.dtype.kind == "O" \
+            else [str(arr.dtype)]
+        raise FileFormatError(
+            f"{str(path)!r}: plan column {name!r} holds {', '.join(kinds)} values (shape "
+            f"{arr.shape}); it must hold one number per sample: write the plan again"
+        )
+    return np.asarray(arr, dtype=np.float64)
 
 
 __all__ = ["JOINT_SUFFIXES", "PLAN_SCHEMA_VERSION", "ArmPlan", "Plan", "PlanStep"]

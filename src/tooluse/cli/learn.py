@@ -144,10 +144,12 @@ def _kind_of(path: Path) -> str:
     if not path.is_file():
         raise FileFormatError(f"{str(path)!r} does not exist")
     if path.suffix.lower() == ".json":
-        try:
-            return str(json.loads(path.read_text(encoding="utf-8")).get("kind", "?"))
-        except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
-            raise FileFormatError(f"{str(path)!r} is not a tooluse JSON file ({exc})") from exc
+        from tooluse._fields import loads
+
+        data = loads(path.read_bytes(), f"{str(path)!r}", "is it a tooluse model file?")
+        if not isinstance(data, dict):
+            raise FileFormatError(f"{str(path)!r} is not a tooluse JSON file (not an object)")
+        return str(data.get("kind", "?"))
     if path.suffix.lower() == ".csv":
         return "csv"
     import pyarrow as pa
@@ -162,7 +164,7 @@ def _kind_of(path: Path) -> str:
         raise FileFormatError(f"{str(path)!r} has no tooluse metadata; not a tooluse file")
     try:
         return str(json.loads(raw).get("kind", "?"))
-    except (json.JSONDecodeError, AttributeError) as exc:
+    except (ValueError, RecursionError, AttributeError) as exc:
         raise FileFormatError(f"{str(path)!r} has corrupt tooluse metadata") from exc
 
 

@@ -15,10 +15,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from tooluse._atomic import atomic_write_text
-from tooluse._schema import ARMS, check_schema
+from tooluse._fields import Fields, loads
+from tooluse._schema import ARMS, TOOLS, check_schema
+from tooluse._validate import MAX_DT, MAX_DURATION, MAX_N_BASIS, seen
 from tooluse.errors import FileFormatError
 from tooluse.frames import Pose
+from tooluse.model.methods import METHODS
 from tooluse.model.segments import LearnedSegment
+from tooluse.plan import JOINT_SUFFIXES
 
 if TYPE_CHECKING:
     from tooluse.model.core import ToolUseModel
@@ -49,15 +53,134 @@ def model_to_dict(model: ToolUseModel) -> dict[str, Any]:
     }
 
 
+_FIX = "re-learn the model (or restore the file)"
+#: Most segments a model file may hold (a tool use has a handful).
+MAX_MODEL_SEGMENTS = 1000
+#: Most phase-grid samples of a segment's joints or distance profile.
+MAX_GRID_SAMPLES = 100_000
+
+
+def _check_dmp_part(f: Fields, path: str, d: object, kind: str) -> None:
+    """A serialised PositionDMP/OrientationDMP: params, and learned arrays that fit them."""
+    m = f.mapping(path, d)
+    f.integer(f"{path}.schema_version", f.get(path, m, "schema_version"))
+    f.string(f"{path}.kind", f.get(path, m, "kind"), (kind,))
+    params = f.mapping(f"{path}.params", f.get(path, m, "params"))
+    n = f.integer(f"{path}.params.n_basis", f.get(f"{path}.params", params, "n_basis"),
+                  low=1, high=MAX_N_BASIS)
+    f.string(f"{path}.params.basis", f.get(f"{path}.params", params, "basis"))
+    for key in ("K", "D", "alpha", "alpha_goal"):
+        f.number(f"{path}.params.{key}", f.get(f"{path}.params", params, key), low=0.0,
+                 low_open=True)
+    learned = f.get(path, m, "learned", None)
+    if learned is None:
+        return
+    lp = f"{path}.learned"
+    ld = f.mapping(lp, learned)
+    f.array(f"{lp}.weights", f.get(lp, ld, "weights"), (n, 3), max_abs=None)
+    for key in ("start", "goal", "start_velocity", "goal_velocity"):
+        f.array(f"{lp}.{key}", f.get(lp, ld, key), (3,))
+    f.number(f"{lp}.duration", f.get(lp, ld, "duration"), low=0.0, low_open=True,
+             high=MAX_DURATION, unit="s")
+    f.number(f"{lp}.dt", f.get(lp, ld, "dt"), low=0.0, low_open=True, high=MAX_DT, unit="s")
+    if kind == "OrientationDMP":
+        for key in ("start_quaternion_xyzw", "goal_quaternion_xyzw"):
+            f.quaternion(f"{lp}.{key}", f.get(lp, ld, key))
+
+
+def _check_pose_dmp(f: Fields, path: str, d: object) -> None:
+    m = f.mapping(path, d)
+    f.string(f"{path}.kind", f.get(path, m, "kind"), ("PoseDMP",))
+    _check_dmp_part(f, f"{path}.position", f.get(path, m, "position"), "PositionDMP")
+    _check_dmp_part(f, f"{path}.orientation", f.get(path, m, "orientation"), "OrientationDMP")
+
+
+def _check_segment(f: Fields, path: str, d: object) -> Mapping[str, Any]:
+    m = f.mapping(path, d)
+    f.integer(f"{path}.index", f.get(path, m, "index"), low=0)
+    f.string(f"{path}.label", f.get(path, m, "label"))
+    f.string(f"{path}.arm", f.get(path, m, "arm"), ARMS)
+    kind = f.string(f"{path}.kind", f.get(path, m, "kind"), ("motion", "hold"))
+    f.string(f"{path}.phase", f.get(path, m, "phase"))
+    f.integer(f"{path}.primitive", f.get(path, m, "primitive"), low=0)
+    f.number(f"{path}.duration", f.get(path, m, "duration"), low=0.0,
+             low_open=kind == "motion", high=MAX_DURATION, unit="s")
+    f.number(f"{path}.gripper_command", f.get(path, m, "gripper_command"), low=0.0, high=1.0)
+    f.string(f"{path}.frame", f.get(path, m, "frame"))
+    f.string(f"{path}.frame_reason", f.get(path, m, "frame_reason"))
+    f.pose(f"{path}.start", f.get(path, m, "start"))
+    f.pose(f"{path}.goal", f.get(path, m, "goal"))
+    t0 = f.number(f"{path}.demo_t_start", f.get(path, m, "demo_t_start"))
+    t1 = f.number(f"{path}.demo_t_end", f.get(path, m, "demo_t_end"))
+    if t1 < t0:
+        f.fail(f"{path}.demo_t_end", f"is {t1!r}, before demo_t_start {t0!r}")
+    dmp = f.get(path, m, "dmp")
+    if dmp is not None:
+        _check_pose_dmp(f, f"{path}.dmp", dmp)
+    follow = f.get(path, m, "follow", None)
+    if follow is not None:
+        fp = f"{path}.follow"
+        fd = f.mapping(fp, follow)
+        f.pose(f"{fp}.start", f.get(fp, fd, "start"))
+        f.pose(f"{fp}.goal", f.get(fp, fd, "goal"))
+        dist = f.get(fp, fd, "distance")
+        f.sequence(f"{fp}.distance", dist, min_len=2, max_len=MAX_GRID_SAMPLES)
+        f.array(f"{fp}.distance", dist, (None,))
+        _check_pose_dmp(f, f"{fp}.dmp", f.get(fp, fd, "dmp"))
+    joints = f.get(path, m, "joints", None)
+    if joints is not None:
+        f.sequence(f"{path}.joints", joints, min_len=1, max_len=MAX_GRID_SAMPLES)
+        f.array(f"{path}.joints", joints, (None, len(JOINT_SUFFIXES)))
+    return m
+
+
+def check_model_dict(data: object, source: str = "model") -> Mapping[str, Any]:
+    """Check every field of a decoded model file (types, shapes, finiteness, ranges) and
+    return it; a bad field raises :class:`FileFormatError` naming its path
+    (``segments[2].dmp.position.learned.weights``)."""
+    f = Fields(source, _FIX)
+    if not isinstance(data, Mapping):
+        raise FileFormatError(
+            f"{source} does not hold a JSON object (got {seen(data)}); pass a model file"
+        )
+    check_schema("model", dict(data), READABLE_MODEL_SCHEMA_VERSIONS, source)
+    f.string("tool", f.get("", data, "tool"), TOOLS)
+    tool_arm = f.string("tool_arm", f.get("", data, "tool_arm"), ARMS)
+    button = f.get("", data, "button_arm", None)
+    if button is not None and f.string("button_arm", button, ARMS) == tool_arm:
+        f.fail("button_arm", f"is {button!r}, the same arm as tool_arm")
+    f.string("method", f.get("", data, "method"), METHODS)
+    f.pose("action_point", f.get("", data, "action_point"))
+    starts = f.mapping("start_poses", f.get("", data, "start_poses"))
+    grippers = f.mapping("initial_gripper", f.get("", data, "initial_gripper"))
+    for arm in ARMS:
+        f.pose(f"start_poses.{arm}", f.get("start_poses", starts, arm))
+        f.number(f"initial_gripper.{arm}", f.get("initial_gripper", grippers, arm), low=0.0,
+                 high=1.0)
+    for key in ("dmp_params", "segmentation", "metadata"):
+        f.mapping(key, f.get("", data, key, {}))
+    f.string("source", f.get("", data, "source", ""))
+    clearance = f.get("", data, "release_clearance", None)
+    if clearance is not None:
+        f.number("release_clearance", clearance, low=0.0, low_open=True, high=1.0, unit="m")
+    segments = f.sequence("segments", f.get("", data, "segments"), min_len=1,
+                          max_len=MAX_MODEL_SEGMENTS)
+    for i, seg in enumerate(segments):
+        _check_segment(f, f"segments[{i}]", seg)
+    return data
+
+
 def model_from_dict(
     cls: type[ToolUseModel], data: Mapping[str, Any], source: str = "model"
 ) -> ToolUseModel:
-    if not isinstance(data, Mapping):
-        raise FileFormatError(f"{source} does not hold a JSON object; pass a model file")
-    check_schema("model", dict(data), READABLE_MODEL_SCHEMA_VERSIONS, source)
+    check_model_dict(data, source)
+    f = Fields(source, _FIX)
     version = data["schema_version"]
     try:
-        segments = tuple(LearnedSegment.from_dict(s) for s in data["segments"])
+        segments = tuple(
+            f.wrap(f"segments[{i}]", lambda s=s: LearnedSegment.from_dict(s))
+            for i, s in enumerate(data["segments"])
+        )
         if version == 1 and any(s.follow is not None or s.joints is not None for s in segments):
             raise FileFormatError(
                 f"{source} is schema_version 1 but has schema-2 segment fields (follow, "
@@ -78,10 +201,13 @@ def model_from_dict(
             metadata=data.get("metadata", {}),
             release_clearance=None if clearance is None else float(clearance),
         )
+    except FileFormatError:
+        raise
     except KeyError as exc:
         raise FileFormatError(f"{source} lacks the field {exc}; re-learn the model") from exc
-    except (TypeError, ValueError) as exc:
-        raise FileFormatError(f"{source} has a malformed field ({exc}); re-learn the model") \
+    except (TypeError, ValueError) as exc:  # ValidationError too; ModelError passes as is
+        reason = " ".join(str(exc).split())
+        raise FileFormatError(f"{source} is not a valid model ({reason}); re-learn the model") \
             from exc
 
 
@@ -99,10 +225,6 @@ def load_model_file(cls: type[ToolUseModel], path: str | os.PathLike[str]) -> To
     p = Path(path)
     if not p.is_file():
         raise FileFormatError(f"model file {str(p)!r} does not exist")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(
-            f"{str(p)!r} is not a JSON model file ({exc}); is it truncated or corrupt?"
-        ) from exc
+    data = loads(p.read_bytes(), f"model file {str(p)!r}",
+                 "is it a model file (from `tooluse learn`), and not truncated or corrupt?")
     return cls.from_dict(data, source=repr(str(p)))
