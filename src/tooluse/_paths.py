@@ -140,19 +140,21 @@ def check_output_path(
             f"{what} {text!r} cannot be written: the folder {str(ancestor)!r} is not writable; "
             "pass a path in a folder you can write to"
         )
-    if suffixes is not None:
-        allowed = sorted({s.lower() for s in suffixes})
-        if p.suffix.lower() not in allowed:
-            got = p.suffix or "no extension"
-            raise OutputPathError(
-                f"{what} {text!r} has {got!r}; the format is chosen by the extension: use one "
-                f"of {', '.join(allowed)}"
-            )
     for source in inputs:
         if source is not None and same_file(p, source):
             raise OutputPathError(
                 f"{what} {text!r} is the input {os.fspath(source)!r} (the same file); writing "
                 "it would replace your input: pass another output path"
+            )
+    if suffixes is not None:
+        allowed = sorted({s.lower() for s in suffixes})
+        if p.suffix.lower() not in allowed:
+            got = f"the extension {p.suffix!r}" if p.suffix else "no extension"
+            listed = ", ".join(s for s in allowed if s)
+            none = " (or none)" if "" in allowed else ""
+            raise OutputPathError(
+                f"{what} {text!r} has {got}; the format is chosen by the extension: use one "
+                f"of {listed}{none}"
             )
     return p
 

@@ -78,10 +78,14 @@ def _gripper(arm: str, t: np.ndarray) -> np.ndarray:
     return np.round(g, 3).astype(np.float32).astype(np.float64)  # float32 on the wire
 
 
-def _pressed(arm: str, t: np.ndarray) -> np.ndarray:
+def _pressed(arm: str, t: np.ndarray, blips: tuple[tuple[str, float, float], ...] = ()
+             ) -> np.ndarray:
     out = np.zeros(len(t), dtype=bool)
     for p in PRESSES[arm]:
         out |= (t >= p) & (t < p + PRESS_LENGTH)
+    for b_arm, start, length in blips:
+        if b_arm == arm:
+            out |= (t >= start) & (t < start + length)
     return out
 
 
@@ -91,11 +95,14 @@ def _time(store: Any, ns: int) -> Any:
 
 def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
                         skip: tuple[str, ...] = (), compression: str | None = None,
-                        shuffle_joint_names: bool = False) -> Source:
+                        shuffle_joint_names: bool = False,
+                        blips: tuple[tuple[str, float, float], ...] = ()) -> Source:
     """Write the scenario to ``path`` as ``kind`` "ros1", "sqlite3" or "mcap"; return it.
 
     ``compression`` ("bz2"/"lz4", ROS 1) compresses the chunks; ``shuffle_joint_names``
-    publishes every 7th joint state with its joints in reverse order.
+    publishes every 7th joint state with its joints in reverse order; ``blips`` adds
+    ``(arm, start s, length s)`` chatters of a cuff button (a pressed message at the start
+    and a released one at its end, besides the 50 Hz states).
     """
     ros = 1 if kind == "ros1" else 2
     store = baxter.typestore(ros)
@@ -120,7 +127,7 @@ def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
             dict(right=right_t, left=left_t, grip=grip_t, button=button_t, joint=joint_t).items()}
     poses = {"right": _arm_poses("right", secs["right"]), "left": _arm_poses("left", secs["left"])}
     grip = {a: _gripper(a, secs["grip"]) for a in ("left", "right")}
-    buttons = {a: _pressed(a, secs["button"]) for a in ("left", "right")}
+    buttons = {a: _pressed(a, secs["button"], blips) for a in ("left", "right")}
     joints = np.sin(np.outer(secs["joint"], np.arange(1, len(JOINTS) + 1) * 0.1))
 
     events: list[tuple[int, str, str, Any]] = []
@@ -149,11 +156,18 @@ def write_synthetic_bag(path: Path, kind: str, *, stamps: bool = True,
                 command_sender="teacher", command_sequence=3)
             events.append((int(ns), f"/robot/end_effector/{arm}_gripper/state",
                            baxter.EndEffectorState, msg))
+        kw = {"isInputOnly" if ros == 1 else "is_input_only": True}
         for ns, pressed in zip(button_t, buttons[arm], strict=True):
-            kw = {"isInputOnly" if ros == 1 else "is_input_only": True}
             msg = T[baxter.DigitalIOState](state=int(pressed), **kw)
             events.append((int(ns), f"/robot/digital_io/{arm}_lower_button/state",
                            baxter.DigitalIOState, msg))
+        for b_arm, start, length in blips:
+            if b_arm == arm:
+                for at, state in ((start, 1), (start + length, 0)):
+                    events.append((T0 + round(at * 1e9),
+                                   f"/robot/digital_io/{arm}_lower_button/state",
+                                   baxter.DigitalIOState, T[baxter.DigitalIOState](
+                                       state=state, **kw)))
     for arm, cmds in COMMANDS.items():
         for k, (sec, pos) in enumerate(cmds):
             msg = T[baxter.EndEffectorCommand](

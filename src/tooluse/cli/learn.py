@@ -71,8 +71,18 @@ def learn(
     n_basis: Annotated[
         str, typer.Option(help="Basis functions per DMP, or 'auto' (fit each to 0.5 mm).")
     ] = "auto",
+    strict: Annotated[
+        bool,
+        typer.Option(help="Refuse (exit 2, nothing written) a model that does not look like a "
+                     "tool use, instead of warning."),
+    ] = False,
 ) -> None:
-    """Segment a demonstration and learn a tool-use model; prints the segment table."""
+    """Segment a demonstration and learn a tool-use model; prints the segment table.
+
+    Warns when the model cannot be a tool use (no press cycle on the button arm, a motion
+    along which the arm barely moves, a motion much longer than the others); with
+    --strict that is an error and no model is written.
+    """
     from tooluse.model import ToolUseModel, check_method
     from tooluse.segment import SegmentOptions, segment
 
@@ -86,11 +96,18 @@ def learn(
         raise ValidationError(f"--n-basis must be a positive integer or 'auto', got {n_basis!r}")
     basis_count: int | Literal["auto"] = "auto" if n_basis == "auto" else int(n_basis)
     model = ToolUseModel.learn(d, method=method, segmentation=seg, n_basis=basis_count)
+    from tooluse.model.checks import check_tool_use, raise_for_issues
+
+    issues = check_tool_use(model, d)
+    if strict:
+        raise_for_issues(issues)
     model.save(output)
     console = _console()
     console.print(_segment_table(seg, f"{d.tool}: {len(seg.primitives)} primitives"))
     for note in seg.notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
+    for issue in issues:
+        console.print(f"warning: {issue}", highlight=False, soft_wrap=True, markup=False)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
     console.print(f"frames: {frames}", highlight=False, soft_wrap=True)
     console.print(f"wrote {method} model to {output}", highlight=False, soft_wrap=True)
