@@ -137,13 +137,15 @@ def check_header(data: object, kind: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise FileFormatError(f"a serialised {kind} must be a dict, got {type(data).__name__}")
     version = data.get("schema_version")
-    if version != SCHEMA_VERSION:
+    if not (isinstance(version, int) and version == SCHEMA_VERSION):
         raise SchemaVersionError(
-            f"{kind} has schema_version {version!r}; this tooluse reads version "
+            f"{kind} has schema_version {_validate.seen(version)}; this tooluse reads version "
             f"{SCHEMA_VERSION}: upgrade tooluse or re-save the model"
         )
-    if data.get("kind") != kind:
-        raise FileFormatError(f"expected a serialised {kind}, got kind {data.get('kind')!r}")
+    if not (isinstance(data.get("kind"), str) and data.get("kind") == kind):
+        raise FileFormatError(
+            f"expected a serialised {kind}, got kind {_validate.seen(data.get('kind'))}"
+        )
     return data
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._validate import seen
 from tooluse.demo import Demonstration
 from tooluse.errors import ModelError
 from tooluse.frames import Pose
@@ -55,15 +56,17 @@ class ToolUseModel:
     )
 
     def __post_init__(self) -> None:
-        if self.tool not in TOOLS:
-            raise ModelError(f"model tool must be one of {list(TOOLS)}, got {self.tool!r}")
+        if not isinstance(self.tool, str) or self.tool not in TOOLS:
+            raise ModelError(f"model tool must be one of {list(TOOLS)}, got {seen(self.tool)}")
         check_arm("tool_arm", self.tool_arm)
         check_method(self.method)
         if not self.segments:
             raise ModelError("a model needs at least one segment; the demonstration had none")
         for s in self.segments:
-            if s.frame not in FRAMES:
-                raise ModelError(f"segment {s.label} has frame {s.frame!r}; use one of {FRAMES}")
+            if not isinstance(s.frame, str) or s.frame not in FRAMES:
+                raise ModelError(
+                    f"segment {s.label} has frame {seen(s.frame)}; use one of {FRAMES}"
+                )
             if self.method == "dmp" and s.kind == "motion" and s.dmp is None:
                 raise ModelError(f"segment {s.label} of a 'dmp' model has no DMP")
         if self.release_clearance is not None:
