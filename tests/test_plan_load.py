@@ -120,7 +120,7 @@ def test_a_valid_plan_reads_back_the_same(plan_file: Path) -> None:
 
 
 def test_plan_step_from_dict_checks_types() -> None:
-    with pytest.raises(FileFormatError, match="step.t_start"):
+    with pytest.raises(FileFormatError, match=r"step\.t_start"):
         PlanStep.from_dict({"arm": "left", "kind": "motion", "label": "mp0", "t_start": "x",
                             "t_end": 1.0, "gripper_command": 1.0})
 

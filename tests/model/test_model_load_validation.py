@@ -59,7 +59,7 @@ CASES = {
     "dmp start NaN": ("segments[M].dmp.position.learned.start", [NAN, 0.0, 0.0]),
     "dmp goal inf": ("segments[M].dmp.position.learned.goal", [0.0, float("inf"), 0.0]),
     "dmp weights NaN": ("segments[M].dmp.position.learned.weights",
-                        lambda w: [[NAN] * 3] + w[1:]),
+                        lambda w: [[NAN] * 3, *w[1:]]),
     "orientation weights": ("segments[M].dmp.orientation.learned.weights", "abc"),
     "learned duration 0": ("segments[M].dmp.position.learned.duration", 0.0),
     "learned duration negative": ("segments[M].dmp.position.learned.duration", -2.0),

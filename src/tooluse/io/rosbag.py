@@ -534,8 +534,9 @@ def _debounced_press_edges(
 ) -> tuple[NDArray[np.int64], list[ButtonBlip]]:
     """Press times of a button, debounced: the button's state changes only when the new
     state holds for at least ``min_press`` s (until the next message of the other state,
-    or ``end_ns`` for the last one). Shorter runs are ignored and returned as blips: a short
-    press is not a press, a short release inside a press does not end it."""
+    or ``end_ns`` for the last one; without ``end_ns`` the last state holds for good).
+    Shorter runs are ignored and returned as blips: a short press is not a press, a short
+    release inside a press does not end it."""
     order = np.argsort(times, kind="stable")
     t, p = times[order], np.asarray(pressed, dtype=bool)[order]
     if len(t) == 0:
@@ -543,13 +544,14 @@ def _debounced_press_edges(
     change = np.flatnonzero(p[1:] != p[:-1]) + 1
     starts = np.concatenate([[0], change])
     run_t0 = t[starts]
-    last = int(t[-1]) if end_ns is None else max(int(t[-1]), int(end_ns))
-    run_t1 = np.append(t[change], last)
+    # the last state lasts to the end of the recording (``end_ns``), or for good
+    last = math.inf if end_ns is None else max(int(t[-1]), int(end_ns))
+    run_t1 = [*t[change].tolist(), last]
     min_ns = min_press * _NS
     state = False  # unpressed before the bag starts
     edges: list[int] = []
     blips: list[ButtonBlip] = []
-    for s, t0, t1 in zip(p[starts].tolist(), run_t0.tolist(), run_t1.tolist(), strict=True):
+    for s, t0, t1 in zip(p[starts].tolist(), run_t0.tolist(), run_t1, strict=True):
         if s == state:
             continue
         if t1 - t0 < min_ns:

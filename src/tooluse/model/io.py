@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -178,7 +179,7 @@ def model_from_dict(
     version = data["schema_version"]
     try:
         segments = tuple(
-            f.wrap(f"segments[{i}]", lambda s=s: LearnedSegment.from_dict(s))
+            f.wrap(f"segments[{i}]", partial(LearnedSegment.from_dict, s))
             for i, s in enumerate(data["segments"])
         )
         if version == 1 and any(s.follow is not None or s.joints is not None for s in segments):
