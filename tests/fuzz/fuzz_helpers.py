@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hypothesis import HealthCheck, settings
+from hypothesis import HealthCheck, event, settings
 from hypothesis import strategies as st
 
 from tooluse.errors import ToolUseError
@@ -59,12 +59,15 @@ def library_call(fn: Callable[[], Any]) -> tuple[Any, ToolUseError | None]:
     """Run ``fn``: its result, or the ToolUseError it raised (anything else propagates:
     a bug). The error's message must be one line."""
     try:
-        return fn(), None
+        out = fn()
     except ToolUseError as exc:
+        event(f"rejected: {type(exc).__name__}: {str(exc)[:50]}")
         text = str(exc)
         assert text.strip(), f"{type(exc).__name__} without a message"
         assert "\n" not in text, f"multi-line message: {text!r}"
         return None, exc
+    event("accepted")
+    return out, None
 
 
 def assert_finite(what: str, value: Any) -> None:
@@ -181,3 +184,17 @@ def deep_list(depth: int) -> Any:
     for _ in range(depth):
         out = [out]
     return out
+
+
+def mostly(valid: st.SearchStrategy[Any], bad: st.SearchStrategy[Any],
+           p_valid: float = 0.85) -> st.SearchStrategy[Any]:
+    """``valid`` with probability about ``p_valid``, else ``bad`` (so that several
+    arguments are often valid together and the accepted paths get exercised too)."""
+    cut = round(p_valid * 100)
+    return st.integers(0, 99).flatmap(lambda k: valid if k < cut else bad)
+
+
+def log_uniform(low: float, high: float) -> st.SearchStrategy[float]:
+    """Floats spread evenly in log scale over ``[low, high]`` (both > 0)."""
+    return st.floats(math.log10(low), math.log10(high)).map(
+        lambda e: min(max(float(10.0**e), low), high))

@@ -14,6 +14,8 @@ from fuzz_helpers import (
     fuzz_settings,
     junk,
     library_call,
+    log_uniform,
+    mostly,
     weird_floats,
     weird_ints,
 )
@@ -40,13 +42,17 @@ maybe = st.one_of(st.none(), numbers)
 
 
 @fuzz_settings(150)
-@given(n_basis=st.one_of(weird_ints, junk), basis=st.one_of(st.sampled_from(["fourier", "rbf"]),
-       junk), k=maybe, d=maybe, alpha=maybe, alpha_goal=maybe)
+@given(n_basis=mostly(st.integers(1, 60), st.one_of(weird_ints, junk)),
+       basis=mostly(st.sampled_from(["fourier", "rbf"]), junk),
+       k=mostly(st.none() | st.floats(1.0, 5000.0), maybe),
+       d=mostly(st.none() | st.floats(1.0, 200.0), maybe),
+       alpha=mostly(st.none() | st.floats(0.5, 50.0), maybe),
+       alpha_goal=mostly(st.none() | st.floats(0.5, 50.0), maybe))
 def test_constructor(n_basis: Any, basis: Any, k: Any, d: Any, alpha: Any,
                      alpha_goal: Any) -> None:
     count("dmp constructor")
     kwargs = {name: v for name, v in (("K", k), ("D", d), ("alpha", alpha),
-                                      ("alpha_goal", alpha_goal)) if v is not None or name == "D"}
+                                      ("alpha_goal", alpha_goal)) if v is not None}
     dmp, err = library_call(lambda: PositionDMP(n_basis=n_basis, basis=basis, **kwargs))
     if err is None:
         assert 1 <= dmp.n_basis <= _validate.MAX_N_BASIS
@@ -56,7 +62,8 @@ def test_constructor(n_basis: Any, basis: Any, k: Any, d: Any, alpha: Any,
 
 
 def _scaled_times(draw: Any) -> Any:
-    kind = draw(st.sampled_from(["scale", "nan", "shape", "junk", "unsorted", "dup", "ok"]))
+    kind = draw(st.sampled_from(["scale", "nan", "shape", "junk", "unsorted", "dup"]
+                                + ["ok"] * 6))
     t = _T.copy()
     if kind == "scale":
         return t * 10.0 ** draw(st.integers(-320, 308))
@@ -81,7 +88,8 @@ def _scaled_times(draw: Any) -> Any:
 @st.composite
 def times_and_positions(draw: Any) -> tuple[Any, Any]:
     t = _scaled_times(draw)
-    kind = draw(st.sampled_from(["scale", "nan", "shape", "junk", "ragged", "dtype", "ok"]))
+    kind = draw(st.sampled_from(["scale", "nan", "shape", "junk", "ragged", "dtype"]
+                                + ["ok"] * 6))
     x: Any = _X.copy()
     if kind == "scale":
         x = x * 10.0 ** draw(st.integers(-320, 308))
@@ -111,14 +119,12 @@ def test_fit(data: tuple[Any, Any]) -> None:
         assert_finite("rollout", dmp.rollout())
 
 
-vectors = st.one_of(
-    st.none(),
-    st.lists(weird_floats, min_size=0, max_size=4),
-    st.lists(st.floats(-10, 10), min_size=3, max_size=3),
-    junk,
+vectors = mostly(
+    st.none() | st.lists(st.floats(-10, 10), min_size=3, max_size=3),
+    st.lists(weird_floats, min_size=0, max_size=4) | junk,
 )
-durations = st.one_of(st.none(), weird_floats, st.floats(1e-4, 5.0), junk)
-dts = st.one_of(st.none(), weird_floats, st.floats(1e-6, 2.0), junk)
+durations = mostly(st.none() | log_uniform(1e-4, 5.0), weird_floats | junk)
+dts = mostly(st.none() | log_uniform(1e-6, 2.0), weird_floats | junk)
 
 
 @fuzz_settings(250)
@@ -141,15 +147,13 @@ def test_position_rollout(start: Any, goal: Any, duration: Any, dt: Any, v0: Any
             assert_finite("step", nxt.zu)
 
 
-quaternions = st.one_of(
-    st.none(),
-    st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
-        lambda q: abs(float(np.linalg.norm(q)) - 1.0) < 1e-4 or float(np.linalg.norm(q)) > 0.1),
-    st.lists(weird_floats, min_size=3, max_size=5),
-    junk,
+quaternions = mostly(
+    st.none() | st.lists(st.floats(-1, 1), min_size=4, max_size=4).filter(
+        lambda q: float(np.linalg.norm(q)) > 0.1),
+    st.lists(weird_floats, min_size=3, max_size=5) | junk,
 )
-omegas = st.one_of(st.none(), st.lists(weird_floats, min_size=3, max_size=3),
-                   st.lists(st.floats(-2000, 2000), min_size=3, max_size=3), junk)
+omegas = mostly(st.none() | st.lists(st.floats(-2000, 2000), min_size=3, max_size=3),
+                st.lists(weird_floats, min_size=3, max_size=3) | junk)
 
 
 def _unit(q: Any) -> Any:
@@ -175,18 +179,18 @@ def test_orientation_rollout(start: Any, goal: Any, duration: Any, dt: Any, w0: 
         assert np.allclose(np.linalg.norm(traj.quaternions, axis=1), 1.0)
 
 
-poses = st.one_of(
-    st.none(),
-    st.builds(lambda p, q: Pose(np.array(p), np.array(q) / np.linalg.norm(q)),
-              st.lists(st.floats(-3, 3), min_size=3, max_size=3),
-              st.lists(st.floats(0.1, 1), min_size=4, max_size=4)),
+poses = mostly(
+    st.none() | st.builds(lambda p, q: Pose(np.array(p), np.array(q) / np.linalg.norm(q)),
+                          st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+                          st.lists(st.floats(0.1, 1), min_size=4, max_size=4)),
     junk,
 )
 
 
 @fuzz_settings(150)
 @given(start=poses, goal=poses, duration=durations, dt=dts, v0=vectors, w0=omegas,
-       state_junk=st.one_of(st.none(), junk), step_dt=st.one_of(weird_floats, junk))
+       state_junk=mostly(st.none(), junk), step_dt=mostly(st.floats(1e-5, 1.0),
+                                                          weird_floats | junk))
 def test_pose_rollout_and_step(start: Any, goal: Any, duration: Any, dt: Any, v0: Any, w0: Any,
                                state_junk: Any, step_dt: Any) -> None:
     count("dmp pose rollout/step")
@@ -248,18 +252,14 @@ def test_from_dict(data: Any, value: Any) -> None:
             assert_finite("rollout", traj)
 
 
-def _log_uniform(low: float, high: float) -> st.SearchStrategy[float]:
-    return st.floats(np.log10(low), np.log10(high)).map(lambda e: float(10.0**e))
-
-
 @fuzz_settings(60)
 @given(
-    k=_log_uniform(*_validate.GAIN_RANGE),
-    d=st.one_of(st.none(), _log_uniform(*_validate.DAMPING_RANGE)),
-    alpha=_log_uniform(*_validate.DECAY_RANGE),
-    span=_log_uniform(_validate.MIN_DURATION, _validate.MAX_DURATION),
-    extent=_log_uniform(1e-9, _validate.MAX_MAGNITUDE / 10),
-    duration=_log_uniform(_validate.MIN_DURATION, _validate.MAX_DURATION),
+    k=log_uniform(*_validate.GAIN_RANGE),
+    d=st.one_of(st.none(), log_uniform(*_validate.DAMPING_RANGE)),
+    alpha=log_uniform(*_validate.DECAY_RANGE),
+    span=log_uniform(_validate.MIN_DURATION, _validate.MAX_DURATION),
+    extent=log_uniform(1e-9, _validate.MAX_MAGNITUDE / 10),
+    duration=log_uniform(_validate.MIN_DURATION, _validate.MAX_DURATION),
     samples=st.integers(1, 2000),
     goal=st.lists(st.floats(-_validate.MAX_MAGNITUDE, _validate.MAX_MAGNITUDE), min_size=3,
                   max_size=3),
