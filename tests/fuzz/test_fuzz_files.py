@@ -1,0 +1,313 @@
+"""Fuzz the file readers: model JSON, plan and demonstration Parquet, demonstration CSV,
+mutated field by field (wrong types, NaN, huge or deep values, missing keys) and byte by byte
+(cut, bit flips). A reader either returns something usable with no NaN in it (a model that
+plans, a plan, a demonstration that learns) or raises a ToolUseError with one line."""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fuzz_helpers import (
+    assert_finite,
+    count,
+    deep_list,
+    fuzz_settings,
+    junk,
+    library_call,
+    mostly,
+    weird_floats,
+)
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tooluse._parquet import METADATA_KEY
+
+#: Values a mutated field may take: junk of every JSON type, NaN/inf (JSON ``NaN``
+#: tokens), huge integers, deep nesting, long strings, and numbers of the right kind.
+field_values = st.one_of(
+    junk,
+    weird_floats,
+    st.sampled_from([0, -1, 1, 0.0, 1e9, -1e9, 1e-300, "", "left", "drill", "dmp", [], {}]),
+    st.sampled_from([5000, 50]).map(lambda k: 10**k),
+    st.sampled_from([200, 100_000]).map(deep_list),
+    st.just("x" * 10_000),
+)
+
+
+def _paths(d: Any, prefix: tuple[Any, ...] = (), depth: int = 0) -> list[tuple[Any, ...]]:
+    """The paths into a JSON document (first items of long lists only)."""
+    out = [prefix]
+    if depth > 7:
+        return out
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out += _paths(v, (*prefix, k), depth + 1)
+    elif isinstance(d, list):
+        for i, v in enumerate(d[:2]):
+            out += _paths(v, (*prefix, i), depth + 1)
+        if len(d) > 2:
+            out += _paths(d[-1], (*prefix, len(d) - 1), depth + 1)
+    return out
+
+
+def _apply(doc: Any, path: tuple[Any, ...], op: str, value: Any) -> Any:
+    """A copy of ``doc`` with the node at ``path`` replaced, deleted or given an extra key."""
+    if not path:
+        return value if op == "set" else doc
+    head, rest = path[0], path[1:]
+    if isinstance(doc, dict) and head not in doc:
+        return doc  # an earlier mutation took the path away
+    if isinstance(doc, list) and not (isinstance(head, int) and head < len(doc)):
+        return doc
+    if isinstance(doc, dict):
+        out = dict(doc)
+        if not rest and op == "delete":
+            out.pop(head, None)
+        elif not rest and op == "extra":
+            out[f"{head}_extra"] = value
+        else:
+            out[head] = _apply(doc[head], rest, op, value)
+        return out
+    if isinstance(doc, list):
+        out_l = list(doc)
+        if not rest and op == "delete":
+            del out_l[head]
+        else:
+            out_l[head] = _apply(doc[head], rest, op, value)
+        return out_l
+    return doc
+
+
+def _dumps(doc: Any) -> str:
+    try:
+        return json.dumps(doc, default=lambda o: o.decode("latin-1") if isinstance(o, bytes)
+                          else str(o))
+    except (RecursionError, ValueError):  # nesting or digits json cannot write: do it by hand
+        return "[" * 100_000 + "]" * 100_000
+
+
+@st.composite
+def mutated_json(draw: Any, doc: Any, paths: list[tuple[Any, ...]]) -> str:
+    kind = draw(st.sampled_from(["field"] * 6 + ["fields", "bytes", "cut", "raw"]))
+    if kind in ("field", "fields"):
+        for _ in range(1 if kind == "field" else draw(st.integers(2, 4))):
+            path = draw(st.sampled_from(paths))
+            op = draw(st.sampled_from(["set", "set", "set", "delete", "extra"]))
+            doc = _apply(doc, path, op, draw(field_values))
+        return _dumps(doc)
+    text = json.dumps(doc)
+    if kind == "cut":
+        return text[: draw(st.integers(0, len(text)))]
+    if kind == "raw":
+        return draw(st.sampled_from([
+            "", "null", "[]", "{}", "1", '"model"', "[" * 100_000 + "]" * 100_000,
+            '{"kind": "model", "schema_version": ' + "9" * 5000 + "}",
+            '{"kind": "model", "schema_version": 2, "segments": ' + "[" * 50_000 + "]" * 50_000
+            + "}",
+        ]))
+    data = bytearray(text.encode())
+    for _ in range(draw(st.integers(1, 8))):
+        i = draw(st.integers(0, len(data) - 1))
+        data[i] ^= 1 << draw(st.integers(0, 7))
+    return data.decode("utf-8", errors="replace")
+
+
+def _model_doc(files: dict[str, Path]) -> tuple[Any, list[tuple[Any, ...]]]:
+    doc = json.loads(files["model"].read_text())
+    return doc, _paths(doc)
+
+
+@fuzz_settings(300)
+@given(data=st.data())
+def test_model_files(files: dict[str, Path], demo: Any, data: Any) -> None:
+    count("model file")
+    from tooluse.model import ToolUseModel
+
+    doc, paths = _model_doc(files)
+    text = data.draw(mutated_json(doc, paths))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "model.json"
+        path.write_text(text, encoding="utf-8", errors="surrogatepass")
+        model, err = library_call(lambda: ToolUseModel.load(path))
+        if err is None:
+            assert_finite("model.segments", [s.duration for s in model.segments])
+            plan, err = library_call(lambda: model.plan(demo.action_point()))
+            if err is None:
+                for arm, a in plan.arms.items():
+                    assert_finite(f"plan.{arm}", a)
+
+
+def _parquet_parts(path: Path) -> tuple[Any, dict[str, Any]]:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    header = json.loads(table.schema.metadata[METADATA_KEY.encode()
+                                              if isinstance(METADATA_KEY, str) else METADATA_KEY])
+    return table, header
+
+
+def _column_variant(draw: Any, column: Any) -> Any:
+    """``column`` with another type or bad values."""
+    import pyarrow as pa
+
+    n = len(column)
+    kind = draw(st.sampled_from(["nan", "inf", "string", "list", "struct", "timestamp", "int",
+                                 "bool", "null", "short", "huge", "scale"]))
+    values = np.asarray(column.to_numpy(zero_copy_only=False))
+    if kind in ("nan", "inf"):
+        out = values.astype(np.float64)
+        out[draw(st.integers(0, n - 1))] = math.nan if kind == "nan" else math.inf
+        return pa.array(out)
+    if kind == "string":
+        return pa.array([str(v) for v in values])
+    if kind == "list":
+        return pa.array([[float(v)] for v in values.astype(np.float64)])
+    if kind == "struct":
+        return pa.array([{"v": float(v)} for v in values.astype(np.float64)])
+    if kind == "timestamp":
+        return pa.array((values.astype(np.float64) * 1e9).astype("int64"),
+                        type=pa.timestamp("ns"))
+    if kind == "int":
+        return pa.array(values.astype(np.float64).astype(np.int64))
+    if kind == "bool":
+        return pa.array(values.astype(np.float64) > 0.5)
+    if kind == "null":
+        return pa.nulls(n, type=pa.float64())
+    if kind == "short":
+        return None  # the caller drops rows instead
+    if kind == "huge":
+        return pa.array(np.full(n, 1e300))
+    return pa.array(values.astype(np.float64) * 10.0 ** draw(st.integers(-12, 12)))
+
+
+@st.composite
+def mutated_parquet(draw: Any, table: Any, header: dict[str, Any]) -> Any:
+
+    kind = draw(st.sampled_from(["column", "column", "drop", "header", "header", "rows"]))
+    meta = dict(table.schema.metadata)
+    key = METADATA_KEY.encode() if isinstance(METADATA_KEY, str) else METADATA_KEY
+    if kind == "column":
+        name = draw(st.sampled_from(table.column_names))
+        new = _column_variant(draw, table.column(name))
+        if new is None:
+            table = table.slice(0, draw(st.integers(0, 3)))
+        else:
+            table = table.set_column(table.column_names.index(name), name, new)
+    elif kind == "drop":
+        table = table.drop_columns([draw(st.sampled_from(table.column_names))])
+    elif kind == "rows":
+        n = table.num_rows
+        start = draw(st.integers(0, n - 1))
+        table = table.slice(start, draw(st.integers(0, n - start)))
+    else:
+        paths = _paths(header)
+        for _ in range(draw(st.integers(1, 2))):
+            header = _apply(header, draw(st.sampled_from(paths)),
+                            draw(st.sampled_from(["set", "delete", "extra"])),
+                            draw(field_values))
+        meta[key] = _dumps(header).encode()
+        return table.replace_schema_metadata(meta)
+    return table.replace_schema_metadata(meta)
+
+
+def _write_table(table: Any, path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    pq.write_table(table, path)
+
+
+@fuzz_settings(150)
+@given(data=st.data())
+def test_plan_files(files: dict[str, Path], data: Any) -> None:
+    count("plan file")
+    from tooluse.plan import Plan
+
+    table, header = _parquet_parts(files["plan"])
+    mutated = data.draw(mutated_parquet(table, header))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "plan.parquet"
+        _write_table(mutated, path)
+        plan, err = library_call(lambda: Plan.from_parquet(path))
+        if err is None:
+            assert_finite("plan.times", plan.times)
+            for arm, a in plan.arms.items():
+                assert_finite(f"plan.{arm}", a)
+
+
+@fuzz_settings(150)
+@given(data=st.data(), learn=mostly(st.just(False), st.just(True), 0.8))
+def test_demo_parquet_files(files: dict[str, Path], data: Any, learn: bool) -> None:
+    count("demo parquet file")
+    from tooluse.demo import load_demonstration
+    from tooluse.model import ToolUseModel
+
+    table, header = _parquet_parts(files["demo"])
+    mutated = data.draw(mutated_parquet(table, header))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "demo.parquet"
+        _write_table(mutated, path)
+        demo, err = library_call(lambda: load_demonstration(path))
+        if err is None:
+            assert_finite("demo.times", demo.times)
+            for arm in ("left", "right"):
+                assert_finite(f"demo.{arm}", demo.arms[arm])
+            if learn:
+                model, err = library_call(lambda: ToolUseModel.learn(demo, n_basis=20))
+                if err is None:
+                    plan, err = library_call(lambda: model.plan(demo.action_point()))
+                    if err is None:
+                        assert_finite("plan", plan.arms["left"])
+
+
+@st.composite
+def mutated_csv(draw: Any, text: str) -> str:
+    lines = text.splitlines()
+    kind = draw(st.sampled_from(["cell", "cell", "drop-line", "header", "cut", "raw", "column"]))
+    if kind == "cell":
+        for _ in range(draw(st.integers(1, 3))):
+            i = draw(st.integers(1, len(lines) - 1))
+            cells = lines[i].split(",")
+            j = draw(st.integers(0, len(cells) - 1))
+            cells[j] = draw(st.sampled_from(["", "nan", "inf", "-inf", "abc", "1e400", "1e-400",
+                                             "True", "[1]", '"x"', "0x10", "1,2", "9" * 400]))
+            lines[i] = ",".join(cells)
+    elif kind == "drop-line":
+        del lines[draw(st.integers(0, len(lines) - 1))]
+    elif kind == "header":
+        cells = lines[0].split(",")
+        j = draw(st.integers(0, len(cells) - 1))
+        cells[j] = draw(st.sampled_from(["", cells[(j + 1) % len(cells)], "time", "x y", "é"]))
+        lines[0] = ",".join(cells)
+    elif kind == "cut":
+        return text[: draw(st.integers(0, len(text)))]
+    elif kind == "raw":
+        return draw(st.sampled_from(["", "\n", "time\n", lines[0] + "\n", "\x00\x01", "a,b\n1\n"]))
+    else:
+        j = draw(st.integers(0, len(lines[0].split(",")) - 1))
+        lines = [",".join(c for k, c in enumerate(line.split(",")) if k != j) for line in lines]
+    return "\n".join(lines) + "\n"
+
+
+@fuzz_settings(100)
+@given(data=st.data(), tool=mostly(st.just("drill"), junk), arm=mostly(st.just("right"), junk))
+def test_demo_csv_files(files: dict[str, Path], data: Any, tool: Any, arm: Any) -> None:
+    count("demo csv file")
+    from tooluse.demo import load_demonstration
+
+    text = files["csv"].read_text()
+    # a short recording keeps each case cheap: the first 150 samples and the header
+    text = "\n".join(text.splitlines()[:151]) + "\n"
+    mutated = data.draw(mutated_csv(text))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "demo.csv"
+        path.write_text(mutated, encoding="utf-8", errors="surrogatepass")
+        demo, err = library_call(lambda: load_demonstration(path, tool=tool, tool_arm=arm))
+        if err is None:
+            assert_finite("demo.times", demo.times)
+            for a in ("left", "right"):
+                assert_finite(f"demo.{a}", demo.arms[a])
