@@ -72,7 +72,8 @@ def _positions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
 
 def _quaternions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
     q = _array(field_name, values, n, 4)
-    norms = np.linalg.norm(q, axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge values: refused below
+        norms = np.linalg.norm(q, axis=1)
     bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
     if np.any(bad):
         i = int(np.argmax(bad))

@@ -51,10 +51,11 @@ _REF_COLS = tuple(f"ref_{j}" for j in JOINT_SUFFIXES)
 
 def _unit_quaternions(name: str, q: FloatArray) -> FloatArray:
     """Validate unit quaternions; rows already unit to 1e-12 are kept bit for bit."""
-    n = np.sqrt(np.einsum("ij,ij->i", q, q))
-    off = np.abs(n - 1.0)
-    if np.any(off > QUATERNION_NORM_TOLERANCE):
-        check_quaternions(name, q)  # raises with the index and the fix
+    with np.errstate(over="ignore", invalid="ignore"):  # huge rows: refused below, silently
+        n = np.sqrt(np.einsum("ij,ij->i", q, q))
+        off = np.abs(n - 1.0)
+        if not np.all(off <= QUATERNION_NORM_TOLERANCE):
+            check_quaternions(name, q)  # raises with the index and the fix
     renorm = off > 1e-12
     if not np.any(renorm):  # the usual case (plans from a model): nothing to divide
         return q

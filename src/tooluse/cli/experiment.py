@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from tooluse._schema import TOOLS
-from tooluse.errors import ValidationError
+from tooluse.errors import OutputPathError, ValidationError
 
 
 def register(app: typer.Typer) -> None:
@@ -82,6 +82,10 @@ def experiment(
 
     if protocol not in ("paper", "extended"):
         raise ValidationError(f"--protocol must be 'paper' or 'extended', got {protocol!r}")
+    if results.exists() and not results.is_dir():
+        raise OutputPathError(
+            f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
+        )
     console = Console()
     chosen = [t.strip() for t in tools.split(",") if t.strip()]
     design = ExtendedDesign().scaled(points) if points > 0 else None
