@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 #: Defaults of :func:`check_tool_use`.
 MIN_TRAVEL = 0.01  #: m
 MIN_ROTATION = float(np.deg2rad(5.0))  #: rad
-MAX_DURATION_RATIO = 5.0
+MAX_DURATION_RATIO = 4.0
 MIN_LONG_DURATION = 2.0  #: s
 
 
