@@ -139,9 +139,14 @@ def run_cli(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+_USAGE_OK = os.environ.get("TOOLUSE_FUZZ_USAGE_OK") == "1"  # exploration only
+
+
 def assert_cli_contract(argv: list[str], code: int, stderr: str) -> None:
     """Exit 0, or exit 2 with one line on stderr; exit 1 (a bug) fails with the traceback."""
     assert code in (0, 2), f"tooluse {argv} exited {code}:\n{stderr}"
+    if code == 2 and _USAGE_OK and ("Usage:" in stderr or "Error ─" in stderr):
+        return
     if code == 2:
         lines = [line for line in stderr.splitlines() if line.strip()]
         assert len(lines) == 1, f"tooluse {argv}: exit 2 with {len(lines)} lines:\n{stderr}"
