@@ -6,7 +6,7 @@ EXTRAS ?= dev,bench,perception,ray
 comma := ,
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 
-.PHONY: install demo test lint bench clean lock
+.PHONY: install demo test fuzz lint bench clean lock
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,10 @@ demo: install
 ## The README's test command (CI runs exactly this).
 test: install
 	$(PY) -m pytest -q
+
+## The fuzz suite with 10x the examples of CI (random, not derandomized; ~20,000 cases).
+fuzz: install
+	TOOLUSE_FUZZ=1 $(PY) -m pytest -q -p no:cacheprovider tests/fuzz
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks examples

@@ -17,7 +17,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
-from bagfactory import MARKER_ID, write_synthetic_bag  # noqa: E402
+from bagfactory import MARKER_ID, write_synthetic_bag
 
 KINDS = ("ros1", "sqlite3", "mcap")
 
