@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from tooluse._atomic import atomic_path
 from tooluse._parquet import read_columns, write_columns
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
+from tooluse._validate import seen
 from tooluse.errors import DemonstrationError, FileFormatError
 from tooluse.frames import QUATERNION_NORM_TOLERANCE, FloatArray, Pose
 
@@ -175,7 +176,7 @@ class Demonstration:
                 f"{times[i - 1]!r}); sort the samples and drop duplicates"
             )
         if self.tool not in TOOLS:
-            raise DemonstrationError(f"tool must be one of {list(TOOLS)}, got {self.tool!r}")
+            raise DemonstrationError(f"tool must be one of {list(TOOLS)}, got {seen(self.tool)}")
         try:
             check_arm("tool_arm", self.tool_arm)
         except Exception as exc:
@@ -344,10 +345,10 @@ class Demonstration:
         if metadata is not None and not isinstance(metadata, Mapping):
             raise FileFormatError(
                 f"metadata must be a mapping (a JSON object), got {type(metadata).__name__} "
-                f"{_seen(metadata)}"
+                f"{seen(metadata)}"
             )
         if not isinstance(source, str):
-            raise FileFormatError(f"source must be a string, got {_seen(source)}")
+            raise FileFormatError(f"source must be a string, got {seen(source)}")
         return cls(
             times=times,
             arms=arms,
@@ -377,26 +378,26 @@ class Demonstration:
         if not isinstance(units, Mapping):
             raise FileFormatError(
                 f"{str(p)!r}: the header's 'units' must be an object like "
-                f'{{"position": "m", "time": "s"}}, got {type(units).__name__} {_seen(units)}; '
+                f'{{"position": "m", "time": "s"}}, got {type(units).__name__} {seen(units)}; '
                 "write the file again"
             )
         for key in ("tool", "tool_arm", "source"):
             if key in header and not isinstance(header[key], str):
                 raise FileFormatError(
                     f"{str(p)!r}: the header's {key!r} must be a string, got "
-                    f"{type(header[key]).__name__} {_seen(header[key])}; write the file again"
+                    f"{type(header[key]).__name__} {seen(header[key])}; write the file again"
                 )
         meta = header.get("metadata", {})
         if not isinstance(meta, Mapping):
             raise FileFormatError(
                 f"{str(p)!r}: the header's 'metadata' must be an object, got "
-                f"{type(meta).__name__} {_seen(meta)}; write the file again"
+                f"{type(meta).__name__} {seen(meta)}; write the file again"
             )
         expected_units = {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"}
         for key, unit in expected_units.items():
             if key in units and units[key] != unit:
                 raise DemonstrationError(
-                    f"{str(p)!r} declares {key} in {units[key]!r}; tooluse reads {key} in "
+                    f"{str(p)!r} declares {key} in {seen(units[key])}; tooluse reads {key} in "
                     f"{unit!r}: convert the columns and the units entry"
                 )
         try:
@@ -439,12 +440,6 @@ class Demonstration:
         with atomic_path(path) as tmp:
             np.savetxt(tmp, body, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
         return Path(path)
-
-
-def _seen(value: object) -> str:
-    from tooluse._validate import seen
-
-    return seen(value)
 
 
 def _kind_name(arr: NDArray[Any]) -> str:

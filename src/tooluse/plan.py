@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse._parquet import read_columns, write_columns
 from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse._validate import seen
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import (
     QUATERNION_NORM_TOLERANCE,
@@ -183,7 +184,9 @@ class Plan:
         if m < 1 or np.any(np.diff(times) <= 0):
             raise ValidationError("Plan.times must be non-empty and strictly increasing")
         if self.tool not in TOOLS:
-            raise ValidationError(f"Plan.tool must be one of {list(TOOLS)}, got {self.tool!r}")
+            raise ValidationError(
+                f"Plan.tool must be one of {list(TOOLS)}, got {seen(self.tool)}"
+            )
         check_arm("Plan.tool_arm", self.tool_arm)
         arms: dict[str, ArmPlan] = {}
         for arm in ARMS:

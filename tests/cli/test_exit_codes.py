@@ -90,3 +90,24 @@ def test_learn_n_basis_too_large_is_exit_2(
                               "--n-basis", "10000000"])
     assert code == 2 and "n_basis" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "m.json").exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["learn"], ["learn", "d.parquet", "-o", "m.json", "--nope"],
+     ["plan", "m.json", "-o", "p.parquet", "--action-point", "1", "2"],
+     ["plan", "m.json", "-o", "p.parquet", "--action-point", "1", "2", "3", "--dt", "abc"]],
+)
+def test_a_usage_error_is_exit_2_and_one_line(
+    capsys: pytest.CaptureFixture[str], args: list[str]
+) -> None:
+    code, err = _run(capsys, args)
+    assert code == 2 and err.startswith("error: ") and "--help" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_help_is_exit_0(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["learn", "--help"])
+    assert exc.value.code == 0
+    assert "--strict" in capsys.readouterr().out

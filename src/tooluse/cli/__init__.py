@@ -54,15 +54,48 @@ def _fail(message: str) -> NoReturn:
     sys.exit(2)
 
 
+def _click_exceptions() -> tuple[tuple[type[BaseException], ...],
+                                 tuple[type[BaseException], ...],
+                                 tuple[type[BaseException], ...]]:
+    """Click's ClickException, NoArgsIsHelpError and Abort: those of the click typer runs on
+    (typer >= 0.20 vendors one as ``typer._click``) and of the installed click."""
+    modules = []
+    for name in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            modules.append(importlib.import_module(name))
+        except ImportError:
+            continue
+
+    def pick(attr: str) -> tuple[type[BaseException], ...]:
+        return tuple(getattr(m, attr) for m in modules if hasattr(m, attr))
+
+    return pick("ClickException"), pick("NoArgsIsHelpError"), pick("Abort")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``tooluse`` script.
 
     Exit codes: 0 done; 1 a bug (the traceback is printed) or a failed simulated run
     (``sim run``); 2 a user error: any :class:`~tooluse.errors.ToolUseError` or an
-    :class:`OSError` on a path (one line on stderr, ``error: ...``), or a bad option.
+    :class:`OSError` on a path, or a bad option or argument (one line on stderr,
+    ``error: ...``).
     """
+    click_errors, no_args, abort = _click_exceptions()
     try:
-        app(args=argv, standalone_mode=True)
+        rv = app(args=argv, prog_name="tooluse", standalone_mode=False)
+    except no_args as exc:  # a group without a command: its help
+        ctx = getattr(exc, "ctx", None)
+        sys.stdout.write(ctx.get_help() + "\n" if ctx is not None else "")
+        sys.exit(int(getattr(exc, "exit_code", 2)))
+    except click_errors as exc:  # bad options and arguments (UsageError): one line
+        ctx = getattr(exc, "ctx", None)
+        where = ctx.command_path if ctx is not None else "tooluse"
+        message = exc.format_message()  # type: ignore[attr-defined]
+        sys.stderr.write(f"error: {one_line(message)} (see: {where} --help)\n")
+        sys.exit(int(getattr(exc, "exit_code", 2)))
+    except abort:
+        sys.stderr.write("Aborted!\n")
+        sys.exit(1)
     except ToolUseError as exc:
         _fail(str(exc) or type(exc).__name__)
     except OSError as exc:
@@ -76,6 +109,7 @@ def main(argv: list[str] | None = None) -> None:
             "traceback above\n"
         )
         sys.exit(1)
+    sys.exit(rv if isinstance(rv, int) and not isinstance(rv, bool) else 0)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from tooluse._atomic import atomic_path
 from tooluse._paths import check_output_path, os_error_message
 from tooluse._schema import ARMS
+from tooluse._validate import as_float, seen
 from tooluse.demo import Demonstration
 from tooluse.errors import (
     MissingDependencyError,
@@ -96,11 +97,7 @@ def sim_joint_solver(
 def check_rate(rate: object, duration: float) -> float:
     """A resampling rate (Hz): a number in (0, :data:`MAX_EXPORT_RATE`] that gives at most
     :data:`MAX_EXPORT_SAMPLES` samples over ``duration`` (checked before allocating)."""
-    if isinstance(rate, bool) or not isinstance(rate, int | float | np.integer | np.floating):
-        raise ValidationError(f"rate must be a number of Hz, got {type(rate).__name__}")
-    r = float(rate)
-    if not (r > 0 and np.isfinite(r)):
-        raise ValidationError(f"rate must be a positive number of Hz, got {rate!r}")
+    r = as_float("rate", rate, low=0.0, low_open=True, unit="Hz")
     if r > MAX_EXPORT_RATE:
         raise ValidationError(
             f"rate {r:g} Hz is above {MAX_EXPORT_RATE:g} Hz (Baxter's joint controllers run at "
@@ -221,7 +218,7 @@ class _BagWriter:
             from rosbags.rosbag2 import StoragePlugin, Writer
 
             if storage not in ("sqlite3", "mcap"):
-                raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
+                raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {seen(storage)}")
             self.writer: Any = Writer(path, version=9,
                                       storage_plugin=StoragePlugin[storage.upper()])
         else:
@@ -306,23 +303,18 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
 def _start_ns(start_time: float | None) -> int:
     if start_time is None:
         return _time.time_ns()
-    if isinstance(start_time, bool) or not isinstance(
-        start_time, int | float | np.integer | np.floating
-    ):
-        raise ValidationError(f"start_time must be a number of seconds, got {start_time!r}")
-    if not (np.isfinite(start_time) and 0 <= start_time <= MAX_START_TIME):
-        raise ValidationError(
-            f"start_time must be seconds since the epoch in [0, {MAX_START_TIME:.0f}] (ROS "
-            f"time), got {start_time!r}"
-        )
-    return round(float(start_time) * _NS)
+    t = as_float("start_time", start_time, low=0.0, high=MAX_START_TIME, unit="s",
+                 fix="pass seconds since the epoch (ROS time)")
+    return round(t * _NS)
 
 
 def _check_gripper_id(gripper_id: object) -> int:
     if isinstance(gripper_id, bool) or not isinstance(gripper_id, int | np.integer) or not (
         0 <= int(gripper_id) < 2**32
     ):
-        raise ValidationError(f"gripper_id must be an integer in [0, 2**32), got {gripper_id!r}")
+        raise ValidationError(
+            f"gripper_id must be an integer in [0, 2**32), got {seen(gripper_id)}"
+        )
     return int(gripper_id)
 
 
@@ -374,7 +366,7 @@ def export_plan(
         return write_joint_csv(p, times, joints, grippers)
 
     if ros2 and storage not in ("sqlite3", "mcap"):
-        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
+        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {seen(storage)}")
     t0 = _start_ns(start_time)
     gripper_id = _check_gripper_id(gripper_id)
     if rate is not None:
@@ -439,13 +431,15 @@ def export_demonstration(
     if not isinstance(demo, Demonstration):
         raise ValidationError(f"demo must be a tooluse Demonstration, got {type(demo).__name__}")
     if ros2 and storage not in ("sqlite3", "mcap"):
-        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
+        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {seen(storage)}")
     t0 = _start_ns(start_time)
     gripper_id = _check_gripper_id(gripper_id)
     if isinstance(marker_id, bool) or not isinstance(marker_id, int) or not (
         0 <= marker_id < 2**32
     ):
-        raise ValidationError(f"marker_id must be an integer in [0, 2**32), got {marker_id!r}")
+        raise ValidationError(
+            f"marker_id must be an integer in [0, 2**32), got {seen(marker_id)}"
+        )
     check_output_path(p, what="export path", folder=ros2)
     ns = t0 + np.round((demo.times - demo.times[0]) * _NS).astype(np.int64)
     press_ns = round(EXPORT_PRESS_LENGTH * _NS)

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tooluse._schema import ARMS, TOOLS, check_arm
+from tooluse._validate import as_float, seen
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import BagError, DemonstrationError, ToolUseError, ValidationError
 from tooluse.frames import Pose
@@ -80,7 +81,8 @@ class TopicMap:
             value = getattr(self, f.name)
             if not isinstance(value, str) or not value.strip():
                 raise ValidationError(
-                    f"TopicMap.{f.name} must be a non-empty topic name (a string), got {value!r}"
+                    f"TopicMap.{f.name} must be a non-empty topic name (a string), got "
+                    f"{seen(value)}"
                 )
             if f.name != "base_frame":
                 _template(f"TopicMap.{f.name}", value, "left")
@@ -92,7 +94,7 @@ class TopicMap:
             resolved = {arm: tuple(_template("TopicMap.activation_buttons", t, arm) for t in seq)
                         for arm in ARMS}
         elif isinstance(buttons, Mapping):
-            unknown = sorted(set(map(str, buttons)) - set(ARMS))
+            unknown = sorted(seen(k) for k in buttons if k not in ARMS)
             if unknown:
                 raise ValidationError(
                     f"TopicMap.activation_buttons has keys {unknown}; use the arm names "
@@ -106,7 +108,7 @@ class TopicMap:
         else:
             raise ValidationError(
                 "TopicMap.activation_buttons must be a topic, a list of topics, or a table "
-                f"{{arm: topics}}, got {type(buttons).__name__} {buttons!r}"
+                f"{{arm: topics}}, got {type(buttons).__name__} {seen(buttons)}"
             )
         for arm, topics in resolved.items():
             if not topics:
@@ -130,7 +132,7 @@ class TopicMap:
         if not isinstance(data, Mapping):
             raise ValidationError(f"{source} must be a table/object, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
+        unknown = sorted(seen(k) for k in data if k not in known)
         if unknown:
             raise ValidationError(
                 f"{source} has unknown keys {unknown}; the known keys are {sorted(known)}"
@@ -162,7 +164,7 @@ def _topic_list(name: str, value: object) -> tuple[str, ...]:
         isinstance(t, str) and t.strip() for t in listed
     ):
         raise ValidationError(
-            f"{name} must be a topic name or a list of topic names (strings), got {value!r}"
+            f"{name} must be a topic name or a list of topic names (strings), got {seen(value)}"
         )
     return tuple(listed)
 
@@ -512,15 +514,8 @@ class ButtonBlip:
 
 def check_min_press(value: object) -> float:
     """The debounce time (s): a finite number in [0, :data:`MAX_MIN_PRESS`]."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValidationError(f"min_press must be a number of seconds, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and 0.0 <= v <= MAX_MIN_PRESS):
-        raise ValidationError(
-            f"min_press must be in [0, {MAX_MIN_PRESS:g}] s (0 turns the debounce off), got "
-            f"{value!r}"
-        )
-    return v
+    return as_float("min_press", value, low=0.0, high=MAX_MIN_PRESS, unit="s",
+                    fix="0 turns the debounce off")
 
 
 def _press_edges(times: NDArray[np.int64], pressed: NDArray[np.bool_]) -> NDArray[np.int64]:
@@ -728,22 +723,28 @@ def read_bag(
             empty, truncated or corrupt bag, unknown marker id or camera frame.
     """
     if not isinstance(tool_arm, str):
-        raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {tool_arm!r}")
+        raise ValidationError(f"tool_arm must be one of {list(ARMS)}, got {seen(tool_arm)}")
     check_arm("tool_arm", tool_arm)
     if not isinstance(tool, str) or tool not in TOOLS:
-        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {tool!r}")
+        raise ValidationError(f"tool must be one of {list(TOOLS)}, got {seen(tool)}")
     if not isinstance(time_source, str) or time_source not in ("header", "receive"):
-        raise ValidationError(f"time_source must be 'header' or 'receive', got {time_source!r}")
+        raise ValidationError(
+            f"time_source must be 'header' or 'receive', got {seen(time_source)}"
+        )
     if marker_id is not None and (
         isinstance(marker_id, bool) or not isinstance(marker_id, int | np.integer)
         or not 0 <= int(marker_id) < 2**32
     ):
-        raise ValidationError(f"marker_id must be None or an integer >= 0, got {marker_id!r}")
+        raise ValidationError(
+            f"marker_id must be None or an integer >= 0, got {seen(marker_id)}"
+        )
     for name, pose in (("base_from_camera", base_from_camera), ("action_point", action_point)):
         if pose is not None and not isinstance(pose, Pose):
-            raise ValidationError(f"{name} must be a tooluse Pose or None, got {pose!r}")
+            raise ValidationError(f"{name} must be a tooluse Pose or None, got {seen(pose)}")
     if progress is not None and not callable(progress):
-        raise ValidationError(f"progress must be a callable(done, total) or None, got {progress!r}")
+        raise ValidationError(
+            f"progress must be a callable(done, total) or None, got {seen(progress)}"
+        )
     min_press = check_min_press(min_press)
     if topics is None:
         tm = TopicMap()
@@ -754,7 +755,7 @@ def read_bag(
     else:
         raise ValidationError(
             f"topics must be a TopicMap (or a dict of its fields) or None, got "
-            f"{type(topics).__name__} {topics!r}"
+            f"{type(topics).__name__} {seen(topics)}"
         )
     bag = _open_bag(path)
     try:
