@@ -137,7 +137,7 @@ def check_header(data: object, kind: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise FileFormatError(f"a serialised {kind} must be a dict, got {type(data).__name__}")
     version = data.get("schema_version")
-    if not (isinstance(version, int) and version == SCHEMA_VERSION):
+    if isinstance(version, bool) or not (isinstance(version, int) and version == SCHEMA_VERSION):
         raise SchemaVersionError(
             f"{kind} has schema_version {_validate.seen(version)}; this tooluse reads version "
             f"{SCHEMA_VERSION}: upgrade tooluse or re-save the model"
