@@ -178,3 +178,24 @@ def test_learn_and_inspect_on_a_bad_demo_are_exit_2(
         main(["learn", str(empty), "--tool", "drill", "--tool-arm", "right", "-o",
               str(tmp_path / "m.json")])
     assert exc.value.code == 2
+
+
+def test_the_constructor_checks_types(demo: Demonstration) -> None:
+    from dataclasses import replace
+
+    from tooluse.errors import DemonstrationError
+
+    rec = demo.arms["left"]
+    bad_arms: list[Any] = [
+        "left", {"left": rec, "right": "x"},
+        {"left": replace(rec, activation=np.array(["on"] * demo.n_samples)), "right": rec},
+        {"left": replace(rec, positions=[[0.1, 0.2]] * 3), "right": rec},
+        {"left": replace(rec, gripper="open"), "right": rec},
+    ]
+    for arms in bad_arms:
+        with pytest.raises(DemonstrationError):
+            replace(demo, arms=arms)
+    for kwargs in ({"metadata": "x"}, {"source": 5}, {"joint_names": "ab"},
+                   {"times": ["a"] * demo.n_samples}):
+        with pytest.raises(DemonstrationError):
+            replace(demo, **kwargs)

@@ -144,3 +144,16 @@ def test_deep_or_huge_header_json_is_a_file_format_error(plan_file: Path, tmp_pa
         pq.write_table(table.replace_schema_metadata({b"tooluse": raw}), bad)
         with pytest.raises(FileFormatError, match="corrupt tooluse metadata"):
             Plan.from_parquet(bad)
+
+
+def test_the_constructor_checks_types(plan_file: Path) -> None:
+    from dataclasses import replace
+
+    from tooluse.errors import ValidationError
+
+    p = Plan.from_parquet(plan_file)
+    for kwargs in ({"steps": "abc"}, {"steps": 5}, {"steps": [1, 2]}, {"arms": "left"},
+                   {"arms": {"left": p.arms["left"], "right": 3}}, {"action_point": (1, 2, 3)},
+                   {"method": None}, {"metadata": [1]}):
+        with pytest.raises(ValidationError):
+            replace(p, **kwargs)

@@ -45,8 +45,25 @@ def _finite(field_name: str, arr: NDArray[Any]) -> None:
         )
 
 
+def _numbers(field_name: str, values: object) -> NDArray[Any]:
+    """``values`` as a numeric (or boolean) numpy array, else a DemonstrationError."""
+    if isinstance(values, str | bytes | Mapping):
+        raise DemonstrationError(f"{field_name} must be an array of numbers, got {seen(values)}")
+    try:
+        raw = np.asarray(values)
+    except (ValueError, TypeError) as exc:  # ragged nesting
+        raise DemonstrationError(
+            f"{field_name} must be a rectangular array of numbers, got {seen(values)}"
+        ) from exc
+    if raw.dtype.kind not in "iufb":
+        raise DemonstrationError(
+            f"{field_name} must hold numbers, got {seen(values)} (dtype {raw.dtype})"
+        )
+    return raw
+
+
 def _array(field_name: str, values: ArrayLike, n: int, width: int | None) -> FloatArray:
-    arr = np.asarray(values, dtype=np.float64)
+    arr = np.asarray(_numbers(field_name, values), dtype=np.float64)
     want = (n,) if width is None else (n, width)
     if width is not None and arr.shape == (width,):
         arr = np.broadcast_to(arr, want).copy()
@@ -122,7 +139,7 @@ class ArmRecording:
                     f"{name} is {g[i]:.6g} at sample {i}; gripper openings run from "
                     f"0 (closed) to 1 (open){hint}"
                 )
-        act = np.asarray(self.activation)
+        act = _numbers(f"{arm}.activation", self.activation)
         if act.shape != (n,):
             raise DemonstrationError(
                 f"{arm}.activation must have shape ({n},) to match the timestamps, got {act.shape}"
@@ -160,7 +177,7 @@ class Demonstration:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        times = np.asarray(self.times, dtype=np.float64)
+        times = np.asarray(_numbers("times", self.times), dtype=np.float64)
         if times.ndim != 1:
             raise DemonstrationError(f"times must be one-dimensional (N,), got shape {times.shape}")
         n = len(times)
@@ -181,10 +198,30 @@ class Demonstration:
             check_arm("tool_arm", self.tool_arm)
         except Exception as exc:
             raise DemonstrationError(str(exc)) from exc
+        if not isinstance(self.arms, Mapping):
+            raise DemonstrationError(
+                f"arms must be a mapping {{'left': ArmRecording, 'right': ArmRecording}}, got "
+                f"{seen(self.arms)}"
+            )
         missing = [a for a in ARMS if a not in self.arms]
         if missing:
             raise DemonstrationError(
                 f"arms is missing {missing}; a demonstration records both arms {list(ARMS)}"
+            )
+        for a in ARMS:
+            if not isinstance(self.arms[a], ArmRecording):
+                raise DemonstrationError(
+                    f"arms[{a!r}] must be an ArmRecording, got {type(self.arms[a]).__name__}"
+                )
+        if not isinstance(self.metadata, Mapping):
+            raise DemonstrationError(f"metadata must be a mapping, got {seen(self.metadata)}")
+        if not isinstance(self.source, str):
+            raise DemonstrationError(f"source must be a string, got {seen(self.source)}")
+        if isinstance(self.joint_names, str) or not all(
+            isinstance(j, str) for j in self.joint_names
+        ):
+            raise DemonstrationError(
+                f"joint_names must be a sequence of strings, got {seen(self.joint_names)}"
             )
         arms = {a: self.arms[a]._checked(a, n) for a in ARMS}
         if self.action_point_positions is None or self.action_point_quaternions is None:
@@ -201,7 +238,8 @@ class Demonstration:
             )
         joints = None
         if self.joint_positions is not None:
-            joints = np.asarray(self.joint_positions, dtype=np.float64)
+            joints = np.asarray(_numbers("joint_positions", self.joint_positions),
+                                dtype=np.float64)
             if joints.shape != (n, len(self.joint_names)):
                 raise DemonstrationError(
                     f"joint_positions must have shape ({n}, {len(self.joint_names)}) for "

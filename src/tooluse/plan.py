@@ -179,6 +179,24 @@ class Plan:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.arms, Mapping):
+            raise ValidationError(f"Plan.arms must be a mapping of ArmPlan, got {seen(self.arms)}")
+        if not isinstance(self.action_point, Pose):
+            raise ValidationError(
+                f"Plan.action_point must be a Pose, got {seen(self.action_point)}"
+            )
+        try:
+            steps = tuple(self.steps) if not isinstance(self.steps, str | bytes) else None
+        except TypeError:
+            steps = None
+        if steps is None or not all(isinstance(s, PlanStep) for s in steps):
+            raise ValidationError(
+                f"Plan.steps must be a sequence of PlanStep, got {seen(self.steps)}"
+            )
+        if not isinstance(self.method, str):
+            raise ValidationError(f"Plan.method must be a string, got {seen(self.method)}")
+        if not isinstance(self.metadata, Mapping):
+            raise ValidationError(f"Plan.metadata must be a mapping, got {seen(self.metadata)}")
         times = check_shape("Plan.times", self.times, (None,))
         m = len(times)
         if m < 1 or np.any(np.diff(times) <= 0):
@@ -193,6 +211,8 @@ class Plan:
             if arm not in self.arms:
                 raise ValidationError(f"Plan.arms is missing {arm!r}; a plan gives both arms")
             a = self.arms[arm]
+            if not isinstance(a, ArmPlan):
+                raise ValidationError(f"Plan.arms[{arm!r}] must be an ArmPlan, got {seen(a)}")
             arms[arm] = ArmPlan(
                 positions=check_shape(f"Plan.{arm}.positions", a.positions, (m, 3)),
                 quaternions=_unit_quaternions(
@@ -216,7 +236,7 @@ class Plan:
             check_arm("PlanStep.arm", step.arm)
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "arms", arms)
-        object.__setattr__(self, "steps", tuple(self.steps))
+        object.__setattr__(self, "steps", steps)
         object.__setattr__(self, "metadata", dict(self.metadata))
 
     @property
