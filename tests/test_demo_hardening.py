@@ -199,3 +199,25 @@ def test_the_constructor_checks_types(demo: Demonstration) -> None:
                    {"times": ["a"] * demo.n_samples}):
         with pytest.raises(DemonstrationError):
             replace(demo, **kwargs)
+
+
+@pytest.mark.parametrize("path", [5, None, ["demo.parquet"]])
+def test_a_path_of_the_wrong_type_is_a_validation_error(path: object) -> None:
+    from tooluse.errors import ValidationError
+    from tooluse.io.rosbag import read_bag
+    from tooluse.plan import Plan
+
+    for read in (Demonstration.from_parquet, load_demonstration, Plan.from_parquet,
+                 ToolUseModel.load, lambda p: read_bag(p, tool="drill", tool_arm="right")):
+        with pytest.raises(ValidationError, match="must be a path"):
+            read(path)  # type: ignore[arg-type]
+
+
+def test_a_parquet_error_is_one_line(demo_file: Path, tmp_path: Path) -> None:
+    table = pq.read_table(demo_file)
+    bad = tmp_path / "dup.parquet"
+    dup = table.append_column("left_x", table.column("left_x"))
+    pq.write_table(dup.replace_schema_metadata(table.schema.metadata), bad)
+    with pytest.raises(FileFormatError) as exc:
+        Demonstration.from_parquet(bad)
+    assert "\n" not in str(exc.value)

@@ -59,8 +59,9 @@ def read_columns(
     try:
         table = pq.read_table(p)
     except (pa.ArrowException, OSError) as exc:
+        reason = " ".join(str(exc).split())[:300]  # pyarrow's messages span lines
         raise FileFormatError(
-            f"{str(p)!r} is not a readable Parquet file ({exc}); is it truncated?"
+            f"{str(p)!r} is not a readable Parquet file ({reason}); is it truncated?"
         ) from exc
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
     if raw is None:

@@ -159,6 +159,21 @@ def check_output_path(
     return p
 
 
+def input_path(path: object, what: str = "input") -> Path:
+    """``path`` (a str or os.PathLike) as a Path, else a ValidationError (not a TypeError)."""
+    from tooluse.errors import ValidationError
+
+    if isinstance(path, Path):
+        return path
+    try:
+        text = os.fspath(path)  # type: ignore[call-overload]
+    except TypeError as exc:
+        raise ValidationError(
+            f"{what} must be a path (str or os.PathLike), got {type(path).__name__}"
+        ) from exc
+    return Path(os.fsdecode(text) if isinstance(text, bytes) else text)
+
+
 def os_error_message(exc: OSError) -> str:
     """One line for an :class:`OSError` on a user path: what failed, on which path, the fix."""
     reason = exc.strerror or str(exc) or type(exc).__name__
@@ -176,4 +191,10 @@ def os_error_message(exc: OSError) -> str:
     return " ".join(f"{text}; {hint}".split())
 
 
-__all__ = ["TEMP_NAME_RESERVE", "check_output_path", "os_error_message", "same_file"]
+__all__ = [
+    "TEMP_NAME_RESERVE",
+    "check_output_path",
+    "input_path",
+    "os_error_message",
+    "same_file",
+]

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tooluse._atomic import atomic_path
 from tooluse._parquet import read_columns, write_columns
+from tooluse._paths import input_path
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
 from tooluse._validate import seen
 from tooluse.errors import DemonstrationError, FileFormatError
@@ -407,7 +408,7 @@ class Demonstration:
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Demonstration:
-        p = Path(path)
+        p = input_path(path, "demonstration file")
         header, cols = read_columns(
             p, "demonstration", DEMO_SCHEMA_VERSION, required=("tool", "tool_arm"),
             not_ours_hint="hand-made data: use Demonstration.from_csv",
@@ -459,7 +460,7 @@ class Demonstration:
         action_point: Pose | None = None,
     ) -> Demonstration:
         """Read hand-made data: a header row with the Parquet column names, one row a sample."""
-        p = Path(path)
+        p = input_path(path, "CSV file")
         if not p.is_file():
             raise FileFormatError(f"CSV file {str(p)!r} does not exist")
         cols = _read_csv(p)
@@ -483,10 +484,14 @@ class Demonstration:
 def _kind_name(arr: NDArray[Any]) -> str:
     """What a column holds, for a message: 'strings', 'lists', 'structs', ... or its dtype."""
     if arr.dtype.kind == "O":
-        kinds = sorted({type(v).__name__ for v in arr.ravel()[:1000] if v is not None})
+        sample = arr.ravel()[:1000]
+        kinds = sorted({type(v).__name__ for v in sample if v is not None})
         names = {"str": "strings", "bytes": "bytes", "ndarray": "lists", "list": "lists",
-                 "dict": "structs", "NoneType": "nulls"}
-        return ", ".join(names.get(k, f"{k} values") for k in kinds) or "nulls"
+                 "dict": "structs", "bool": "booleans"}
+        found = [names.get(k, f"{k} values") for k in kinds]
+        if any(v is None for v in sample):
+            found.append("nulls")
+        return ", ".join(found) or "nulls"
     if arr.dtype.kind in "US":
         return "strings"
     if arr.dtype.kind == "V":
@@ -603,6 +608,7 @@ def _read_csv(p: Path) -> dict[str, FloatArray]:
 
 def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demonstration:
     """Load a ``.parquet`` (native) or ``.csv`` (needs ``tool=`` and ``tool_arm=``) file."""
+    path = input_path(path, "demonstration file")
     if str(path).lower().endswith(".csv"):
         return Demonstration.from_csv(path, **csv_options)
     return Demonstration.from_parquet(path)

@@ -338,8 +338,9 @@ class Plan:
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Plan:
         from tooluse._fields import Fields
+        from tooluse._paths import input_path
 
-        p = Path(path)
+        p = input_path(path, "plan file")
         header, table = read_columns(
             p, "plan", PLAN_SCHEMA_VERSION, required=("steps", "action_point", "tool", "tool_arm")
         )

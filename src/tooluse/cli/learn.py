@@ -175,7 +175,8 @@ def _kind_of(path: Path) -> str:
     try:
         meta = pq.read_schema(path).metadata or {}
     except (pa.ArrowException, OSError) as exc:
-        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({exc})") from exc
+        reason = " ".join(str(exc).split())[:300]
+        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({reason})") from exc
     raw = meta.get(b"tooluse")
     if raw is None:
         raise FileFormatError(f"{str(path)!r} has no tooluse metadata; not a tooluse file")

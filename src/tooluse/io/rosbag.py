@@ -35,6 +35,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from tooluse._paths import input_path
 from tooluse._schema import ARMS, TOOLS, check_arm
 from tooluse._validate import as_float, seen
 from tooluse.demo import ArmRecording, Demonstration
@@ -142,7 +143,7 @@ class TopicMap:
     @classmethod
     def from_file(cls, path: str | os.PathLike[str]) -> TopicMap:
         """Read a topic map from a ``.json`` or ``.toml`` file (keys = field names)."""
-        p = Path(path)
+        p = input_path(path, "topic map file")
         if not p.is_file():
             raise ValidationError(f"topic map file {str(p)!r} does not exist")
         try:
@@ -210,7 +211,7 @@ def _fail(path: Path, exc: BaseException) -> BagError:
 
 
 def _open_bag(path: str | os.PathLike[str]) -> _Bag:
-    p = Path(path)
+    p = input_path(path, "bag")
     if not p.exists():
         raise BagError(f"bag {str(p)!r} does not exist; pass a .bag file or a ROS 2 bag folder")
     if p.is_file() and p.suffix in {".db3", ".mcap"} and (p.parent / "metadata.yaml").exists():

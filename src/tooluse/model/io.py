@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from tooluse._atomic import atomic_write_text
 from tooluse._fields import Fields, loads
+from tooluse._paths import input_path
 from tooluse._schema import ARMS, TOOLS, check_schema
 from tooluse._validate import MAX_DT, MAX_DURATION, MAX_N_BASIS, seen
 from tooluse.errors import FileFormatError
@@ -223,7 +224,9 @@ def save_model(model: ToolUseModel, path: str | os.PathLike[str]) -> Path:
 
 
 def load_model_file(cls: type[ToolUseModel], path: str | os.PathLike[str]) -> ToolUseModel:
-    p = Path(path)
+    p = input_path(path, "model file")
+    if p.is_dir():
+        raise FileFormatError(f"model file {str(p)!r} is a folder; pass a model .json file")
     if not p.is_file():
         raise FileFormatError(f"model file {str(p)!r} does not exist")
     data = loads(p.read_bytes(), f"model file {str(p)!r}",
