@@ -22,6 +22,7 @@ from tooluse._schema import ARMS, TOOLS, check_schema
 from tooluse._validate import MAX_DT, MAX_DURATION, MAX_N_BASIS, seen
 from tooluse.errors import FileFormatError
 from tooluse.frames import Pose
+from tooluse.model.frames import FRAMES
 from tooluse.model.methods import METHODS
 from tooluse.model.segments import LearnedSegment
 from tooluse.plan import JOINT_SUFFIXES
@@ -108,7 +109,7 @@ def _check_segment(f: Fields, path: str, d: object) -> Mapping[str, Any]:
     f.number(f"{path}.duration", f.get(path, m, "duration"), low=0.0,
              low_open=kind == "motion", high=MAX_DURATION, unit="s")
     f.number(f"{path}.gripper_command", f.get(path, m, "gripper_command"), low=0.0, high=1.0)
-    f.string(f"{path}.frame", f.get(path, m, "frame"))
+    f.string(f"{path}.frame", f.get(path, m, "frame"), FRAMES)
     f.string(f"{path}.frame_reason", f.get(path, m, "frame_reason"))
     f.pose(f"{path}.start", f.get(path, m, "start"))
     f.pose(f"{path}.goal", f.get(path, m, "goal"))
