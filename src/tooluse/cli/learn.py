@@ -158,6 +158,10 @@ def _plan_summary(p: Any) -> str:
 
 
 def _kind_of(path: Path) -> str:
+    if path.is_dir():
+        raise FileFormatError(
+            f"{str(path)!r} is a folder; inspect reads a demonstration, model or plan file"
+        )
     if not path.is_file():
         raise FileFormatError(f"{str(path)!r} does not exist")
     if path.suffix.lower() == ".json":
