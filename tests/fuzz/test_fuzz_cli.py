@@ -172,3 +172,30 @@ def test_cli(files: dict[str, Path], bag: Path, args: list[str]) -> None:
                 _check_output(args[0], target)
         else:
             assert_unchanged(before, after)
+
+
+@fuzz_settings(60)
+@given(data=st.data(), command=st.sampled_from(["inspect", "plan", "plan-dt"]))
+def test_cli_on_mutated_model_files(files: dict[str, Path], data: Any, command: str) -> None:
+    """``tooluse inspect`` / ``plan`` on a model file mutated field by field or byte by byte."""
+    count("cli mutated model file")
+    import json
+
+    from fuzz_json import _paths, mutated_json
+
+    doc = json.loads(files["model"].read_text())
+    text = data.draw(mutated_json(doc, _paths(doc)))
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        (root / "model.json").write_text(text, encoding="utf-8", errors="surrogatepass")
+        before = snapshot(root)
+        args = (["inspect", str(root / "model.json")] if command == "inspect" else
+                ["plan", str(root / "model.json"), "--action-point", "0.72", "0", "-0.05",
+                 "-o", str(root / "p.parquet")]
+                + (["--dt", "0.05"] if command == "plan-dt" else []))
+        code, _, err = run_cli(args)
+        assert_cli_contract(args, code, err)
+        if code == 0 and command != "inspect":
+            _check_output("plan", root / "p.parquet")
+        elif code != 0:
+            assert_unchanged(before, snapshot(root))
