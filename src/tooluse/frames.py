@@ -86,7 +86,8 @@ def check_quaternions(name: str, quaternions: ArrayLike) -> FloatArray:
     q = check_finite(name, quaternions)
     if q.shape[-1:] != (4,):
         raise ValidationError(f"{name} must end in 4 components [x, y, z, w], got shape {q.shape}")
-    norms = np.linalg.norm(q, axis=-1)
+    with np.errstate(over="ignore"):  # a huge component: an inf norm, refused below
+        norms = np.linalg.norm(q, axis=-1)
     bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
     if np.any(bad):
         index = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0])
