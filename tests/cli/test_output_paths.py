@@ -143,3 +143,23 @@ def test_sim_outputs_are_checked_before_simulating(
     _fails(capsys, [*base, "--episode", f"{root}/model.json"], "is the input")
     _fails(capsys, ["sim", "render", "-o", str(tmp_path / "r.jpg")], ".png")
     _fails(capsys, ["sim", "teach", "--tool", "drill", "-o", str(tmp_path)], "existing folder")
+
+
+def test_paths_with_brackets_are_printed_as_they_are(
+    root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """rich markup in a file name ("[/x]") used to crash the summary after writing."""
+    model, plan = tmp_path / "[/x].json", tmp_path / "[bold]p.parquet"
+    for args in (["learn", f"{root}/demo.parquet", "-o", str(model)],
+                 ["plan", str(model), "--action-point", "0.72", "0", "-0.05", "-o", str(plan)],
+                 ["inspect", str(plan)],
+                 ["export", str(plan), "-o", str(tmp_path / "[/b].bag"), "--poses-only",
+                  "--no-progress"],
+                 ["import", f"{root}/rec.bag", "-o", str(tmp_path / "[/d].parquet"), "--tool",
+                  "drill", "--tool-arm", "right", "--no-progress"]):
+        with pytest.raises(SystemExit) as exc:
+            main(args)
+        out = capsys.readouterr()
+        assert exc.value.code == 0, out.err
+        if args[0] == "learn":
+            assert f"to {model}" in out.out.replace("\n", "")

@@ -76,6 +76,7 @@ def experiment(
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
+    from rich.markup import escape
 
     from tooluse.experiment import ExtendedDesign, run_protocol
     from tooluse.experiment.report import extended_markdown, table_i_rich
@@ -113,11 +114,11 @@ def experiment(
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:
-        console.print(f"[yellow]note:[/] {note}")
+        console.print(f"[yellow]note:[/] {escape(str(note))}")
     if protocol == "paper":
         console.print(table_i_rich(result.rows, baseline))
     else:
         console.print(extended_markdown(result.rows, baseline), markup=False, soft_wrap=True)
     console.print(f"{len(result.rows)} runs ({result.trial} trial) in {elapsed:.1f} s")
     for label, path in sorted(result.files.items()):
-        console.print(f"  {label}: {path}", highlight=False)
+        console.print(f"  {label}: {path}", highlight=False, markup=False)

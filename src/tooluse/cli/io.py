@@ -91,7 +91,7 @@ def import_bag(
         )
     demo.to_parquet(output)
     active = {a: float(r.activation.mean()) for a, r in demo.arms.items()}
-    console = Console()
+    console = Console(markup=False)  # paths are printed as they are
     console.print(
         f"{bag} -> {output}: {demo.n_samples} samples over {demo.duration:.2f} s; active "
         f"left {100 * active['left']:.0f} %, right {100 * active['right']:.0f} %",
@@ -138,4 +138,5 @@ def export(
         out = export_plan(plan, output, ros2=ros2, storage=storage, poses_only=poses_only,
                           rate=rate, start_time=start_time, progress=update)
     what = "pose targets" if poses_only else "joint commands"
-    Console().print(f"{plan_file} -> {out} ({what}, {plan.duration:.2f} s)", highlight=False)
+    Console(markup=False).print(f"{plan_file} -> {out} ({what}, {plan.duration:.2f} s)",
+                                highlight=False)

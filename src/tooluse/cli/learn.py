@@ -27,7 +27,8 @@ def register(app: typer.Typer) -> None:
 def _console() -> Any:
     from rich.console import Console
 
-    return Console()
+    # no markup: paths and notes are printed as they are ("[/x].json" is a file name)
+    return Console(markup=False)
 
 
 def _load_demo(path: Path, tool: str | None, tool_arm: str | None) -> Any:

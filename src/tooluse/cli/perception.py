@@ -106,4 +106,4 @@ def perceive(
     annotated = draw_detection(info["image"], camera, detection, truth=truth)
     with atomic_path(output) as tmp:
         iio.imwrite(tmp, annotated, extension=".png")
-    console.print(f"annotated image: {output}")
+    console.print(f"annotated image: {output}", markup=False)

@@ -114,12 +114,12 @@ def run(
     _print_outcome(console, outcome, plan.method)
     if episode is not None and episode_path is not None:
         episode.to_parquet(episode_path)
-        console.print(f"episode written to {episode_path}")
+        console.print(f"episode written to {episode_path}", markup=False)
     if episode is not None and video is not None:
         from tooluse.sim.render import render_episode
 
         render_episode(scene, episode, video)
-        console.print(f"video written to {video}")
+        console.print(f"video written to {video}", markup=False)
     if not outcome.success:
         raise typer.Exit(1)
 
@@ -138,7 +138,7 @@ def _print_outcome(console: Any, outcome: Any, method: str) -> None:
     else:
         console.print(f"[bold red]failed:[/] {outcome.failure_reason}", highlight=False)
     if getattr(outcome, "message", ""):
-        console.print(outcome.message, highlight=False, soft_wrap=True)
+        console.print(outcome.message, highlight=False, soft_wrap=True, markup=False)
     for key, value in dict(outcome.details).items():
         console.print(f"  {key}: {value:.4g}", highlight=False)
 
@@ -170,7 +170,7 @@ def teach(
     console = _console()
     duration = float(demo.times[-1] - demo.times[0])
     console.print(f"demonstration of {tool} ({duration:.1f} s, {len(demo.times)} samples) "
-                  f"written to {output}", highlight=False)
+                  f"written to {output}", highlight=False, markup=False)
     monitor = demo.metadata.get("monitor") if isinstance(demo.metadata, dict) else None
     if monitor:
         reason = monitor.get("failure_reason")
@@ -203,7 +203,7 @@ def render(
     p = _pose(action_point, yaw) if action_point is not None else None
     scene = build_scene(tool, tool_arm, p)
     save_frame(scene, output, camera, width, height)
-    _console().print(f"{camera} view written to {output}", highlight=False)
+    _console().print(f"{camera} view written to {output}", highlight=False, markup=False)
 
 
 __all__ = ["register", "sim_app"]
