@@ -41,11 +41,8 @@ def test_plan_sizes_are_bounded(model: ToolUseModel, demo: Any) -> None:
         dataclasses.replace(model.segments[0], duration=1e9), *model.segments[1:]))
     with pytest.raises(ModelError, match=r"segment mp0: .* 1e\+09 s, outside"):
         long.plan(ap)
-    nan = dataclasses.replace(model, segments=(
-        *model.segments[:2], dataclasses.replace(model.segments[2], duration=float("nan")),
-        *model.segments[3:]))
-    with pytest.raises(ModelError, match=r"mp1\.during"):
-        nan.plan(ap)
+    with pytest.raises(ValidationError, match=r"mp1\.during: duration"):
+        dataclasses.replace(model.segments[2], duration=float("nan"))
     short = dataclasses.replace(model, segments=(
         dataclasses.replace(model.segments[0], duration=5e-4), *model.segments[1:]))
     with pytest.raises(ValidationError, match="shorter than"):
@@ -72,6 +69,25 @@ def test_plan_argument_types(model: ToolUseModel, demo: Any) -> None:
         model.plan(ap, return_rule=["base"])  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match=r"Pose\.position"):
         model.plan(yaw_pose([1e300, 0.0, 0.0]))
+
+
+def test_model_parts_are_checked(model: ToolUseModel, demo: Any) -> None:
+    with pytest.raises(ModelError, match="segments must be a sequence"):
+        dataclasses.replace(model, segments="mp0")
+    with pytest.raises(ValidationError, match="segment must be"):
+        dataclasses.replace(model, segments=(model.segments[0], "mp1"))
+    with pytest.raises(ValidationError, match="action_point must be"):
+        dataclasses.replace(model, action_point=[0.7, 0.0, 0.0])
+    with pytest.raises(ModelError, match="start_poses lacks"):
+        dataclasses.replace(model, start_poses={"left": model.start_poses["left"]})
+    with pytest.raises(ValidationError, match="initial_gripper"):
+        dataclasses.replace(model, initial_gripper={"left": 2.0, "right": 0.0})
+    with pytest.raises(ValidationError, match="gripper_command"):
+        dataclasses.replace(model.segments[0], gripper_command=float("nan"))
+    with pytest.raises(ValidationError, match="index must be"):
+        model.goal_for(99, demo.action_point(), model.start_poses)
+    with pytest.raises(ValidationError, match="start_poses must be"):
+        model.goal_for(0, demo.action_point(), "left")  # type: ignore[arg-type]
 
 
 def test_learn_arguments(demo: Any) -> None:

@@ -12,15 +12,15 @@ demonstrated duration. Learning is in :mod:`tooluse.model.learn`, replay in
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from tooluse._schema import ARMS, TOOLS, check_arm, other_arm
-from tooluse._validate import seen
+from tooluse._validate import as_float, check_instance, check_mapping, seen
 from tooluse.demo import Demonstration
-from tooluse.errors import ModelError
+from tooluse.errors import ModelError, ValidationError
 from tooluse.frames import Pose
 from tooluse.model import io as _io
 from tooluse.model import learn as _learn
@@ -60,8 +60,27 @@ class ToolUseModel:
             raise ModelError(f"model tool must be one of {list(TOOLS)}, got {seen(self.tool)}")
         check_arm("tool_arm", self.tool_arm)
         check_method(self.method)
+        if isinstance(self.segments, str | bytes | Mapping) or not isinstance(
+            self.segments, Sequence
+        ):
+            raise ModelError(f"segments must be a sequence of LearnedSegment, got "
+                             f"{seen(self.segments)}")
         if not self.segments:
             raise ModelError("a model needs at least one segment; the demonstration had none")
+        for s in self.segments:
+            check_instance("a model's segment", s, LearnedSegment)
+        check_instance("action_point", self.action_point, Pose)
+        for name in ("start_poses", "initial_gripper"):
+            value = check_mapping(name, getattr(self, name))
+            for a in ARMS:
+                if a not in value:
+                    raise ModelError(f"{name} lacks the arm {a!r}; give both arms")
+            if name == "start_poses":
+                for a in ARMS:
+                    check_instance(f"start_poses[{a!r}]", value[a], Pose)
+            else:
+                for a in ARMS:
+                    as_float(f"initial_gripper[{a!r}]", value[a], low=0.0, high=1.0)
         for s in self.segments:
             if not isinstance(s.frame, str) or s.frame not in FRAMES:
                 raise ModelError(
@@ -169,6 +188,13 @@ class ToolUseModel:
     # ------------------------------------------------------------------ replay
     def goal_for(self, index: int, action_point: Pose, start_poses: Mapping[str, Pose]) -> Pose:
         """The base-frame goal of segment ``index`` for ``action_point`` and ``start_poses``."""
+        if isinstance(index, bool) or not isinstance(index, int) or not (
+            0 <= index < len(self.segments)
+        ):
+            raise ValidationError(f"index must be a segment index in [0, {len(self.segments)}), "
+                                  f"got {seen(index)}")
+        check_instance("action_point", action_point, Pose)
+        check_mapping("start_poses", start_poses)
         s = self.segments[index]
         if s.frame == "start":
             return start_poses[s.arm]

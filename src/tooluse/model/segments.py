@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from tooluse import _validate
 from tooluse._schema import check_arm
 from tooluse.dmp import PoseDMP
 from tooluse.errors import ModelError
@@ -72,6 +73,10 @@ def _check_joints(label: str, joints: object) -> FloatArray | None:
     return j
 
 
+#: The kinds of a learned segment.
+SEGMENT_KINDS: tuple[str, ...] = ("motion", "hold")
+
+
 @dataclass(frozen=True)
 class LearnedSegment:
     """One replayable part of the model: a motion (with its DMP) or a hold."""
@@ -97,6 +102,22 @@ class LearnedSegment:
     joints: FloatArray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
+        label = self.label if isinstance(self.label, str) else _validate.seen(self.label)
+        if not isinstance(self.label, str):
+            raise ModelError(f"a segment's label must be a string, got {label}")
+        check_arm(f"segment {label}: arm", self.arm)
+        if not isinstance(self.kind, str) or self.kind not in SEGMENT_KINDS:
+            raise ModelError(f"segment {label}: kind must be one of {list(SEGMENT_KINDS)}, got "
+                             f"{_validate.seen(self.kind)}")
+        for name, kind in (("start", Pose), ("goal", Pose)):
+            _validate.check_instance(f"segment {label}: {name}", getattr(self, name), kind)
+        if self.dmp is not None:
+            _validate.check_instance(f"segment {label}: dmp", self.dmp, PoseDMP)
+        if self.follow is not None:
+            _validate.check_instance(f"segment {label}: follow", self.follow, ReturnFollow)
+        _validate.as_float(f"segment {label}: duration", self.duration, low=0.0, unit="s")
+        _validate.as_float(f"segment {label}: gripper_command", self.gripper_command, low=0.0,
+                           high=1.0, fix="0 is closed, 1 open")
         object.__setattr__(self, "joints", _check_joints(self.label, self.joints))
 
     @property
