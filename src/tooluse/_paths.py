@@ -103,6 +103,33 @@ def check_output_path(
     p = Path(text)
     if p.name in ("", ".", ".."):
         raise OutputPathError(f"{what} {text!r} names a folder; pass a file name inside it")
+    for part in p.parts:  # before any stat: a name too long makes stat itself fail
+        if len(os.fsencode(part)) > _DEFAULT_NAME_MAX:
+            kind = "file" if part == p.parts[-1] else "folder"
+            raise OutputPathError(
+                f"{what} {_short(text)!r} has a {kind} name of {len(os.fsencode(part))} bytes; "
+                f"file systems allow {_DEFAULT_NAME_MAX}: pass a shorter name"
+            )
+    try:
+        return _check_existing(p, text, what, inputs, suffixes, folder)
+    except OSError as exc:  # e.g. ELOOP, EACCES while looking at the path
+        raise OutputPathError(
+            f"{what} {_short(text)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
+
+
+def _short(text: str, limit: int = 120) -> str:
+    return text if len(text) <= limit else f"{text[:limit // 2]}...{text[-limit // 2:]}"
+
+
+def _check_existing(
+    p: Path,
+    text: str,
+    what: str,
+    inputs: Iterable[str | os.PathLike[str] | None],
+    suffixes: Iterable[str] | None,
+    folder: bool,
+) -> Path:
     if p.is_symlink() and not p.exists():
         raise OutputPathError(
             f"{what} {text!r} is a symbolic link to {os.readlink(p)!r}, which does not exist; "

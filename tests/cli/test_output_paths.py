@@ -89,6 +89,8 @@ def test_the_same_file_through_a_link_is_refused(
         ("{root}/afile/m.json", "is a file, not a folder"),
         ("{tmp}", "existing folder"),
         ("{tmp}/" + "n" * 250 + ".json", "file name of"),
+        ("{tmp}/" + "n" * 300 + ".json", "file name of"),
+        ("{tmp}/" + "d" * 300 + "/m.json", "folder name of"),
         ("", "empty"),
         ("{tmp}/dangling", "symbolic link"),
         ("{tmp}/gone/deeper/m.json", "symbolic link"),
