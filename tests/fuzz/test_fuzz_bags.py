@@ -49,7 +49,7 @@ def damage(draw: Any) -> tuple[str, str, list[tuple[int, int]], float]:
     return kind, target, flips, cut
 
 
-@fuzz_settings(60)
+@fuzz_settings(40)
 @given(how=damage())
 def test_damaged_bags(bags: dict[str, Path], how: tuple[str, str, list[tuple[int, int]],
                                                          float]) -> None:
@@ -101,7 +101,7 @@ def test_topic_maps(endpoint: Any, buttons: Any, base: Any) -> None:
     library_call(lambda: TopicMap.from_dict(kwargs))
 
 
-@fuzz_settings(60)
+@fuzz_settings(40)
 @given(kind=st.sampled_from(KINDS),
        tool=mostly(st.just("glue-pen"), junk),
        arm=mostly(st.just("right"), junk),

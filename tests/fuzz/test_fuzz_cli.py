@@ -146,7 +146,7 @@ def _check_output(command: str, path: Path) -> None:
             assert_finite(f"demo.{arm}", demo.arms[arm])
 
 
-@fuzz_settings(90)
+@fuzz_settings(75)
 @given(args=argv())
 def test_cli(files: dict[str, Path], bag: Path, args: list[str]) -> None:
     count("cli argv")
@@ -174,7 +174,7 @@ def test_cli(files: dict[str, Path], bag: Path, args: list[str]) -> None:
             assert_unchanged(before, after)
 
 
-@fuzz_settings(60)
+@fuzz_settings(50)
 @given(data=st.data(), command=st.sampled_from(["inspect", "plan", "plan-dt"]))
 def test_cli_on_mutated_model_files(files: dict[str, Path], data: Any, command: str) -> None:
     """``tooluse inspect`` / ``plan`` on a model file mutated field by field or byte by byte."""

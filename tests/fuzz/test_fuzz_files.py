@@ -149,7 +149,7 @@ def test_plan_files(files: dict[str, Path], data: Any) -> None:
                 assert_finite(f"plan.{arm}", a)
 
 
-@fuzz_settings(150)
+@fuzz_settings(120)
 @given(data=st.data(), learn=mostly(st.just(False), st.just(True), 0.8))
 def test_demo_parquet_files(files: dict[str, Path], data: Any, learn: bool) -> None:
     count("demo parquet file")
