@@ -221,3 +221,18 @@ def test_a_parquet_error_is_one_line(demo_file: Path, tmp_path: Path) -> None:
     with pytest.raises(FileFormatError) as exc:
         Demonstration.from_parquet(bad)
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("name", ["x" * 300, "a\0b"])
+def test_an_impossible_input_path_is_a_file_format_error(
+    tmp_path: Path, name: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from tooluse.plan import Plan
+
+    path = str(tmp_path / name)
+    for read in (Demonstration.from_parquet, Plan.from_parquet, ToolUseModel.load):
+        with pytest.raises(FileFormatError, match="does not exist"):
+            read(path)
+    with pytest.raises(SystemExit) as exc:
+        main(["inspect", path])
+    assert exc.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1

@@ -198,7 +198,15 @@ def input_path(path: object, what: str = "input") -> Path:
         raise ValidationError(
             f"{what} must be a path (str or os.PathLike), got {type(path).__name__}"
         ) from exc
-    return Path(os.fsdecode(text) if isinstance(text, bytes) else text)
+    p = Path(os.fsdecode(text) if isinstance(text, bytes) else text)
+    long = [part for part in p.parts if len(os.fsencode(part)) > _DEFAULT_NAME_MAX]
+    if long or "\0" in str(p):
+        from tooluse.errors import FileFormatError
+
+        why = (f"a name of {len(os.fsencode(long[0]))} bytes (file systems allow "
+               f"{_DEFAULT_NAME_MAX})" if long else "a NUL byte")
+        raise FileFormatError(f"{what} {_short(str(p))!r} does not exist: its path has {why}")
+    return p
 
 
 def os_error_message(exc: OSError) -> str:

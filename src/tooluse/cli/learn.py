@@ -159,6 +159,9 @@ def _plan_summary(p: Any) -> str:
 
 
 def _kind_of(path: Path) -> str:
+    from tooluse._paths import input_path
+
+    path = input_path(path, "file")
     if path.is_dir():
         raise FileFormatError(
             f"{str(path)!r} is a folder; inspect reads a demonstration, model or plan file"
