@@ -45,6 +45,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from tooluse import _validate
 from tooluse._schema import ARMS
 from tooluse.demo import Demonstration
 from tooluse.errors import SegmentationError, ValidationError
@@ -67,17 +68,19 @@ class SegmentOptions:
     tool_arm_gripper: Literal["ignore", "split"] = "ignore"
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.min_duration) or self.min_duration < 0:
-            raise ValidationError(
-                f"min_duration must be a finite number of seconds >= 0, got {self.min_duration!r}"
-            )
+        _validate.as_float("min_duration", self.min_duration, low=0.0,
+                           high=_validate.MAX_DURATION, unit="s")
         for name, value, allowed in (
             ("overlap", self.overlap, ("error", "split")),
             ("gripper_source", self.gripper_source, ("auto", "command", "measured")),
             ("tool_arm_gripper", self.tool_arm_gripper, ("ignore", "split")),
         ):
-            if value not in allowed:
-                raise ValidationError(f"{name} must be one of {list(allowed)}, got {value!r}")
+            if not isinstance(value, str) or value not in allowed:
+                raise ValidationError(
+                    f"{name} must be one of {list(allowed)}, got {_validate.seen(value)}"
+                )
+        _validate.as_float("gripper_threshold", self.gripper_threshold)
+        _validate.as_float("gripper_hysteresis", self.gripper_hysteresis)
         if not 0.0 < self.gripper_threshold < 1.0:
             raise ValidationError(
                 f"gripper_threshold must lie in (0, 1), got {self.gripper_threshold!r}"
@@ -322,6 +325,15 @@ def segment(
     Raises :class:`~tooluse.errors.SegmentationError` when no usable primitive remains
     or when both arms are active at once (unless ``overlap="split"``).
     """
+    if not isinstance(demo, Demonstration):
+        raise ValidationError(
+            f"demo must be a tooluse.demo.Demonstration, got {type(demo).__name__}; load one "
+            "with tooluse.demo.load_demonstration(path)"
+        )
+    if options is not None and not isinstance(options, SegmentOptions):
+        raise ValidationError(
+            f"options must be a SegmentOptions or None, got {_validate.seen(options)}"
+        )
     opts = options or SegmentOptions()
     if overrides:
         try:

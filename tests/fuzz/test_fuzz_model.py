@@ -149,3 +149,22 @@ def test_poses(position: Any, quaternion: Any, rpy: Any, data: Any) -> None:
         if err is None:
             assert_finite("pose", pose)
             assert abs(float(np.linalg.norm(pose.quaternion)) - 1.0) < 1e-9
+
+
+@fuzz_settings(80)
+@given(min_duration=mostly(log_uniform(1e-3, 1.0), weird_floats | junk),
+       overlap=mostly(st.sampled_from(["error", "split"]), junk),
+       source=mostly(st.sampled_from(["auto", "command", "measured"]), junk),
+       threshold=mostly(st.floats(0.05, 0.95), weird_floats | junk),
+       hysteresis=mostly(st.floats(0.0, 0.04), weird_floats | junk))
+def test_segment_options(demo: Any, min_duration: Any, overlap: Any, source: Any,
+                         threshold: Any, hysteresis: Any) -> None:
+    count("segment options")
+    from tooluse.segment import segment
+
+    seg, err = library_call(lambda: segment(
+        demo, min_duration=min_duration, overlap=overlap, gripper_source=source,
+        gripper_threshold=threshold, gripper_hysteresis=hysteresis))
+    if err is None:
+        assert all(s.start_index <= s.end_index for s in seg.segments)
+        assert_finite("segments", [s.duration for s in seg.segments])
