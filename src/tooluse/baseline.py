@@ -26,7 +26,8 @@ from tooluse.frames import FloatArray, Pose
 
 def min_jerk(u: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Minimum-jerk phase ``s(u)`` and its derivative ``ds/du`` for ``u`` in [0, 1]."""
-    uu = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    uu = np.clip(u if isinstance(u, np.ndarray) and u.dtype == np.float64
+                 else _v.as_array("u", u), 0.0, 1.0)
     u2 = uu * uu
     s = u2 * uu * (10.0 + uu * (6.0 * uu - 15.0))  # 10u^3 - 15u^4 + 6u^5 (Horner)
     rest = 1.0 - uu

@@ -202,16 +202,33 @@ def compose(
     a_pos: ArrayLike, a_quat: ArrayLike, b_pos: ArrayLike, b_quat: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
     """Batched ``a_from_c = a_from_b @ b_from_c`` for ``(N, 3)``/``(N, 4)`` arrays (broadcast)."""
-    ra = Rotation.from_quat(np.asarray(a_quat, dtype=np.float64))
-    rb = Rotation.from_quat(np.asarray(b_quat, dtype=np.float64))
-    pos = np.asarray(a_pos, dtype=np.float64) + ra.apply(np.asarray(b_pos, dtype=np.float64))
-    return pos, (ra * rb).as_quat()
+    ap, aq = _batch("a_pos", a_pos, 3), _batch("a_quat", a_quat, 4)
+    bp, bq = _batch("b_pos", b_pos, 3), _batch("b_quat", b_quat, 4)
+    try:
+        ra, rb = Rotation.from_quat(aq), Rotation.from_quat(bq)
+        pos = ap + ra.apply(bp)
+        return pos, (ra * rb).as_quat()
+    except ValueError as exc:  # shapes that do not broadcast
+        raise ValidationError(f"compose: {' '.join(str(exc).split())}") from exc
+
+
+def _batch(name: str, values: ArrayLike, width: int) -> FloatArray:
+    """Finite ``(width,)`` or ``(N, width)`` float64 values (scipy normalises quaternions and
+    refuses zero ones: that is a ValidationError of the caller)."""
+    arr = check_finite(name, values)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != width:
+        raise ValidationError(f"{name} must have shape ({width},) or (N, {width}), got {arr.shape}")
+    return arr
 
 
 def invert(pos: ArrayLike, quat: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Batched inverse of transforms given as positions ``(N, 3)`` and quaternions ``(N, 4)``."""
-    inv = Rotation.from_quat(np.asarray(quat, dtype=np.float64)).inv()
-    return -inv.apply(np.asarray(pos, dtype=np.float64)), inv.as_quat()
+    p, q = _batch("pos", pos, 3), _batch("quat", quat, 4)
+    try:
+        inv = Rotation.from_quat(q).inv()
+        return -inv.apply(p), inv.as_quat()
+    except ValueError as exc:
+        raise ValidationError(f"invert: {' '.join(str(exc).split())}") from exc
 
 
 def yaw_pose(xyz: ArrayLike, yaw: float = 0.0) -> Pose:

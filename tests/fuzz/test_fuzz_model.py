@@ -21,8 +21,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tooluse import _validate
-from tooluse.baseline import straight_line
-from tooluse.frames import Pose, yaw_pose
+from tooluse.baseline import min_jerk, straight_line
+from tooluse.frames import Pose, compose, invert, yaw_pose
 from tooluse.synthetic import synthetic_demo
 
 good_poses = st.builds(
@@ -149,6 +149,11 @@ def test_poses(position: Any, quaternion: Any, rpy: Any, data: Any) -> None:
         if err is None:
             assert_finite("pose", pose)
             assert abs(float(np.linalg.norm(pose.quaternion)) - 1.0) < 1e-9
+    for batch in (lambda: compose(position, quaternion, position, quaternion),
+                  lambda: invert(position, quaternion), lambda: min_jerk(rpy)):
+        out, err = library_call(batch)
+        if err is None:
+            assert_finite("batch", list(out))
 
 
 @fuzz_settings(80)
