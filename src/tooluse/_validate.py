@@ -99,6 +99,8 @@ def _fail(name: str, want: str, value: object, fix: str = "") -> ValidationError
 
 def is_number(value: object) -> bool:
     """A real scalar: Python or numpy int/float, not a bool, a string or an array."""
+    if type(value) is float or type(value) is int:  # the common case, without ABC checks
+        return True
     if isinstance(value, bool | np.bool_):
         return False
     if isinstance(value, numbers.Real):
@@ -117,6 +119,11 @@ def as_float(
     fix: str = "",
 ) -> float:
     """``value`` as a finite float in ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+    if type(value) is float and (  # the common case: no message to build
+        (low is None or (value > low if low_open else value >= low))
+        and (high is None or value <= high) and math.isfinite(value)
+    ):
+        return value
     u = f" {unit}" if unit else ""
     if low is not None and high is not None:
         want = f"a number in {'(' if low_open else '['}{low:g}, {high:g}]{u}"

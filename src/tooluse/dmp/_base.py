@@ -8,9 +8,8 @@ in ``to_dict``) and :meth:`LinearDMP._state_text` (``repr``).
 
 from __future__ import annotations
 
+import math
 from typing import Any, Self
-
-import numpy as np
 
 from tooluse import _validate
 from tooluse.dmp import _linear, _params
@@ -20,13 +19,20 @@ from tooluse.errors import ValidationError
 
 def check_state_core(core: object, n_basis: int, dims: int) -> None:
     """An online rollout's linear state fits a DMP of ``n_basis`` terms in ``dims`` dims."""
-    zu, coef = getattr(core, "zu", None), getattr(core, "coef", None)
-    ok = (
-        isinstance(core, _linear.LinearState)
-        and isinstance(zu, np.ndarray) and zu.shape == (3, dims)
-        and isinstance(coef, np.ndarray) and coef.shape == (n_basis + 3, dims)
-        and _validate.is_number(core.t) and _validate.is_number(core.duration)
-    )
+    try:
+        vector = (dims,)
+        ok = (
+            type(core) is _linear.LinearState
+            and core.zu.shape == (3, dims) and core.coef.shape == (n_basis + 3, dims)
+            and core.goal.shape == vector and core.goal_target.shape == vector
+            and core.start.shape == vector and core.goal_velocity.shape == vector
+            and core.xdd.shape == vector
+            and _validate.is_number(core.t) and math.isfinite(core.t)
+            and _validate.is_number(core.duration)
+            and _validate.MIN_DURATION <= core.duration <= _validate.MAX_DURATION
+        )
+    except AttributeError:  # fields that are not arrays
+        ok = False
     if not ok:
         raise ValidationError(
             f"state does not belong to this DMP ({n_basis} basis functions, {dims} dims); "
