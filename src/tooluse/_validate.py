@@ -32,6 +32,9 @@ MAX_ROLLOUT_SAMPLES = 200_000
 MAX_PLAN_SAMPLES = 500_000
 #: Most samples a DMP may be fitted to (longer recordings: downsample them first).
 MAX_FIT_SAMPLES = 100_000
+#: Smallest spacing of two demonstrated samples, as a fraction of the median spacing: a
+#: closer pair is a timestamp glitch, and the spline through it swings without bound.
+MIN_SAMPLE_SPACING = 1e-3
 #: Largest DMP basis (``n_basis``); ``n_basis="auto"`` tries at most 400.
 MAX_N_BASIS = 1000
 
@@ -310,6 +313,7 @@ __all__ = [
     "MIN_DT",
     "MIN_DURATION",
     "MIN_DURATION_SCALE",
+    "MIN_SAMPLE_SPACING",
     "as_array",
     "as_float",
     "as_int",

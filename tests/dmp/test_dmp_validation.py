@@ -88,6 +88,10 @@ def test_no_nan_out_of_finite_input(dmp: PositionDMP, pose_dmp: PoseDMP) -> None
         PositionDMP().fit(T * 1e300, X)
     with pytest.raises(ValidationError, match="duration must be a number in"):
         dmp.rollout(duration=1e-300)
+    near = T.copy()
+    near[1] = near[0] + 1e-300  # a timestamp glitch: the spline through it gave NaN
+    with pytest.raises(ValidationError, match="near-duplicate timestamp"):
+        PositionDMP().fit(near, X)
     with pytest.raises(ValidationError, match="start_angular_velocity"):
         pose_dmp.rollout(start_angular_velocity=[1e300, 0.0, 0.0])
     with pytest.raises(ValidationError, match="goal_angular_velocity"):

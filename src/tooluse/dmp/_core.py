@@ -147,6 +147,15 @@ def check_times(times: object, name: str = "times") -> FloatArray:
             f"{name} must be strictly increasing, but has {kind} timestamps at index {i}..{i + 1} "
             f"({t[i]!r} then {t[i + 1]!r}); sort the samples and drop duplicates first"
         )
+    median = float(np.median(dt))
+    tight = dt < _validate.MIN_SAMPLE_SPACING * median
+    if np.any(tight):
+        i = int(np.argmax(tight))
+        raise ValidationError(
+            f"{name} has samples {dt[i]:.3g} s apart at index {i}..{i + 1}, less than "
+            f"{_validate.MIN_SAMPLE_SPACING:g} of the median step {median:.3g} s: a near-duplicate "
+            "timestamp; drop or re-time that sample"
+        )
     span = float(t[-1] - t[0])
     if not _validate.MIN_DURATION <= span <= _validate.MAX_DURATION:
         raise ValidationError(
