@@ -159,7 +159,8 @@ omegas = mostly(st.none() | st.lists(st.floats(-2000, 2000), min_size=3, max_siz
 def _unit(q: Any) -> Any:
     """Normalise a drawn 4-list when it has a usable norm (so that some quaternions pass)."""
     if isinstance(q, list) and len(q) == 4 and all(isinstance(v, float) for v in q):
-        n = float(np.linalg.norm(q))
+        with np.errstate(over="ignore"):
+            n = float(np.linalg.norm(q))
         if np.isfinite(n) and n > 0.1:
             return [v / n for v in q]
     return q

@@ -187,9 +187,10 @@ def quat_log(q: FloatArray) -> FloatArray:
     s = np.linalg.norm(v, axis=-1)
     theta = 2.0 * np.arctan2(s, q[..., 3])
     small = s < 1e-12
-    k = np.where(
-        small, 2.0 / np.where(q[..., 3] == 0.0, 1.0, q[..., 3]), theta / np.where(small, 1.0, s)
-    )
+    with np.errstate(over="ignore", divide="ignore"):  # the branch np.where does not take
+        k = np.where(
+            small, 2.0 / np.where(q[..., 3] == 0.0, 1.0, q[..., 3]), theta / np.where(small, 1.0, s)
+        )
     return np.asarray(v * k[..., None])
 
 
