@@ -6,7 +6,7 @@ EXTRAS ?= dev,bench,perception,ray,viz
 comma := ,
 STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 
-.PHONY: install demo test lint bench clean lock lerobot-venv test-lerobot
+.PHONY: install demo test fuzz lint bench clean lock lerobot-venv test-lerobot
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -38,6 +38,10 @@ lerobot-venv: $(LEROBOT_VENV)/.installed
 
 test-lerobot: install lerobot-venv
 	TOOLUSE_LEROBOT_PYTHON=$(abspath $(LEROBOT_VENV))/bin/python $(PY) -m pytest -q tests/io/test_lerobot.py -k lerobots_own_reader
+
+## The fuzz suite with 10x the examples of CI (random, not derandomized; ~20,000 cases).
+fuzz: install
+	TOOLUSE_FUZZ=1 $(PY) -m pytest -q -p no:cacheprovider tests/fuzz
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks examples

@@ -59,8 +59,9 @@ def read_columns(
     try:
         table = pq.read_table(p)
     except (pa.ArrowException, OSError) as exc:
+        reason = " ".join(str(exc).split())[:300]  # pyarrow's messages span lines
         raise FileFormatError(
-            f"{str(p)!r} is not a readable Parquet file ({exc}); is it truncated?"
+            f"{str(p)!r} is not a readable Parquet file ({reason}); is it truncated?"
         ) from exc
     raw = (table.schema.metadata or {}).get(METADATA_KEY)
     if raw is None:
@@ -70,8 +71,9 @@ def read_columns(
         )
     try:
         header = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({exc})") from exc
+    except (ValueError, RecursionError) as exc:  # bad JSON or UTF-8, too deep, huge ints
+        reason = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata ({reason})") from exc
     if not isinstance(header, dict):
         raise FileFormatError(f"{str(p)!r} has corrupt tooluse metadata (not an object)")
     check_schema(kind, header, version, repr(str(p)))

@@ -19,12 +19,15 @@ import math
 
 import numpy as np
 
+from tooluse import _validate as _v
+from tooluse.errors import ValidationError
 from tooluse.frames import FloatArray, Pose
 
 
 def min_jerk(u: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Minimum-jerk phase ``s(u)`` and its derivative ``ds/du`` for ``u`` in [0, 1]."""
-    uu = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    uu = np.clip(u if isinstance(u, np.ndarray) and u.dtype == np.float64
+                 else _v.as_array("u", u), 0.0, 1.0)
     u2 = uu * uu
     s = u2 * uu * (10.0 + uu * (6.0 * uu - 15.0))  # 10u^3 - 15u^4 + 6u^5 (Horner)
     rest = 1.0 - uu
@@ -39,8 +42,18 @@ def straight_line(
 
     ``times`` run from 0 to the duration ``T = times[-1]``; ``T`` must be > 0.
     """
+    _v.check_instance("start", start, Pose, "build one with Pose(position, quaternion_xyzw)")
+    _v.check_instance("goal", goal, Pose, "build one with Pose(position, quaternion_xyzw)")
+    t = _v.as_array("times", times, (None,))
+    _v.check_size("the number of times", len(t), _v.MAX_ROLLOUT_SAMPLES,
+                  "sample the line more coarsely")
+    if len(t) < 1 or t[0] < 0.0 or np.any(np.diff(t) < 0.0):
+        raise ValidationError(
+            f"times must be a non-empty, non-decreasing array from 0 (s), got {_v.seen(t)}"
+        )
+    _v.check_duration("times[-1] (the duration)", t[-1])
     return straight_line_arrays(
-        start.position, start.quaternion, goal.position, goal.quaternion, times
+        start.position, start.quaternion, goal.position, goal.quaternion, t
     )
 
 

@@ -25,7 +25,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from tooluse._atomic import atomic_path
 from tooluse._parquet import read_columns, write_columns
+from tooluse._paths import input_path
 from tooluse._schema import ARMS, check_arm, check_tool, other_arm
+from tooluse._validate import seen
 from tooluse.errors import DemonstrationError, FileFormatError
 from tooluse.frames import QUATERNION_NORM_TOLERANCE, FloatArray, Pose
 
@@ -44,8 +46,25 @@ def _finite(field_name: str, arr: NDArray[Any]) -> None:
         )
 
 
+def _numbers(field_name: str, values: object) -> NDArray[Any]:
+    """``values`` as a numeric (or boolean) numpy array, else a DemonstrationError."""
+    if isinstance(values, str | bytes | Mapping):
+        raise DemonstrationError(f"{field_name} must be an array of numbers, got {seen(values)}")
+    try:
+        raw = np.asarray(values)
+    except (ValueError, TypeError) as exc:  # ragged nesting
+        raise DemonstrationError(
+            f"{field_name} must be a rectangular array of numbers, got {seen(values)}"
+        ) from exc
+    if raw.dtype.kind not in "iufb":
+        raise DemonstrationError(
+            f"{field_name} must hold numbers, got {seen(values)} (dtype {raw.dtype})"
+        )
+    return raw
+
+
 def _array(field_name: str, values: ArrayLike, n: int, width: int | None) -> FloatArray:
-    arr = np.asarray(values, dtype=np.float64)
+    arr = np.asarray(_numbers(field_name, values), dtype=np.float64)
     want = (n,) if width is None else (n, width)
     if width is not None and arr.shape == (width,):
         arr = np.broadcast_to(arr, want).copy()
@@ -72,7 +91,8 @@ def _positions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
 
 def _quaternions(field_name: str, values: ArrayLike, n: int) -> FloatArray:
     q = _array(field_name, values, n, 4)
-    norms = np.linalg.norm(q, axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge values: refused below
+        norms = np.linalg.norm(q, axis=1)
     bad = np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE
     if np.any(bad):
         i = int(np.argmax(bad))
@@ -120,7 +140,7 @@ class ArmRecording:
                     f"{name} is {g[i]:.6g} at sample {i}; gripper openings run from "
                     f"0 (closed) to 1 (open){hint}"
                 )
-        act = np.asarray(self.activation)
+        act = _numbers(f"{arm}.activation", self.activation)
         if act.shape != (n,):
             raise DemonstrationError(
                 f"{arm}.activation must have shape ({n},) to match the timestamps, got {act.shape}"
@@ -158,7 +178,7 @@ class Demonstration:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        times = np.asarray(self.times, dtype=np.float64)
+        times = np.asarray(_numbers("times", self.times), dtype=np.float64)
         if times.ndim != 1:
             raise DemonstrationError(f"times must be one-dimensional (N,), got shape {times.shape}")
         n = len(times)
@@ -178,10 +198,30 @@ class Demonstration:
             check_arm("tool_arm", self.tool_arm)
         except Exception as exc:
             raise DemonstrationError(str(exc)) from exc
+        if not isinstance(self.arms, Mapping):
+            raise DemonstrationError(
+                f"arms must be a mapping {{'left': ArmRecording, 'right': ArmRecording}}, got "
+                f"{seen(self.arms)}"
+            )
         missing = [a for a in ARMS if a not in self.arms]
         if missing:
             raise DemonstrationError(
                 f"arms is missing {missing}; a demonstration records both arms {list(ARMS)}"
+            )
+        for a in ARMS:
+            if not isinstance(self.arms[a], ArmRecording):
+                raise DemonstrationError(
+                    f"arms[{a!r}] must be an ArmRecording, got {type(self.arms[a]).__name__}"
+                )
+        if not isinstance(self.metadata, Mapping):
+            raise DemonstrationError(f"metadata must be a mapping, got {seen(self.metadata)}")
+        if not isinstance(self.source, str):
+            raise DemonstrationError(f"source must be a string, got {seen(self.source)}")
+        if isinstance(self.joint_names, str) or not all(
+            isinstance(j, str) for j in self.joint_names
+        ):
+            raise DemonstrationError(
+                f"joint_names must be a sequence of strings, got {seen(self.joint_names)}"
             )
         arms = {a: self.arms[a]._checked(a, n) for a in ARMS}
         if self.action_point_positions is None or self.action_point_quaternions is None:
@@ -198,7 +238,8 @@ class Demonstration:
             )
         joints = None
         if self.joint_positions is not None:
-            joints = np.asarray(self.joint_positions, dtype=np.float64)
+            joints = np.asarray(_numbers("joint_positions", self.joint_positions),
+                                dtype=np.float64)
             if joints.shape != (n, len(self.joint_names)):
                 raise DemonstrationError(
                     f"joint_positions must have shape ({n}, {len(self.joint_names)}) for "
@@ -284,31 +325,49 @@ class Demonstration:
         metadata: Mapping[str, Any] | None = None,
         action_point: Pose | None = None,
     ) -> Demonstration:
-        """Build from flat columns; ``action_point`` stands in for missing ``action_*`` columns."""
-        def col(name: str) -> NDArray[Any]:
+        """Build from flat columns; ``action_point`` stands in for missing ``action_*`` columns.
+
+        Each column must be one-dimensional and numeric (``*_active`` may also be boolean;
+        ``time`` may be an Arrow/numpy timestamp or duration, read as seconds from the first
+        sample); anything else raises :class:`FileFormatError` naming the column and the
+        type found.
+        """
+        if not isinstance(cols, Mapping):
+            raise FileFormatError(
+                f"columns must be a mapping of column name to values, got {type(cols).__name__}"
+            )
+        if "time" not in cols:
+            raise FileFormatError(
+                f"column 'time' is missing (found {sorted(map(str, cols))[:40]}); see "
+                "docs/formats.md for the column names"
+            )
+        times = _time_column(cols["time"])
+        n = len(times)
+
+        def col(name: str, kind: str = "number") -> NDArray[Any]:
             if name not in cols:
                 raise FileFormatError(
-                    f"column {name!r} is missing (found {sorted(cols)}); see docs/formats.md "
-                    "for the column names"
+                    f"column {name!r} is missing (found {sorted(map(str, cols))[:40]}); see "
+                    "docs/formats.md for the column names"
                 )
-            return np.asarray(cols[name])
+            return _column(name, cols[name], n, kind)
 
-        times = col("time").astype(np.float64)
         arms = {}
         for arm in ARMS:
-            pose = np.stack([col(f"{arm}_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
-            gripper = col(f"{arm}_gripper").astype(np.float64)
+            pose = np.stack([col(f"{arm}_{c}") for c in _POSE_COLS], axis=1)
+            gripper = col(f"{arm}_gripper")
             command = (
-                np.asarray(cols[f"{arm}_gripper_command"], dtype=np.float64)
+                col(f"{arm}_gripper_command")
                 if f"{arm}_gripper_command" in cols
                 else gripper.copy()
             )
-            active = col(f"{arm}_active")
+            active = col(f"{arm}_active", "activation")
             if active.dtype != np.bool_:
-                active = active.astype(np.float64) > 0.5
+                _finite(f"column {arm}_active", active)
+                active = active > 0.5
             arms[arm] = ArmRecording(pose[:, :3], pose[:, 3:], gripper, command, active)
         if "action_x" in cols:
-            ap = np.stack([col(f"action_{c}").astype(np.float64) for c in _POSE_COLS], axis=1)
+            ap = np.stack([col(f"action_{c}") for c in _POSE_COLS], axis=1)
             ap_p, ap_q = ap[:, :3], ap[:, 3:]
         elif action_point is not None:
             ap_p, ap_q = action_point.position, action_point.quaternion
@@ -317,12 +376,17 @@ class Demonstration:
                 "the action point is missing: the file has no action_x..action_qw columns; "
                 "add them or pass action_point=Pose(...)"
             )
-        joint_names = tuple(c[len("joint_"):] for c in cols if c.startswith("joint_"))
-        joints = (
-            np.stack([np.asarray(cols[f"joint_{j}"], dtype=np.float64) for j in joint_names], 1)
-            if joint_names
-            else None
+        joint_names = tuple(
+            c[len("joint_"):] for c in cols if isinstance(c, str) and c.startswith("joint_")
         )
+        joints = np.stack([col(f"joint_{j}") for j in joint_names], 1) if joint_names else None
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise FileFormatError(
+                f"metadata must be a mapping (a JSON object), got {type(metadata).__name__} "
+                f"{seen(metadata)}"
+            )
+        if not isinstance(source, str):
+            raise FileFormatError(f"source must be a string, got {seen(source)}")
         return cls(
             times=times,
             arms=arms,
@@ -343,26 +407,47 @@ class Demonstration:
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Demonstration:
-        p = Path(path)
+        p = input_path(path, "demonstration file")
         header, cols = read_columns(
             p, "demonstration", DEMO_SCHEMA_VERSION, required=("tool", "tool_arm"),
             not_ours_hint="hand-made data: use Demonstration.from_csv",
         )
         units = header.get("units", {})
+        if not isinstance(units, Mapping):
+            raise FileFormatError(
+                f"{str(p)!r}: the header's 'units' must be an object like "
+                f'{{"position": "m", "time": "s"}}, got {type(units).__name__} {seen(units)}; '
+                "write the file again"
+            )
+        for key in ("tool", "tool_arm", "source"):
+            if key in header and not isinstance(header[key], str):
+                raise FileFormatError(
+                    f"{str(p)!r}: the header's {key!r} must be a string, got "
+                    f"{type(header[key]).__name__} {seen(header[key])}; write the file again"
+                )
+        meta = header.get("metadata", {})
+        if not isinstance(meta, Mapping):
+            raise FileFormatError(
+                f"{str(p)!r}: the header's 'metadata' must be an object, got "
+                f"{type(meta).__name__} {seen(meta)}; write the file again"
+            )
         expected_units = {"position": "m", "time": "s", "quaternion": "xyzw", "gripper": "0..1"}
         for key, unit in expected_units.items():
             if key in units and units[key] != unit:
                 raise DemonstrationError(
-                    f"{str(p)!r} declares {key} in {units[key]!r}; tooluse reads {key} in "
+                    f"{str(p)!r} declares {key} in {seen(units[key])}; tooluse reads {key} in "
                     f"{unit!r}: convert the columns and the units entry"
                 )
-        return cls.from_columns(
-            cols,
-            tool=header["tool"],
-            tool_arm=header["tool_arm"],
-            source=header.get("source", ""),
-            metadata=header.get("metadata", {}),
-        )
+        try:
+            return cls.from_columns(
+                cols,
+                tool=header["tool"],
+                tool_arm=header["tool_arm"],
+                source=header.get("source", ""),
+                metadata=meta,
+            )
+        except FileFormatError as exc:
+            raise FileFormatError(f"{str(p)!r}: {exc}") from exc
 
     @classmethod
     def from_csv(
@@ -374,19 +459,17 @@ class Demonstration:
         action_point: Pose | None = None,
     ) -> Demonstration:
         """Read hand-made data: a header row with the Parquet column names, one row a sample."""
-        p = Path(path)
+        p = input_path(path, "CSV file")
         if not p.is_file():
             raise FileFormatError(f"CSV file {str(p)!r} does not exist")
+        cols = _read_csv(p)
         try:
-            data = np.genfromtxt(p, delimiter=",", names=True, dtype=np.float64, ndmin=1)
-        except ValueError as exc:
-            raise FileFormatError(f"{str(p)!r} is not a numeric CSV with a header: {exc}") from exc
-        if data.dtype.names is None:
-            raise FileFormatError(f"{str(p)!r} has no header row naming the columns")
-        cols = {name: np.atleast_1d(data[name]) for name in data.dtype.names}  # type: ignore[call-overload]
-        return cls.from_columns(
-            cols, tool=tool, tool_arm=tool_arm, source=f"csv:{p.name}", action_point=action_point
-        )
+            return cls.from_columns(
+                cols, tool=tool, tool_arm=tool_arm, source=f"csv:{p.name}",
+                action_point=action_point,
+            )
+        except FileFormatError as exc:
+            raise FileFormatError(f"{str(p)!r}: {exc}") from exc
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         cols = self.to_columns()
@@ -397,8 +480,134 @@ class Demonstration:
         return Path(path)
 
 
+def _kind_name(arr: NDArray[Any]) -> str:
+    """What a column holds, for a message: 'strings', 'lists', 'structs', ... or its dtype."""
+    if arr.dtype.kind == "O":
+        sample = arr.ravel()[:1000]
+        kinds = sorted({type(v).__name__ for v in sample if v is not None})
+        names = {"str": "strings", "bytes": "bytes", "ndarray": "lists", "list": "lists",
+                 "dict": "structs", "bool": "booleans"}
+        found = [names.get(k, f"{k} values") for k in kinds]
+        if any(v is None for v in sample):
+            found.append("nulls")
+        return ", ".join(found) or "nulls"
+    if arr.dtype.kind in "US":
+        return "strings"
+    if arr.dtype.kind == "V":
+        return "structs"
+    return f"{arr.dtype} values"
+
+
+def _column(name: str, values: object, n: int, kind: str = "number") -> FloatArray:
+    """One column as float64 ``(n,)`` (or bool for an activation column), else a
+    FileFormatError naming the column and the type found."""
+    try:
+        arr = np.asarray(values)
+    except (ValueError, TypeError) as exc:
+        raise FileFormatError(
+            f"column {name!r} is not a flat column of numbers ({exc}); write one number per "
+            "sample"
+        ) from exc
+    if arr.ndim != 1:
+        raise FileFormatError(
+            f"column {name!r} must be one-dimensional (one value per sample), got shape "
+            f"{arr.shape}"
+        )
+    if len(arr) != n:
+        raise FileFormatError(
+            f"column {name!r} has {len(arr)} values but 'time' has {n}; every column needs "
+            "one value per sample"
+        )
+    if arr.dtype.kind == "b":
+        if kind == "activation":
+            return arr
+        raise FileFormatError(f"column {name!r} holds booleans; it must hold numbers")
+    if arr.dtype.kind == "O" and len(arr) and all(
+        isinstance(v, bool | np.bool_) for v in arr
+    ) and kind == "activation":
+        return arr.astype(bool)
+    if arr.dtype.kind not in "iuf":
+        want = "booleans or numbers (0/1)" if kind == "activation" else "numbers"
+        raise FileFormatError(f"column {name!r} holds {_kind_name(arr)}; it must hold {want}")
+    return np.asarray(arr, dtype=np.float64)
+
+
+def _time_column(values: object) -> FloatArray:
+    """The ``time`` column in seconds: numbers as they are; timestamps (any unit) as seconds
+    from the first sample; durations as seconds."""
+    try:
+        raw = np.asarray(values)
+    except (ValueError, TypeError) as exc:
+        raise FileFormatError(f"column 'time' is not a flat column of numbers ({exc})") from exc
+    if raw.ndim == 1 and raw.dtype.kind == "M":
+        if len(raw) and np.any(np.isnat(raw)):
+            raise FileFormatError(
+                f"column 'time' has a null timestamp at sample {int(np.argmax(np.isnat(raw)))}; "
+                "drop that sample"
+            )
+        if len(raw) == 0:
+            return np.zeros(0)
+        return np.asarray((raw - raw[0]) / np.timedelta64(1, "s"), dtype=np.float64)
+    if raw.ndim == 1 and raw.dtype.kind == "m":
+        if np.any(np.isnat(raw)):
+            raise FileFormatError("column 'time' has a null duration; drop that sample")
+        return np.asarray(raw / np.timedelta64(1, "s"), dtype=np.float64)
+    return _column("time", raw, len(raw) if raw.ndim == 1 else -1)
+
+
+def _read_csv(p: Path) -> dict[str, FloatArray]:
+    """A CSV with a header row of column names, then one row of numbers per sample
+    (``*_active`` may hold true/false); every failure is a FileFormatError."""
+    import csv
+
+    try:
+        with p.open(encoding="utf-8", newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise FileFormatError(f"{str(p)!r} is not a text CSV file ({exc})") from exc
+    if not rows:
+        raise FileFormatError(
+            f"{str(p)!r} is empty; a demonstration CSV has a header row naming the columns "
+            "(see docs/formats.md) and one row per sample"
+        )
+    names = [c.strip() for c in rows[0]]
+    if names and names[0].startswith("#"):
+        names[0] = names[0].lstrip("#").strip()
+    if any(not c for c in names) or len(set(names)) != len(names):
+        raise FileFormatError(
+            f"{str(p)!r} has a header row with empty or repeated column names: {names[:40]}"
+        )
+    body = rows[1:]
+    if not body:
+        raise FileFormatError(f"{str(p)!r} has a header row but no samples")
+    cols: dict[str, list[Any]] = {c: [] for c in names}
+    for i, row in enumerate(body, start=2):
+        if len(row) != len(names):
+            raise FileFormatError(
+                f"{str(p)!r} line {i} has {len(row)} values; the header names {len(names)} "
+                "columns"
+            )
+        for name, cell in zip(names, row, strict=True):
+            text = cell.strip()
+            try:
+                value: Any = float(text)
+            except ValueError:
+                low = text.lower()
+                if name.endswith("_active") and low in ("true", "false"):
+                    value = 1.0 if low == "true" else 0.0
+                else:
+                    what = "is empty" if not text else f"holds {text[:40]!r}, not a number"
+                    raise FileFormatError(
+                        f"{str(p)!r} line {i}: column {name!r} {what}; write one number per "
+                        "cell"
+                    ) from None
+            cols[name].append(value)
+    return {name: np.asarray(values, dtype=np.float64) for name, values in cols.items()}
+
+
 def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demonstration:
     """Load a ``.parquet`` (native) or ``.csv`` (needs ``tool=`` and ``tool_arm=``) file."""
+    path = input_path(path, "demonstration file")
     if str(path).lower().endswith(".csv"):
         return Demonstration.from_csv(path, **csv_options)
     return Demonstration.from_parquet(path)

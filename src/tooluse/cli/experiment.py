@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from tooluse._schema import TOOLS
-from tooluse.errors import ValidationError
+from tooluse.errors import OutputPathError, ValidationError
 
 
 def register(app: typer.Typer) -> None:
@@ -94,12 +94,17 @@ def experiment(
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
+    from rich.markup import escape
 
     from tooluse.experiment import ExtendedDesign, run_protocol
     from tooluse.experiment.report import extended_markdown, table_i_rich
 
     if protocol not in ("paper", "extended"):
         raise ValidationError(f"--protocol must be 'paper' or 'extended', got {protocol!r}")
+    if results.exists() and not results.is_dir():
+        raise OutputPathError(
+            f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
+        )
     console = Console()
     from tooluse.sim.toolspec import load_tool_spec
 
@@ -134,11 +139,11 @@ def experiment(
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:
-        console.print(f"[yellow]note:[/] {note}")
+        console.print(f"[yellow]note:[/] {escape(str(note))}")
     if protocol == "paper":
         console.print(table_i_rich(result.rows, baseline))
     else:
         console.print(extended_markdown(result.rows, baseline), markup=False, soft_wrap=True)
     console.print(f"{len(result.rows)} runs ({result.trial} trial) in {elapsed:.1f} s")
     for label, path in sorted(result.files.items()):
-        console.print(f"  {label}: {path}", highlight=False)
+        console.print(f"  {label}: {path}", highlight=False, markup=False)

@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import FileFormatError, ValidationError
 
 
@@ -26,7 +27,8 @@ def register(app: typer.Typer) -> None:
 def _console() -> Any:
     from rich.console import Console
 
-    return Console()
+    # no markup: paths and notes are printed as they are ("[/x].json" is a file name)
+    return Console(markup=False)
 
 
 def _load_demo(path: Path, tool: str | None, tool_arm: str | None) -> Any:
@@ -72,12 +74,23 @@ def learn(
     n_basis: Annotated[
         str, typer.Option(help="Basis functions per DMP, or 'auto' (fit each to 0.5 mm).")
     ] = "auto",
+    strict: Annotated[
+        bool,
+        typer.Option(help="Refuse (exit 2, nothing written) a model that does not look like a "
+                     "tool use, instead of warning."),
+    ] = False,
 ) -> None:
-    """Segment demonstration(s) and learn a tool-use model; prints the segment table."""
+    """Segment demonstration(s) and learn a tool-use model; prints the segment table.
+
+    Warns when the model cannot be a tool use (no press cycle on the button arm, a motion
+    along which the arm barely moves, a motion much longer than the others); with
+    --strict that is an error and no model is written.
+    """
     from tooluse.model import ToolUseModel, check_method
     from tooluse.segment import SegmentOptions, segment
 
     check_method(method)
+    check_output_path(output, what="-o", inputs=list(demo))
     if overlap not in ("error", "split"):
         raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
     demos = [_load_demo(p, tool, tool_arm) for p in demo]
@@ -92,6 +105,11 @@ def learn(
     else:
         model = ToolUseModel.learn(demos, method=method, segmentation=segs,
                                    n_basis=basis_count)
+    from tooluse.model.checks import check_tool_use, raise_for_issues
+
+    issues = check_tool_use(model, demos[0])
+    if strict:
+        raise_for_issues(issues)
     model.save(output)
     console = _console()
     d, seg = demos[0], segs[0]
@@ -100,6 +118,8 @@ def learn(
                                  f"{title} (demonstration 0 of {len(demos)})"))
     for note in seg.notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
+    for issue in issues:
+        console.print(f"warning: {issue}", highlight=False, soft_wrap=True, markup=False)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
     console.print(f"frames: {frames}", highlight=False, soft_wrap=True)
     if len(demos) > 1:
@@ -148,6 +168,7 @@ def plan(
 
     if not all(math.isfinite(v) for v in (*action_point, yaw)):
         raise ValidationError(f"--action-point and --yaw must be finite, got {action_point}, {yaw}")
+    check_output_path(output, what="-o", inputs=[model_path])
     model = ToolUseModel.load(model_path)
     p = model.plan(yaw_pose(action_point, math.radians(yaw)), duration_scale=duration_scale,
                    dt=dt, method=method)
@@ -188,13 +209,22 @@ def _confidence_text(conf: Any) -> str:
 
 
 def _kind_of(path: Path) -> str:
+    from tooluse._paths import input_path
+
+    path = input_path(path, "file")
+    if path.is_dir():
+        raise FileFormatError(
+            f"{str(path)!r} is a folder; inspect reads a demonstration, model or plan file"
+        )
     if not path.is_file():
         raise FileFormatError(f"{str(path)!r} does not exist")
     if path.suffix.lower() == ".json":
-        try:
-            return str(json.loads(path.read_text(encoding="utf-8")).get("kind", "?"))
-        except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
-            raise FileFormatError(f"{str(path)!r} is not a tooluse JSON file ({exc})") from exc
+        from tooluse._fields import loads
+
+        data = loads(path.read_bytes(), f"{str(path)!r}", "is it a tooluse model file?")
+        if not isinstance(data, dict):
+            raise FileFormatError(f"{str(path)!r} is not a tooluse JSON file (not an object)")
+        return str(data.get("kind", "?"))
     if path.suffix.lower() == ".csv":
         return "csv"
     import pyarrow as pa
@@ -203,13 +233,14 @@ def _kind_of(path: Path) -> str:
     try:
         meta = pq.read_schema(path).metadata or {}
     except (pa.ArrowException, OSError) as exc:
-        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({exc})") from exc
+        reason = " ".join(str(exc).split())[:300]
+        raise FileFormatError(f"{str(path)!r} is not a readable Parquet file ({reason})") from exc
     raw = meta.get(b"tooluse")
     if raw is None:
         raise FileFormatError(f"{str(path)!r} has no tooluse metadata; not a tooluse file")
     try:
         return str(json.loads(raw).get("kind", "?"))
-    except (json.JSONDecodeError, AttributeError) as exc:
+    except (ValueError, RecursionError, AttributeError) as exc:
         raise FileFormatError(f"{str(path)!r} has corrupt tooluse metadata") from exc
 
 
@@ -261,6 +292,7 @@ def plot_demo(
     tool_arm: Annotated[str | None, typer.Option(help="Tool arm (CSV only).")] = None,
 ) -> None:
     """Plot S1, S2, the grippers and the end-effector positions over time (Figs. 11-13)."""
+    check_output_path(output, what="-o", inputs=[demo], suffixes=figure_suffixes())
     d = _load_demo(demo, tool, tool_arm)
     from tooluse.segment import segment
 
@@ -269,14 +301,27 @@ def plot_demo(
     _console().print(f"wrote {output}", highlight=False, soft_wrap=True)
 
 
+def figure_suffixes() -> tuple[str, ...]:
+    """Extensions matplotlib can write (``.png``, ``.pdf``, ``.svg`` ...); none means PNG."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return ("", *(f".{k}" for k in FigureCanvasBase.get_supported_filetypes()))
+
+
 def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
-    """The signal plot of a demonstration with its segments shaded (matplotlib Agg)."""
+    """The signal plot of a demonstration with its segments shaded (matplotlib Agg).
+
+    The format follows the extension of ``output`` (PNG when it has none); an extension
+    matplotlib cannot write raises :class:`~tooluse.errors.OutputPathError`.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from tooluse._atomic import atomic_path
+
+    output = check_output_path(output, what="figure", suffixes=figure_suffixes())
 
     arms = (d.tool_arm, d.button_arm)
     fig, axes = plt.subplots(5, 1, figsize=(9, 8), sharex=True,
@@ -306,7 +351,9 @@ def write_demo_figure(d: Any, seg: Any, output: Path) -> Path:
     fig.suptitle(f"{d.tool} demonstration: activation, gripper and end-effector positions")
     fig.tight_layout()
     suffix = output.suffix or ".png"
-    with atomic_path(output) as tmp:
-        fig.savefig(tmp, format=suffix.lstrip("."), dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(output) as tmp:
+            fig.savefig(tmp, format=suffix.lstrip(".").lower(), dpi=110)
+    finally:
+        plt.close(fig)
     return output

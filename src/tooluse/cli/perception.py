@@ -13,6 +13,7 @@ from typing import Annotated
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse._schema import TOOLS
 from tooluse.errors import ValidationError
 
@@ -76,6 +77,7 @@ def perceive(
     from tooluse.sim.scene import build_scene
 
     _cv2()  # fail before building anything when OpenCV is missing
+    check_output_path(output, what="--output", suffixes=(".png",))
     from tooluse.cli.sim import resolve_tool_option
 
     held = resolve_tool_option(None if tool == "none" else tool, tool_spec)
@@ -111,4 +113,4 @@ def perceive(
     annotated = draw_detection(info["image"], camera, detection, truth=truth)
     with atomic_path(output) as tmp:
         iio.imwrite(tmp, annotated, extension=".png")
-    console.print(f"annotated image: {output}")
+    console.print(f"annotated image: {output}", markup=False)

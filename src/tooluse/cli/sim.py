@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import ValidationError
 
 sim_app = typer.Typer(
@@ -127,6 +128,10 @@ def run(
     if action_point is None:
         raise ValidationError("--action-point X Y Z is required (metres, base frame)")
     p = _pose(action_point, yaw)
+    if episode_path is not None:
+        check_output_path(episode_path, what="--episode", inputs=[model_path, video])
+    if video is not None:
+        check_output_path(video, what="--video", inputs=[model_path], suffixes=(".mp4", ".gif"))
     model = ToolUseModel.load(model_path)
     tool = resolve_tool_option(model.tool, tool_spec, what="the model's tool")
     scene = build_scene(tool, model.tool_arm, p)
@@ -144,12 +149,12 @@ def run(
     _print_outcome(console, outcome, plan.method)
     if episode is not None and episode_path is not None:
         episode.to_parquet(episode_path)
-        console.print(f"episode written to {episode_path}")
+        console.print(f"episode written to {episode_path}", markup=False)
     if episode is not None and video is not None:
         from tooluse.sim.render import render_episode
 
         render_episode(scene, episode, video)
-        console.print(f"video written to {video}")
+        console.print(f"video written to {video}", markup=False)
     if not outcome.success:
         raise typer.Exit(1)
 
@@ -168,7 +173,7 @@ def _print_outcome(console: Any, outcome: Any, method: str) -> None:
     else:
         console.print(f"[bold red]failed:[/] {outcome.failure_reason}", highlight=False)
     if getattr(outcome, "message", ""):
-        console.print(outcome.message, highlight=False, soft_wrap=True)
+        console.print(outcome.message, highlight=False, soft_wrap=True, markup=False)
     for key, value in dict(outcome.details).items():
         console.print(f"  {key}: {value:.4g}", highlight=False)
 
@@ -202,6 +207,7 @@ def teach(
     if demos != 1:
         _teach_many(spec, output, action_point, yaw, tool_arm, seed, execution, demos)
         return
+    check_output_path(output, what="-o")
     if action_point is None:
         p = teacher.seen_action_point(spec, tool_arm)
     else:
@@ -211,7 +217,7 @@ def teach(
     console = _console()
     duration = float(demo.times[-1] - demo.times[0])
     console.print(f"demonstration of {spec.name} ({duration:.1f} s, {len(demo.times)} samples) "
-                  f"written to {output}", highlight=False)
+                  f"written to {output}", highlight=False, markup=False)
     monitor = demo.metadata.get("monitor") if isinstance(demo.metadata, dict) else None
     if monitor:
         reason = monitor.get("failure_reason")
@@ -256,12 +262,11 @@ def render(
 
     spec = resolve_tool_option(tool, tool_spec)
     check_arm("--tool-arm", tool_arm)
-    if output.suffix.lower() != ".png":
-        raise ValidationError(f"-o {str(output)!r} must be a .png file")
+    check_output_path(output, what="-o", suffixes=(".png",))
     p = _pose(action_point, yaw) if action_point is not None else None
     scene = build_scene(spec, tool_arm, p)
     save_frame(scene, output, camera, width, height)
-    _console().print(f"{camera} view written to {output}", highlight=False)
+    _console().print(f"{camera} view written to {output}", highlight=False, markup=False)
 
 
 @tool_app.command("check")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from tooluse._schema import ARMS, check_arm, check_tool, other_arm
+from tooluse._validate import as_float, check_instance, check_mapping, seen
 from tooluse.demo import Demonstration
 from tooluse.errors import ModelError, ValidationError
 from tooluse.frames import Pose
@@ -62,11 +63,32 @@ class ToolUseModel:
         check_tool("model tool", self.tool, ModelError)
         check_arm("tool_arm", self.tool_arm)
         check_method(self.method)
+        if isinstance(self.segments, str | bytes | Mapping) or not isinstance(
+            self.segments, Sequence
+        ):
+            raise ModelError(f"segments must be a sequence of LearnedSegment, got "
+                             f"{seen(self.segments)}")
         if not self.segments:
             raise ModelError("a model needs at least one segment; the demonstration had none")
         for s in self.segments:
-            if s.frame not in FRAMES:
-                raise ModelError(f"segment {s.label} has frame {s.frame!r}; use one of {FRAMES}")
+            check_instance("a model's segment", s, LearnedSegment)
+        check_instance("action_point", self.action_point, Pose)
+        for name in ("start_poses", "initial_gripper"):
+            value = check_mapping(name, getattr(self, name))
+            for a in ARMS:
+                if a not in value:
+                    raise ModelError(f"{name} lacks the arm {a!r}; give both arms")
+            if name == "start_poses":
+                for a in ARMS:
+                    check_instance(f"start_poses[{a!r}]", value[a], Pose)
+            else:
+                for a in ARMS:
+                    as_float(f"initial_gripper[{a!r}]", value[a], low=0.0, high=1.0)
+        for s in self.segments:
+            if not isinstance(s.frame, str) or s.frame not in FRAMES:
+                raise ModelError(
+                    f"segment {s.label} has frame {seen(s.frame)}; use one of {FRAMES}"
+                )
             if self.method == "dmp" and s.kind == "motion" and s.dmp is None:
                 raise ModelError(f"segment {s.label} of a 'dmp' model has no DMP")
         if self.release_clearance is not None:
@@ -211,6 +233,13 @@ class ToolUseModel:
     def goal_for(self, index: int, action_point: Pose, start_poses: Mapping[str, Pose]) -> Pose:
         """The base-frame goal of segment ``index`` for ``action_point`` and ``start_poses``
         (a ``"tool"`` segment: relative to the other arm's goal before it, or its start)."""
+        if isinstance(index, bool) or not isinstance(index, int) or not (
+            0 <= index < len(self.segments)
+        ):
+            raise ValidationError(f"index must be a segment index in [0, {len(self.segments)}), "
+                                  f"got {seen(index)}")
+        check_instance("action_point", action_point, Pose)
+        check_mapping("start_poses", start_poses)
         s = self.segments[index]
         if s.frame == "start":
             if s.start_offset is None:
