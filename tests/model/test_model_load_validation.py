@@ -77,7 +77,7 @@ CASES = {
     "segment not an object": ("segments[M]", 3),
     "arm": ("segments[M].arm", "middle"),
     "kind": ("segments[M].kind", 7),
-    "frame": ("segments[M].frame", "tool"),
+    "frame": ("segments[M].frame", "world"),
     "index float": ("segments[M].index", 1.5),
     "action point": ("action_point", [0.7, 0.0, 0.0]),
     "action point quaternion": ("action_point.quaternion_xyzw", [1, 1, 1, 1]),

@@ -197,7 +197,12 @@ class ToolUseModel:
                 else :data:`~tooluse.model.return_rule.DEFAULT_RELEASE_CLEARANCE` (0.06).
         """
         if not isinstance(demo, Demonstration):
-            demos = list(demo) if isinstance(demo, Sequence) else None
+            if isinstance(demo, str | bytes | Mapping) or not isinstance(demo, Sequence):
+                raise ValidationError(
+                    "demo must be a tooluse.demo.Demonstration or a non-empty sequence of them "
+                    f"(load a file with Demonstration.from_parquet), got {seen(demo)}"
+                )
+            demos = list(demo)
             if not demos:
                 raise ModelError(
                     "learn() needs a Demonstration or a non-empty sequence of them, got "
@@ -215,8 +220,8 @@ class ToolUseModel:
                 )
             demo = demos[0]
             if not isinstance(demo, Demonstration):
-                raise ModelError(f"demos[0] must be a tooluse.demo.Demonstration, got "
-                                 f"{type(demo).__name__}")
+                raise ValidationError(f"demos[0] must be a tooluse.demo.Demonstration, got "
+                                      f"{type(demo).__name__}")
             if segmentation is not None and not isinstance(segmentation, Segmentation):
                 segmentation = next(iter(segmentation))
         if segmentation is not None and not isinstance(segmentation, Segmentation):
