@@ -70,8 +70,15 @@ class ToolUseModel:
                              f"{seen(self.segments)}")
         if not self.segments:
             raise ModelError("a model needs at least one segment; the demonstration had none")
-        for s in self.segments:
+        previous = -1
+        for i, s in enumerate(self.segments):
             check_instance("a model's segment", s, LearnedSegment)
+            if isinstance(s.index, bool) or not isinstance(s.index, int) or s.index <= previous:
+                raise ModelError(
+                    f"segments[{i}] ({s.label}) has index {seen(s.index)} after {previous}; "
+                    "segment indices increase along the model (re-learn or repair the file)"
+                )
+            previous = s.index
         check_instance("action_point", self.action_point, Pose)
         for name in ("start_poses", "initial_gripper"):
             value = check_mapping(name, getattr(self, name))
@@ -147,7 +154,7 @@ class ToolUseModel:
         """The (cached) blend weight of segment ``index``'s return."""
         cache = self._weights
         if index not in cache:
-            follow = self.segments[index].follow
+            follow = next(s.follow for s in self.segments if s.index == index)
             assert follow is not None and self.release_clearance is not None
             cache[index] = ReleaseWeight(follow.distance, self.release_clearance)
         return cache[index]
@@ -255,7 +262,7 @@ class ToolUseModel:
         tool_pose = None
         if s.frame == "tool":
             other = other_arm(s.arm)
-            prev = [x.index for x in self.segments[:index] if x.arm == other]
+            prev = [j for j, x in enumerate(self.segments[:index]) if x.arm == other]
             f = self.goal_for(prev[-1], action_point, start_poses) if prev else \
                 start_poses[other]
             tool_pose = (f.position, f.quaternion)
