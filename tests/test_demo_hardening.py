@@ -236,3 +236,16 @@ def test_an_impossible_input_path_is_a_file_format_error(
     with pytest.raises(SystemExit) as exc:
         main(["inspect", path])
     assert exc.value.code == 2 and len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("joint_names", [0.0, None, 5, {"a": 1}, b"left_s0"])
+def test_joint_names_that_are_not_a_sequence_of_strings_are_named(
+    demo: Demonstration, joint_names: Any
+) -> None:
+    """Fuzz finding F4: a non-iterable joint_names was a TypeError inside the constructor."""
+    import dataclasses
+
+    from tooluse.errors import DemonstrationError
+
+    with pytest.raises(DemonstrationError, match="joint_names must be a sequence of strings"):
+        dataclasses.replace(demo, joint_names=joint_names)

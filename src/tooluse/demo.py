@@ -15,7 +15,7 @@ for hand-made data. See ``docs/formats.md``.
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -217,9 +217,9 @@ class Demonstration:
             raise DemonstrationError(f"metadata must be a mapping, got {seen(self.metadata)}")
         if not isinstance(self.source, str):
             raise DemonstrationError(f"source must be a string, got {seen(self.source)}")
-        if isinstance(self.joint_names, str) or not all(
-            isinstance(j, str) for j in self.joint_names
-        ):
+        if isinstance(self.joint_names, str | bytes | Mapping) or not isinstance(
+            self.joint_names, Sequence
+        ) or not all(isinstance(j, str) for j in self.joint_names):
             raise DemonstrationError(
                 f"joint_names must be a sequence of strings, got {seen(self.joint_names)}"
             )

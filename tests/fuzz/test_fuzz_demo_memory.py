@@ -84,10 +84,6 @@ def test_demonstrations_in_memory(demo: Any, data: Any, learn: bool) -> None:
         else:
             name = data.draw(st.sampled_from(DEMO_FIELDS))
             value = _variant(data.draw, getattr(demo, name))
-            if name == "joint_names" and not hasattr(value, "__iter__"):
-                # NARROWED, finding F4 still open (issue-11-fuzz-findings.md): a joint_names that
-                # is not iterable (0.0, None) is a TypeError in demo.py; drop this line once fixed
-                value = ()
             fields[name] = value
     kwargs = {f.name: getattr(demo, f.name) for f in dataclasses.fields(demo) if f.init}
     kwargs.update(fields, arms=arms)
