@@ -432,3 +432,23 @@ def test_corrupt_marker_message(tmp_path: Path) -> None:
             w.write(conns[conn.topic], ts, raw)
     with pytest.raises(BagError, match="message 2 on /ar_pose_marker cannot be decoded"):
         _read(path)
+
+
+def test_a_burst_of_near_duplicate_stamps_is_one_sample() -> None:
+    """Receive times written in a burst (5 us apart at 100 Hz) are one sample: the DMP fit
+    refuses samples closer than MIN_SAMPLE_SPACING of the median step, the reader keeps the
+    first of a burst instead of handing such a pair on."""
+    import numpy as np
+
+    from tooluse._validate import MIN_SAMPLE_SPACING
+    from tooluse.io.rosbag import _drop_near_duplicates
+
+    stamps = np.arange(0, 1_000_000_000, 10_000_000, dtype=np.int64)
+    burst = np.sort(np.concatenate([stamps, stamps[[10, 40]] + 5_000]))
+    index = np.arange(len(burst))
+    kept, kept_index = _drop_near_duplicates(burst, index)
+    assert np.array_equal(kept, stamps)
+    assert np.all(np.diff(kept) >= MIN_SAMPLE_SPACING * np.median(np.diff(kept)))
+    assert np.array_equal(burst[kept_index], kept)
+    same, same_index = _drop_near_duplicates(stamps, np.arange(len(stamps)))
+    assert np.array_equal(same, stamps) and np.array_equal(same_index, np.arange(len(stamps)))

@@ -688,6 +688,27 @@ def bag_topics(path: str | os.PathLike[str]) -> dict[str, tuple[str, int]]:
         bag.reader.close()
 
 
+def _drop_near_duplicates(
+    stamps: NDArray[np.int64], index: NDArray[np.intp]
+) -> tuple[NDArray[np.int64], NDArray[np.intp]]:
+    """Sorted unique stamps (ns) without the ones closer to the previous kept stamp than
+    :data:`~tooluse._validate.MIN_SAMPLE_SPACING` of the median step: a burst of messages
+    written together (receive times) is one sample, not a near-duplicate the DMP fit refuses."""
+    if len(stamps) < 3:
+        return stamps, index
+    from tooluse._validate import MIN_SAMPLE_SPACING
+
+    min_step = MIN_SAMPLE_SPACING * float(np.median(np.diff(stamps)))
+    keep = np.ones(len(stamps), dtype=bool)
+    last = stamps[0]
+    for i in range(1, len(stamps)):
+        if stamps[i] - last < min_step:
+            keep[i] = False
+        else:
+            last = stamps[i]
+    return stamps[keep], index[keep]
+
+
 def read_bag(
     path: str | os.PathLike[str],
     *,
@@ -874,6 +895,7 @@ def _read(
         poses[arm] = (times_of(s, stamps), values)
     base_raw = poses[tool_arm][0]
     base_t, first = np.unique(base_raw, return_index=True)
+    base_t, first = _drop_near_duplicates(base_t, first)
     dropped = len(base_raw) - len(base_t)
     if len(base_t) < 2:
         raise BagError(
