@@ -326,3 +326,19 @@ def test_schema_3_round_trip_and_old_schemas(tmp_path) -> None:
     (tmp_path / "bad.json").write_text(json.dumps({**data, "schema_version": 2}))
     with pytest.raises(FileFormatError, match="schema-3 segment fields"):
         ToolUseModel.load(tmp_path / "bad.json")
+
+
+def test_several_demonstrations_are_held_to_the_same_argument_limits() -> None:
+    """The learning options of several demonstrations are validated as for one (n_basis,
+    tolerances, gains) before any fit."""
+    from tooluse.errors import ValidationError
+    from tooluse.model import ToolUseModel
+    from tooluse.synthetic import synthetic_demo
+
+    demos = [synthetic_demo("drill", seed=k).demo for k in (0, 1)]
+    with pytest.raises(ValidationError, match=r"n_basis must be an integer in \[1, 1000\]"):
+        ToolUseModel.learn(demos, n_basis=10**7)
+    with pytest.raises(ValidationError, match="K must be a number in"):
+        ToolUseModel.learn(demos, K=1e300)
+    with pytest.raises(ValidationError, match="fit_tolerance"):
+        ToolUseModel.learn(demos, fit_tolerance=0.1)  # type: ignore[arg-type]

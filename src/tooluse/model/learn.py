@@ -131,6 +131,35 @@ def _tolerance(name: str, value: object) -> tuple[float, float]:
     )
 
 
+def check_learn_arguments(
+    method: str,
+    segment_options: SegmentOptions | None,
+    return_tolerance: Any,
+    fit_tolerance: Any,
+    n_basis: Any,
+    basis: str,
+    K: float,
+    alpha: float,
+) -> tuple[tuple[float, float], tuple[float, float], Any]:
+    """Validate the learning options shared by one and several demonstrations, before any
+    fit; returns the tolerances and ``n_basis`` as they are used."""
+    check_method(method)
+    if segment_options is not None:
+        _validate.check_instance("segment_options", segment_options, SegmentOptions,
+                                 "pass tooluse.segment.SegmentOptions(...) or None")
+    return_tolerance = _tolerance("return_tolerance", return_tolerance)
+    fit_tolerance = _tolerance("fit_tolerance", fit_tolerance)
+    if not (isinstance(n_basis, str) and n_basis == "auto"):
+        n_basis = _validate.as_int(
+            "n_basis", n_basis, low=1, high=_validate.MAX_N_BASIS,
+            fix="or 'auto' (the smallest basis that reproduces each segment)",
+        )
+    # the pose DMPs' hyperparameters, validated once before any fit
+    make_params(AUTO_N_BASIS[0] if n_basis == "auto" else n_basis, basis, K, None, alpha,
+                DEFAULT_ALPHA_GOAL)
+    return return_tolerance, fit_tolerance, n_basis
+
+
 def learn_model(
     cls: type[ToolUseModel],
     demo: Demonstration,
@@ -150,23 +179,11 @@ def learn_model(
     """:meth:`ToolUseModel.learn` (see there for the arguments)."""
     _validate.check_instance("demo", demo, Demonstration,
                              "load one with tooluse.demo.load_demonstration(path)")
-    check_method(method)
     if segmentation is not None:
         _validate.check_instance("segmentation", segmentation, Segmentation,
                                  "pass tooluse.segment.segment(demo) or None")
-    if segment_options is not None:
-        _validate.check_instance("segment_options", segment_options, SegmentOptions,
-                                 "pass tooluse.segment.SegmentOptions(...) or None")
-    return_tolerance = _tolerance("return_tolerance", return_tolerance)
-    fit_tolerance = _tolerance("fit_tolerance", fit_tolerance)
-    if not (isinstance(n_basis, str) and n_basis == "auto"):
-        n_basis = _validate.as_int(
-            "n_basis", n_basis, low=1, high=_validate.MAX_N_BASIS,
-            fix="or 'auto' (the smallest basis that reproduces each segment)",
-        )
-    # the pose DMPs' hyperparameters, validated once before any fit
-    make_params(AUTO_N_BASIS[0] if n_basis == "auto" else n_basis, basis, K, None, alpha,
-                DEFAULT_ALPHA_GOAL)
+    return_tolerance, fit_tolerance, n_basis = check_learn_arguments(
+        method, segment_options, return_tolerance, fit_tolerance, n_basis, basis, K, alpha)
     clearance = resolve_release_clearance(release_clearance, demo.metadata)
     seg = segmentation if segmentation is not None else segment(demo, segment_options)
     overrides = check_overrides(frames, seg)

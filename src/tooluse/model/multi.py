@@ -46,7 +46,7 @@ from tooluse.model._kernels import _CONJ, _compose, _compose_rows, _rotation_mat
 from tooluse.model.frame_choice import FrameChoice, choose, mean_quaternion, spread
 from tooluse.model.frames import FRAMES, check_overrides, choose_frame, follows_tool
 from tooluse.model.joints import arm_joint_columns, segment_joints
-from tooluse.model.learn import AUTO_N_BASIS, reproduction_error
+from tooluse.model.learn import AUTO_N_BASIS, check_learn_arguments, reproduction_error
 from tooluse.model.methods import check_method
 from tooluse.model.phase import PHASE_SAMPLES, phase_grid
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
@@ -224,8 +224,8 @@ def learn_many(
                 f"{_name(0, demos[0])} the {demos[0].tool} in the {demos[0].tool_arm} arm; "
                 "learn one model per tool and tool arm"
             )
-    if n_basis != "auto" and (not isinstance(n_basis, int) or n_basis < 1):
-        raise ValidationError(f"n_basis must be a positive integer or 'auto', got {n_basis!r}")
+    return_tolerance, fit_tolerance, n_basis = check_learn_arguments(
+        method, segment_options, return_tolerance, fit_tolerance, n_basis, basis, K, alpha)
     if segmentation is not None and len(segmentation) != len(demos):
         raise ValidationError(f"segmentation gives {len(segmentation)} segmentations for "
                               f"{len(demos)} demonstrations; give one per demonstration or None")
