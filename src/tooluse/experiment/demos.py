@@ -35,25 +35,17 @@ def compare_demos(
     progress: bool = False,
 ) -> dict[str, Any]:
     """Run and compare (see the module doc); returns the summary (JSON-able)."""
-    from tooluse.experiment import build_specs, teach_seed
+    from tooluse.experiment import teach_seed
     from tooluse.experiment.runner import run_experiment
-    from tooluse.experiment.trial import goals_reachable, sim_trial
+    from tooluse.experiment.trial import sim_trial
     from tooluse.sim.teach_many import teach_many_to
 
     out = Path(results_dir)
-    demo_dir = out / "demos"
     for tool in tools:
-        teach_many_to(demo_dir, tool, max(counts), tool_arm=tool_arm,
+        teach_many_to(out / "demos", tool, max(counts), tool_arm=tool_arm,
                       seed=teach_seed(master_seed, tool), execution="aware")
-    base = TrialSetup(demo_dir=str(demo_dir), teach_seed=master_seed,
-                      options={"look": "simulated", "execution": "aware"})
-
-    def accept(tool: str, pose: Any) -> bool:
-        return goals_reachable(tool, tool_arm, pose, base)
-
-    specs = build_specs("extended", tools, ("dmp",), tool_arm=tool_arm,
-                        master_seed=master_seed, design=design, accept=accept,
-                        perception=perception)
+    specs, base = held_out_specs(out, tools=tools, design=design, tool_arm=tool_arm,
+                                 master_seed=master_seed, perception=perception)
     for n in counts:
         run_experiment(specs, out / f"demos-{n}", trial=sim_trial, setup=_setup(base, n),
                        workers=workers, progress=progress)
