@@ -28,9 +28,11 @@ COLUMNS = ("success", "failure_reason", "first_failed_stage", "details", "sim_du
 
 
 def small_protocol(out: Path, **kw: Any) -> dict[str, dict[str, Any]]:
-    """Glue pen, 4 of its configurations x both methods, collision-aware execution."""
+    """Glue pen, 4 of its configurations x both methods, collision-aware execution as it was
+    frozen (before replanning: ``aware-noreplan``)."""
     result = run_protocol("paper", out, tools=["glue-pen"], configs=["c00", "c01", "c02", "c06"],
-                          execution="aware", progress=False, video=False, timelines=False, **kw)
+                          execution="aware-noreplan", progress=False, video=False,
+                          timelines=False, **kw)
     return {r["key"]: {c: r[c] for c in COLUMNS} for r in result.rows}
 
 

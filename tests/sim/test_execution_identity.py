@@ -21,11 +21,11 @@ pytest.importorskip("mink")
 
 #: (tool, tool arm, execution) -> sha256 of the episode's samples, collisions and metadata.
 FROZEN = {
-    ("drill", "right", "aware"):
+    ("drill", "right", "aware-noreplan"):
         "3bfb1bd0a7f24dfeb84d8739ede4040a7695be7a9515fc48010378cc5f8bca2c",
     ("drill", "right", "paper"):
         "3466fdc6f5528d198d490394f8b2e6e657c9aa9f1ae688134b54e937d2335a84",
-    ("glue-pen", "left", "aware"):
+    ("glue-pen", "left", "aware-noreplan"):
         "5e4b54234fd853831f75923d235975eb34392c00e2f6e1e9bcdf3dfbd3439fc6",
 }
 

@@ -65,7 +65,7 @@ def test_the_demonstrations_script_plan_is_accepted(scene, script_plan) -> None:
 
 def test_a_plan_through_the_head_is_rejected_naming_step_and_time(scene, script_plan) -> None:
     bent, step = _through_the_head(script_plan)
-    check = check_plan(scene, bent)
+    check = check_plan(scene, bent, ExecutorOptions.noreplan())
     assert not check.ok
     assert check.reason in ("predicted_collision", "unreachable")
     assert step.label in check.message, check.message
@@ -77,12 +77,26 @@ def test_a_plan_through_the_head_is_rejected_naming_step_and_time(scene, script_
     assert info.value.reason == check.reason and str(info.value) == check.message
 
 
+def test_replanning_keeps_the_head_clear_of_a_plan_through_it(scene, script_plan) -> None:
+    """With replanning the tool arm, held off the head by its margin, may arrive late
+    (before its next step): the plan is then accepted, but its commands never bring an arm
+    closer to the head than the margin (less the damper's push, 2 mm)."""
+    from tooluse.sim.collision import BODY_MARGIN
+
+    bent, _step = _through_the_head(script_plan)
+    check = check_plan(scene, bent)
+    assert check.ok or check.reason in ("predicted_collision", "unreachable")
+    assert check.clearances["body"].distance >= BODY_MARGIN - 0.002, check.clearances["body"]
+    strict = check_plan(scene, bent, ExecutorOptions.noreplan())
+    assert not strict.ok  # judged at the step's end, the same commands lag behind
+
+
 def test_execute_rejects_the_plan_through_the_head_before_moving(scene, script_plan) -> None:
     bent, step = _through_the_head(script_plan)
     scene.reset()
     q0 = scene.data.qpos.copy()
     with pytest.raises(PlanRejected) as info:
-        execute(scene, bent, options=ExecutorOptions())
+        execute(scene, bent, options=ExecutorOptions.noreplan())
     assert info.value.reason in ("predicted_collision", "unreachable")
     assert step.label in str(info.value)
     np.testing.assert_array_equal(scene.data.qpos, q0)

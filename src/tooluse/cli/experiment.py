@@ -79,9 +79,10 @@ def experiment(
         str,
         typer.Option(
             help="'aware' (collision-aware IK following the demonstrated joints, a return "
-            "that follows the tool, the plan checked before moving) or 'paper' (the "
-            "paper-faithful configuration: plain IK, base-frame return); results of "
-            "'paper' go to <results>/<protocol>-paper-execution/."
+            "that follows the tool, the plan checked before moving and replanned where it "
+            "cannot be tracked), 'aware-noreplan' (the same without replanning) or 'paper' "
+            "(the paper-faithful configuration: plain IK, base-frame return); results of "
+            "'aware-noreplan' and 'paper' go to <results>/<protocol>-<execution>-execution/."
         ),
     ] = "aware",
     demos: Annotated[

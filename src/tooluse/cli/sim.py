@@ -30,7 +30,9 @@ Execution = Annotated[
     str,
     typer.Option(
         help="'aware' (collision-aware IK, demonstrated posture, return that follows the "
-        "tool, plan checked before moving) or 'paper' (plain IK, base-frame return)."
+        "tool, plan checked before moving and replanned where it cannot be tracked), "
+        "'aware-noreplan' (the same without replanning) or 'paper' (plain IK, base-frame "
+        "return)."
     ),
 ]
 

@@ -223,9 +223,11 @@ def run_protocol(
 
     ``execution`` is how plans are made and executed: ``"aware"`` (default: collision-aware
     IK following the demonstrated joints, the return that follows the tool, the plan
-    checked before moving, a teacher executed the same way) or ``"paper"`` (the
-    paper-faithful configuration: plain IK towards neutral, the base-frame return);
-    ``"paper"`` results go to ``<results_dir>/<protocol>-paper-execution/``.
+    checked before moving and replanned where it cannot be tracked, a teacher executed
+    the same way), ``"aware-noreplan"`` (the same without replanning:
+    :meth:`~tooluse.sim.executor.ExecutorOptions.noreplan`) or ``"paper"`` (the
+    paper-faithful configuration: plain IK towards neutral, the base-frame return); their
+    results go to ``<results_dir>/<protocol>-<execution>-execution/``.
 
     ``tool_specs`` are :class:`~tooluse.sim.toolspec.ToolSpec` objects of tools that are
     not built in (``load_tool_spec``); ``tools`` may then name them. They travel to the
@@ -260,7 +262,8 @@ def run_protocol(
     if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
         raise ValidationError(f"demos must be an integer >= 1, got {demos!r}")
     name, trial_fn, notes = resolve_trial(trial)
-    out = Path(results_dir) / (protocol if execution == "aware" else f"{protocol}-paper-execution")
+    out = Path(results_dir) / (protocol if execution == "aware"
+                               else f"{protocol}-{execution}-execution")
     if demos > 1:
         out = out.with_name(f"{out.name}-demos-{demos}")
     methods = (baseline, "dmp")

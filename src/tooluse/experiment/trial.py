@@ -174,7 +174,7 @@ def demo_path(demo_dir: str | os.PathLike[str], tool: str) -> Path:
 
 #: The named executions (:data:`tooluse.sim.executor.EXECUTIONS`, stated here so that the
 #: experiment imports no MuJoCo until a simulated run needs it).
-EXECUTIONS: tuple[str, ...] = ("aware", "paper")
+EXECUTIONS: tuple[str, ...] = ("aware", "aware-noreplan", "paper")
 
 
 def _execution(setup: TrialSetup) -> str:

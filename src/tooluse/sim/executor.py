@@ -40,21 +40,28 @@ from tooluse.frames import FloatArray, Pose
 from tooluse.plan import Plan
 from tooluse.sim.collision import CollisionModel, build_collision_model
 from tooluse.sim.episode import Collision, Episode
-from tooluse.sim.ik import ArmIK, shared_solver
+from tooluse.sim.ik import VELOCITY_LIMITS, ArmIK, shared_solver
 from tooluse.sim.plan_check import (
+    ARRIVALS,
+    FINGER_ZONE,
+    TRANSIT_SEED,
     PlanCheck,
     PlanRejected,
     Sweep,
     TickSchedule,
+    Transit,
     _quat_to_mat,
     _rotation_angle,
     evaluate_sweep,
     interaction_phase,
+    plan_transit,
     schedule,
     sweep,
+    transit_for,
 )
 from tooluse.sim.robot import ARM_KP, ARM_KV, NEUTRAL_Q, finger_positions, opening_from_fingers
 from tooluse.sim.scene import TIMESTEP, Scene
+from tooluse.sim.transit import JointPathPlanner, peak_joint_speed
 
 
 @dataclass(frozen=True)
@@ -84,12 +91,28 @@ class ExecutorOptions:
     margins: tuple[tuple[str, float], ...] = ()
     #: collision-aware IK: rad kept from every joint limit
     joint_limit_margin: float = 0.0
+    #: plan check: a motion step's tracking is judged at its last tick ("step-end") or
+    #: where the arm is before its next step ("before-next-step": it may wait for the
+    #: other arm to clear its way; :data:`tooluse.sim.plan_check.ARRIVALS`)
+    arrival: str = "before-next-step"
+    #: plan check: when a Cartesian motion step cannot be tracked, retry it with a
+    #: joint-space transit in its middle ("joint": the path is kept only near the step's
+    #: start and end, :data:`TRANSIT_RADII`) or not ("none"). Applies with ``check_plan``.
+    transit: str = "joint"
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
             raise ValidationError(
                 f"ExecutorOptions.posture must be 'demonstration' or 'neutral', got "
                 f"{self.posture!r}"
+            )
+        if self.arrival not in ARRIVALS:
+            raise ValidationError(
+                f"ExecutorOptions.arrival must be one of {list(ARRIVALS)}, got {self.arrival!r}"
+            )
+        if self.transit not in ("joint", "none"):
+            raise ValidationError(
+                f"ExecutorOptions.transit must be 'joint' or 'none', got {self.transit!r}"
             )
 
     @classmethod
@@ -101,17 +124,30 @@ class ExecutorOptions:
         return cls(**base)  # type: ignore[arg-type]
 
     @classmethod
+    def noreplan(cls, **overrides: object) -> ExecutorOptions:
+        """The collision-aware execution as it was before replanning (issue 10's): every
+        motion step judged at its end, no joint-space transit."""
+        base: dict[str, object] = {"arrival": "step-end", "transit": "none"}
+        base.update(overrides)
+        return cls(**base)  # type: ignore[arg-type]
+
+    @classmethod
     def for_execution(cls, execution: str, **overrides: object) -> ExecutorOptions:
-        """Options of a named execution: ``"aware"`` (default) or ``"paper"``."""
+        """Options of a named execution (:data:`EXECUTIONS`)."""
         if execution == "paper":
             return cls.paper(**overrides)
         if execution == "aware":
             return cls(**overrides)  # type: ignore[arg-type]
-        raise ValidationError(f"execution must be 'aware' or 'paper', got {execution!r}")
+        if execution == "aware-noreplan":
+            return cls.noreplan(**overrides)
+        raise ValidationError(
+            f"execution must be one of {list(EXECUTIONS)}, got {execution!r}"
+        )
 
 
-#: The named executions: collision- and demonstration-aware (default), paper-faithful.
-EXECUTIONS: tuple[str, ...] = ("aware", "paper")
+#: The named executions: collision- and demonstration-aware with replanning (default),
+#: the same without replanning, paper-faithful.
+EXECUTIONS: tuple[str, ...] = ("aware", "aware-noreplan", "paper")
 
 
 @dataclass(frozen=True)
@@ -445,12 +481,143 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     starts = dict(q_start) if q_start is not None else {
         arm: np.asarray(scene.neutral_q[arm], dtype=np.float64) for arm in ARMS
     }
-    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations,
-                   posture=opt.collision_avoidance and opt.posture == "demonstration")
+    posture = opt.collision_avoidance and opt.posture == "demonstration"
+    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations, posture=posture)
     check = None
     if opt.collision_avoidance:
-        check = evaluate_sweep(plan, sched, result, _collision_model(scene, opt))
+        collision = _collision_model(scene, opt)
+        check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
+        if opt.check_plan and opt.transit == "joint":
+            sched, result, check = _replan_transits(scene, plan, opt, n_max, dt, starts,
+                                                    collision, sched, result, check)
+    budget += sum(tr.delay for tr in sched.transits)
     return _Prepared(dt, n_sub, budget, sched, result, check)
+
+
+#: How close (m) to a Cartesian step's start and end a joint-space transit keeps the
+#: plan's path, tried in this order (most of the path first): the tool's radius about its
+#: button (its extent as seen from where it is pressed; the return rule's distance), half
+#: of it, and the finger zone (:data:`tooluse.sim.plan_check.FINGER_ZONE`).
+TRANSIT_RADII: tuple[str, ...] = ("tool", "half-tool", "fingers")
+
+
+def transit_radii(scene: Scene) -> list[float]:
+    """:data:`TRANSIT_RADII` in metres for ``scene``'s tool (the finger zone only when the
+    scene has no tool spec with a button)."""
+    from tooluse.sim.collision import tool_radius
+
+    if scene.tool_spec is None or getattr(scene.tool_spec, "button", None) is None:
+        return [FINGER_ZONE]
+    r = tool_radius(scene.tool_spec)
+    return sorted({max(r, FINGER_ZONE), max(r / 2, FINGER_ZONE), FINGER_ZONE}, reverse=True)
+
+
+#: The most motion steps one plan may have replaced by transits.
+MAX_TRANSITS = 4
+#: A transit's minimum-jerk joint interpolation may reach at most this fraction of the
+#: joint velocity limits (:data:`tooluse.sim.ik.VELOCITY_LIMITS`): a faster move is not
+#: followed closely enough by the position servos to keep the margins it was planned with.
+#: A transit that needs more time than the plan gives it gets a delay
+#: (:attr:`~tooluse.sim.plan_check.Transit.delay`).
+TRANSIT_SPEED_FRACTION = 0.5
+#: s, the longest delay one transit may add.
+MAX_TRANSIT_DELAY = 10.0
+
+
+def transit_delay(transit: Transit, path: FloatArray, dt: float) -> float:
+    """Seconds (a multiple of ``dt``) to add to a transit so that running ``path``
+    (waypoints (m, 7)) by a minimum-jerk profile keeps every joint within
+    :data:`TRANSIT_SPEED_FRACTION` of its velocity limit."""
+    duration = transit.t_end - transit.t_start
+    peak = peak_joint_speed(np.asarray(path), duration)
+    need = duration * float(np.max(peak / (TRANSIT_SPEED_FRACTION * VELOCITY_LIMITS)))
+    return float(np.ceil(max(need - duration, 0.0) / dt - 1e-9) * dt)
+
+
+def _replan_transits(
+    scene: Scene, plan: Plan, opt: ExecutorOptions, n_max: int, dt: float,
+    starts: Mapping[str, FloatArray], collision: CollisionModel, sched: TickSchedule,
+    result: Sweep, check: PlanCheck,
+) -> tuple[TickSchedule, Sweep, PlanCheck]:
+    """A plan whose Cartesian motion step cannot be tracked gets a joint-space transit in
+    that step's middle (:func:`~tooluse.sim.plan_check.transit_for`, radii
+    :data:`TRANSIT_RADII`, the largest first): a collision-free joint path
+    (:mod:`tooluse.sim.transit`) from the arm's command there to a collision-free IK
+    solution of the pose where the path resumes, slowed down by a delay where the plan's
+    time is too short for it. The plan is swept again from the transit on and checked;
+    the first radius whose plan passes the check, or fails only at a later step, is kept
+    (and that step is replanned in turn). When no radius helps, that step's check stands."""
+    transits: tuple[Transit, ...] = ()
+    posture = opt.posture == "demonstration"
+    while check.reason == "unreachable" and check.untracked is not None \
+            and len(transits) < MAX_TRANSITS:
+        radii = transit_radii(scene)
+        arm, step = check.untracked
+        if any(tr.step == step for tr in transits):
+            break
+        accepted = None
+        for radius in radii:
+            tr = transit_for(plan, sched, arm, step, radius)
+            if tr is None:
+                continue
+            tr = _with_path(scene, opt, plan, sched, result, tr, len(plan.steps) + len(transits))
+            if tr is None:
+                continue
+            trs = (*transits, tr)
+            n = n_max + int(np.ceil(sum(t.delay for t in trs) / dt - 1e-9))
+            cand_sched = schedule(plan, n, dt, trs)
+            k_start = int(np.searchsorted(sched.plan_times, tr.t_start))
+            cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
+                         iterations=opt.ik_iterations, posture=posture,
+                         resume=(result, k_start) if k_start > 0 else None)
+            cand_check = evaluate_sweep(plan, cand_sched, cand, collision,
+                                        arrival=opt.arrival)
+            later = cand_check.reason == "unreachable" and cand_check.untracked is not None \
+                and cand_check.untracked[1] > step
+            if cand_check.ok or later:
+                accepted = (tr, cand_sched, cand, cand_check)
+                break
+        if accepted is None:
+            break
+        tr, sched, result, check = accepted
+        transits = (*transits, tr)
+    return sched, result, check
+
+
+def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedule,
+               result: Sweep, tr: Transit, seed_offset: int) -> Transit | None:
+    """``tr`` with its collision-free path and delay, or None when there is none: planned
+    from the arm's command in ``result`` just before the transit, with the other arm and
+    the grippers as they are there (one arm moves at a time)."""
+    k_a = int(np.searchsorted(sched.plan_times, tr.t_start))
+    k_b = min(int(np.searchsorted(sched.plan_times, tr.t_end)), len(sched.plan_times) - 1)
+    if k_a < 1:
+        return None
+    arm, other = tr.arm, other_arm(tr.arm)
+    q_from = result.commands[arm][k_a - 1]
+    q_other = result.commands[other][k_a - 1]
+    grips = {a: float(sched.targets[a][2][k_a]) for a in ARMS}
+    ik = make_solvers(scene, opt)[arm]
+    ik.set_world({other: q_other}, grips)
+    ik.set_interaction(result.interaction[k_b])
+    pos, quat, _ = plan.sample(arm, tr.t_end)
+    pose = Pose(np.asarray(pos), np.asarray(quat))
+    assert ik.collision is not None
+    planner = JointPathPlanner(ik.collision, arm, q_other, grips)
+    ref = sched.reference[arm]
+    found = plan_transit(ik, planner, pose, q_from, ik.solve_robust(pose, q_from),
+                         None if ref is None else ref[k_b],
+                         np.random.default_rng(TRANSIT_SEED + seed_offset))
+    if found is None:
+        return None
+    goal, path = found
+    tr = Transit(tr.arm, tr.step, tr.t_start, tr.t_end, tr.radius, 0.0, path,
+                 (goal.position_error, goal.orientation_error))
+    delay = transit_delay(tr, path, 1.0 / opt.control_rate)
+    if delay > MAX_TRANSIT_DELAY:
+        return None
+    return Transit(tr.arm, tr.step, tr.t_start, tr.t_end, tr.radius, delay, path,
+                   tr.goal_error)
 
 
 def execute(
@@ -482,6 +649,7 @@ def execute(
     dt, n_sub, sched = prep.dt, prep.n_sub, prep.schedule
     n_max = len(sched.tick_times)
     t0 = sched.t0
+    plan_times = sched.plan_times
     targets = sched.targets
     commands = prep.sweep.commands
 
@@ -511,7 +679,7 @@ def execute(
         recorder.record(tp - t0)
 
         # finished? (after the plan's end: settled at the final targets)
-        if tp >= t_last - 1e-9:
+        if float(plan_times[k]) >= t_last - 1e-9:
             settled = True
             for arm in ARMS:
                 sid = names.grip_site[arm]
@@ -565,6 +733,10 @@ def execute(
 
 __all__ = [
     "EXECUTIONS",
+    "MAX_TRANSITS",
+    "MAX_TRANSIT_DELAY",
+    "TRANSIT_RADII",
+    "TRANSIT_SPEED_FRACTION",
     "ExecutorOptions",
     "KeyPose",
     "PlanRejected",
@@ -572,4 +744,6 @@ __all__ = [
     "check_reachable",
     "execute",
     "make_solvers",
+    "transit_delay",
+    "transit_radii",
 ]

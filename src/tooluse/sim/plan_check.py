@@ -29,11 +29,12 @@ from typing import Any
 import numpy as np
 
 from tooluse._schema import ARMS, other_arm
-from tooluse.errors import UnreachableError
+from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray
 from tooluse.plan import Plan, PlanStep
 from tooluse.sim.collision import Clearance, CollisionModel
-from tooluse.sim.ik import ArmIK, IKInfeasible
+from tooluse.sim.ik import ArmIK, IKInfeasible, IKResult, shared_solver
+from tooluse.sim.transit import JointPathPlanner, path_at, path_lengths
 
 #: m, largest grip-site error at a motion step's end (or in a hold) of a trackable plan.
 TRACK_POSITION_TOLERANCE = 0.01
@@ -45,6 +46,8 @@ TRACK_ORIENTATION_TOLERANCE = float(np.deg2rad(5.0))
 FINGER_ZONE = 0.06
 #: Clearances are evaluated every this many control ticks (and at every step boundary).
 CLEARANCE_STRIDE = 4
+#: Seed of a transit's path planner (plus the transit's id): the same plan, the same path.
+TRANSIT_SEED = 20261217
 
 _INTERACTION = re.compile(r"\.(before|during|after)(/|$)")
 
@@ -124,6 +127,37 @@ def _rotation_angle(mat_a: FloatArray, mat_b: FloatArray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+@dataclass(frozen=True, eq=False)
+class Transit:
+    """A joint-space transit that replaces the middle of a Cartesian motion step.
+
+    Between ``t_start`` and ``t_end`` the arm moves in joint space (minimum jerk) from its
+    command to the IK solution of the plan's pose at ``t_end``; before and after, it
+    tracks the plan's Cartesian path. ``radius`` (m) is how close to the step's start and
+    end poses the Cartesian path was kept (see :func:`transit_for`).
+    """
+
+    arm: str
+    step: int  #: index into plan.steps
+    t_start: float  #: plan time (s)
+    t_end: float  #: plan time (s)
+    radius: float
+    #: s the executor spends on the transit beyond the plan's ``t_end - t_start`` (the
+    #: plan's clock stands slower meanwhile), so its path stays slow enough for the servos
+    delay: float = 0.0
+    #: (m, 7) joint waypoints of its collision-free path (:mod:`tooluse.sim.transit`),
+    #: from the arm's command at ``t_start`` to its IK goal; None: the straight line to
+    #: the collision-aware IK's solution, found when the transit starts
+    path: FloatArray | None = None
+    #: position (m) and orientation (rad) error of the path's goal (the IK's)
+    goal_error: tuple[float, float] = (0.0, 0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"arm": self.arm, "step": self.step, "t_start": self.t_start,
+                "t_end": self.t_end, "radius": self.radius, "delay": self.delay,
+                "waypoints": None if self.path is None else np.asarray(self.path).tolist()}
+
+
 @dataclass
 class Sweep:
     """The executor's joint commands for every control tick, and what the IK saw."""
@@ -133,6 +167,12 @@ class Sweep:
     orientation_error: dict[str, FloatArray]  #: arm -> (n,) rad
     interaction: list[str]  #: (n,) interaction phase per tick (:func:`interaction_phase`)
     infeasible: list[tuple[float, str]] = field(default_factory=list)  #: (time, arm)
+    #: joint_step id -> (joints at its start, its goal) of every joint-space move
+    joint_moves: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    #: joint_step id -> (position, orientation) error of the move's goal
+    joint_move_errors: dict[int, tuple[float, float]] = field(default_factory=dict)
+    #: arm -> (n,) whether the arm had reached its target after each tick
+    reached: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -142,12 +182,18 @@ class TickSchedule:
     t0: float
     dt: float
     tick_times: FloatArray
+    #: (n,) the plan's time at each tick: ``tick_times`` unless a transit's delay slows
+    #: the plan's clock (:func:`plan_clock`)
+    plan_times: FloatArray
     targets: Mapping[str, tuple[FloatArray, FloatArray, FloatArray]]  #: pos, quat, grip
     target_mats: Mapping[str, FloatArray]  #: arm -> (n, 3, 3)
     step_index: np.ndarray  #: (n,) the step running at each tick (-1: none)
     arm_step: Mapping[str, np.ndarray]  #: arm -> (n,) that arm's step at each tick
-    joint_step: Mapping[str, np.ndarray]  #: arm -> (n,) its joint-space step (-1: none)
+    #: arm -> (n,) its joint-space move at each tick (-1: none): a plan step's index, or
+    #: ``len(plan.steps) + j`` for ``transits[j]``
+    joint_step: Mapping[str, np.ndarray]
     reference: Mapping[str, FloatArray | None]  #: arm -> (n, 7) posture reference
+    transits: tuple[Transit, ...] = ()  #: joint-space transits inside Cartesian steps
 
 
 def _quat_to_mat(q: FloatArray) -> FloatArray:
@@ -166,30 +212,56 @@ def _step_at(steps: tuple[PlanStep, ...], t: float, arm: str | None = None) -> i
     return -1
 
 
-def schedule(plan: Plan, n: int, dt: float) -> TickSchedule:
-    """The plan sampled on ``n`` control ticks of ``dt`` seconds from its first time."""
+def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = ()) -> TickSchedule:
+    """The plan sampled on ``n`` control ticks of ``dt`` seconds from its first time, with
+    ``transits`` (joint-space moves inside Cartesian steps) marked in ``joint_step``."""
     t0 = float(plan.times[0])
     tick_times: FloatArray = t0 + dt * np.arange(n, dtype=np.float64)
+    plan_times = plan_clock(tick_times, transits)
     targets = {}
     for arm in ARMS:
-        pos, quat, grip = plan.sample(arm, tick_times)
+        pos, quat, grip = plan.sample(arm, plan_times)
         targets[arm] = (np.asarray(pos), np.asarray(quat), np.asarray(grip))
     mats = {arm: np.stack([_quat_to_mat(q) for q in targets[arm][1]]) for arm in ARMS}
-    step_index = np.array([_step_at(plan.steps, float(t)) for t in tick_times], dtype=np.int64)
-    arm_step = {arm: np.array([_step_at(plan.steps, float(t), arm) for t in tick_times],
+    step_index = np.array([_step_at(plan.steps, float(t)) for t in plan_times], dtype=np.int64)
+    arm_step = {arm: np.array([_step_at(plan.steps, float(t), arm) for t in plan_times],
                               dtype=np.int64) for arm in ARMS}
     joint_step = {arm: np.full(n, -1, dtype=np.int64) for arm in ARMS}
     for i, s in enumerate(plan.steps):
         if s.interpolation == "joint":
-            inside = (tick_times >= s.t_start) & (tick_times < s.t_end)
+            inside = (plan_times >= s.t_start) & (plan_times < s.t_end)
             joint_step[s.arm][inside] = i
+    for j, tr in enumerate(transits):
+        inside = (plan_times >= tr.t_start) & (plan_times < tr.t_end)
+        joint_step[tr.arm][inside] = len(plan.steps) + j
     reference: dict[str, FloatArray | None] = {
-        arm: (np.asarray(plan.sample_joint_reference(arm, tick_times), dtype=np.float64)
+        arm: (np.asarray(plan.sample_joint_reference(arm, plan_times), dtype=np.float64)
               if plan.arms[arm].joint_reference is not None else None)
         for arm in ARMS
     }
-    return TickSchedule(t0, dt, tick_times, targets, mats, step_index, arm_step, joint_step,
-                        reference)
+    return TickSchedule(t0, dt, tick_times, plan_times, targets, mats, step_index, arm_step,
+                        joint_step, reference, tuple(transits))
+
+
+def plan_clock(tick_times: FloatArray, transits: tuple[Transit, ...] = ()) -> FloatArray:
+    """The plan's time at each executor tick: the same, except that each transit's plan
+    time ``[t_start, t_end]`` is spread over ``t_end - t_start + delay`` executor seconds
+    (and everything after it comes ``delay`` later)."""
+    delayed = sorted((tr for tr in transits if tr.delay > 0), key=lambda tr: tr.t_start)
+    if not delayed:
+        return tick_times
+    ex_knots, plan_knots = [float(tick_times[0])], [float(tick_times[0])]
+    shift = 0.0
+    for tr in delayed:
+        ex_knots.append(tr.t_start + shift)
+        plan_knots.append(tr.t_start)
+        shift += tr.delay
+        ex_knots.append(tr.t_end + shift)
+        plan_knots.append(tr.t_end)
+    far = float(tick_times[-1]) + 1.0
+    ex_knots.append(far + shift)
+    plan_knots.append(far)
+    return np.asarray(np.interp(tick_times, ex_knots, plan_knots), dtype=np.float64)
 
 
 def sweep(
@@ -200,30 +272,59 @@ def sweep(
     *,
     iterations: int = 1,
     posture: bool = False,
+    resume: tuple[Sweep, int] | None = None,
 ) -> Sweep:
     """The executor's joint commands, tick by tick (see the module docstring).
 
     With collision-aware ``iks`` each arm's problem sees the other arm at its latest
     command and the grippers at the plan's commands; ``posture`` uses the plan's
-    demonstrated joint reference as the posture target where it has one.
+    demonstrated joint reference as the posture target where it has one. ``resume``
+    ``(earlier, k)``: the first ``k`` ticks are ``earlier``'s (a sweep of a schedule that
+    agrees with this one before tick ``k``, with fresh ``iks``): the same commands as a
+    sweep from the start, computed from tick ``k`` on only.
     """
     n = len(sched.tick_times)
+    n_steps = len(plan.steps)
     button = other_arm(plan.tool_arm)
     q_cmd = {arm: np.asarray(q_start[arm], dtype=np.float64).copy() for arm in ARMS}
     out = {arm: np.empty((n, 7)) for arm in ARMS}
     perr = {arm: np.zeros(n) for arm in ARMS}
     rerr = {arm: np.zeros(n) for arm in ARMS}
-    inter = interaction_phases(plan.steps, button, sched.tick_times, sched.targets[button][0],
+    inter = interaction_phases(plan.steps, button, sched.plan_times, sched.targets[button][0],
                                sched.targets[button][2])
     reached = {arm: False for arm in ARMS}
+    reached_at = {arm: np.zeros(n, dtype=bool) for arm in ARMS}
     joint_segments: dict[int, tuple[FloatArray, FloatArray]] = {}
     joint_errors: dict[int, tuple[float, float]] = {}
+    transit_paths: dict[int, tuple[FloatArray, FloatArray]] = {}
     infeasible: list[tuple[float, str]] = []
     collision = any(ik.collision is not None for ik in iks.values())
+    k_first = 0
+    if resume is not None:
+        earlier, k_first = resume
+        if not 0 < k_first <= min(n, len(earlier.interaction)):
+            raise ValidationError(f"resume tick must be in 1..{n}, got {k_first}")
+        for arm in ARMS:
+            out[arm][:k_first] = earlier.commands[arm][:k_first]
+            perr[arm][:k_first] = earlier.position_error[arm][:k_first]
+            rerr[arm][:k_first] = earlier.orientation_error[arm][:k_first]
+            reached_at[arm][:k_first] = earlier.reached[arm][:k_first]
+            reached[arm] = bool(earlier.reached[arm][k_first - 1])
+            q_cmd[arm] = out[arm][k_first - 1].copy()
+        t_first = float(sched.tick_times[k_first]) - sched.t0
+        infeasible = [(t, a) for t, a in earlier.infeasible if t < t_first - 1e-9]
+        started = {int(sched.joint_step[arm][k]) for arm in ARMS for k in range(k_first)}
+        for js in started - {-1}:
+            joint_segments[js] = earlier.joint_moves[js]
+            joint_errors[js] = earlier.joint_move_errors[js]
+            if js >= n_steps and sched.transits[js - n_steps].path is not None:
+                path = np.asarray(sched.transits[js - n_steps].path)
+                transit_paths[js] = (path, path_lengths(path))
 
     last_inter: dict[str, str | None] = {arm: None for arm in ARMS}
-    for k in range(n):
+    for k in range(k_first, n):
         tp = float(sched.tick_times[k])
+        tplan = float(sched.plan_times[k])
         grips = {arm: float(sched.targets[arm][2][k]) for arm in ARMS}
         q_new: dict[str, FloatArray] = {}
         for arm in ARMS:
@@ -240,16 +341,32 @@ def sweep(
                     ik.set_posture(None if ref is None else ref[k])
             js = int(sched.joint_step[arm][k])
             if js >= 0:
-                s = plan.steps[js]
+                if js < n_steps:
+                    s = plan.steps[js]
+                    t_from, t_to = s.t_start, s.t_end
+                else:
+                    tr = sched.transits[js - n_steps]
+                    t_from, t_to = tr.t_start, tr.t_end
                 if js not in joint_segments:
-                    end_pose = _pose_at(plan, arm, s.t_end)
-                    end = ik.solve_robust(end_pose, q_cmd[arm])
-                    joint_segments[js] = (q_cmd[arm].copy(), end.q)
-                    # a joint-space move is judged by where it ends: its IK solution's error
-                    joint_errors[js] = (end.position_error, end.orientation_error)
+                    if js >= n_steps and tr.path is not None:
+                        # a transit with its collision-free path (planned from this tick)
+                        path = np.asarray(tr.path)
+                        transit_paths[js] = (path, path_lengths(path))
+                        joint_segments[js] = (q_cmd[arm].copy(), path[-1].copy())
+                        joint_errors[js] = tr.goal_error
+                    else:
+                        end_pose = _pose_at(plan, arm, t_to)
+                        end = ik.solve_robust(end_pose, q_cmd[arm])
+                        joint_segments[js] = (q_cmd[arm].copy(), end.q)
+                        # a joint-space move is judged by where it ends: its IK error
+                        joint_errors[js] = (end.position_error, end.orientation_error)
                 q_from, q_to = joint_segments[js]
-                tau = (tp - s.t_start) / max(s.t_end - s.t_start, 1e-9)
-                q_new[arm] = q_from + _min_jerk(tau) * (q_to - q_from)
+                tau = (tplan - t_from) / max(t_to - t_from, 1e-9)
+                if js in transit_paths:
+                    path, lengths = transit_paths[js]
+                    q_new[arm] = path_at(path, lengths, _min_jerk(tau))
+                else:
+                    q_new[arm] = q_from + _min_jerk(tau) * (q_to - q_from)
                 reached[arm] = False
                 perr[arm][k], rerr[arm][k] = joint_errors[js]
                 continue
@@ -280,7 +397,42 @@ def sweep(
         for arm in ARMS:
             out[arm][k] = q_new[arm]
             q_cmd[arm] = q_new[arm]
-    return Sweep(out, perr, rerr, inter, infeasible)
+            reached_at[arm][k] = reached[arm]
+    return Sweep(out, perr, rerr, inter, infeasible, joint_segments, joint_errors, reached_at)
+
+
+def plan_transit(
+    ik: ArmIK, planner: JointPathPlanner, pose: Any, q_from: FloatArray, first: IKResult,
+    reference: FloatArray | None, rng: np.random.Generator,
+) -> tuple[IKResult, FloatArray] | None:
+    """A transit's goal joints and its collision-free path, or None.
+
+    Goal candidates, each the collision-aware IK's solution of the transit's end pose:
+    from the arm's command (``first``), from the demonstrated joints there
+    (``reference``, the teacher's branch) and from the plain IK's solution (neutral and
+    restarts, no margins: a query walking from the command may be held back on the way).
+    Converged candidates that keep every margin are tried, the best first, until the
+    planner finds a path to one.
+    """
+    candidates = [first]
+    if reference is not None and np.all(np.isfinite(reference)):
+        candidates.append(ik.solve(pose, reference))
+    candidates.append(ik.solve(pose, shared_solver(ik.arm).solve_robust(pose, None).q))
+    tried: list[FloatArray] = []
+    for goal in sorted(candidates, key=_ik_score):
+        if not goal.converged or any(np.allclose(goal.q, q, atol=1e-6) for q in tried):
+            continue
+        tried.append(goal.q)
+        if not planner.valid_goal(goal.q):
+            continue
+        path = planner.plan(q_from, goal.q, rng)
+        if path is not None:
+            return goal, path
+    return None
+
+
+def _ik_score(result: IKResult) -> float:
+    return result.position_error + 0.05 * result.orientation_error
 
 
 def _pose_at(plan: Plan, arm: str, t: float) -> Any:
@@ -304,6 +456,9 @@ class PlanCheck:
     max_position_error: Mapping[str, float]  #: at step ends and in holds, per arm (m)
     max_orientation_error: Mapping[str, float]  #: rad
     infeasible: tuple[tuple[float, str], ...] = ()
+    #: the (arm, step index) that cannot be tracked ("unreachable"), else None
+    untracked: tuple[str, int] | None = None
+    transits: tuple[Transit, ...] = ()  #: joint-space transits the plan was executed with
 
     def raise_if_rejected(self) -> None:
         if not self.ok:
@@ -319,6 +474,8 @@ class PlanCheck:
             "max_position_error": dict(self.max_position_error),
             "max_orientation_error": dict(self.max_orientation_error),
             "ik_infeasible": [{"time": t, "arm": a} for t, a in self.infeasible],
+            # only when there are some: plans checked without transits keep their records
+            **({"transits": [tr.to_dict() for tr in self.transits]} if self.transits else {}),
         }
 
 
@@ -329,11 +486,22 @@ def _step_name(plan: Plan, index: int, t: float) -> str:
     return f"step {index} ({s.label!r}, {s.arm} arm, t={t:.2f} s)"
 
 
+#: When a motion step's tracking is judged: at the step's last tick, or at the first tick
+#: from then on where the arm is within tolerance, up to its last tick before its next
+#: step (or the sweep's end): an arm held back by a clearance margin may wait there for the
+#: other arm to clear its way, as long as it arrives before it has to move on. Every plan
+#: the first rule accepts, the second accepts too.
+ARRIVALS = ("step-end", "before-next-step")
+
+
 def evaluate_sweep(
-    plan: Plan, sched: TickSchedule, result: Sweep, collision: CollisionModel
+    plan: Plan, sched: TickSchedule, result: Sweep, collision: CollisionModel,
+    *, arrival: str = "step-end",
 ) -> PlanCheck:
     """Judge a :class:`Sweep`: clearances with the arms posed at their commands, and
-    tracking errors at step ends and in holds."""
+    tracking errors at step ends (``arrival``, :data:`ARRIVALS`) and in holds."""
+    if arrival not in ARRIVALS:
+        raise ValidationError(f"arrival must be one of {list(ARRIVALS)}, got {arrival!r}")
     n = len(sched.tick_times)
     boundary = np.zeros(n, dtype=bool)
     boundary[0] = boundary[-1] = True
@@ -360,19 +528,35 @@ def evaluate_sweep(
                 first_hit = (t, int(sched.step_index[k]), c)
     # tracking: at the last tick of every motion step of the arm, and in its holds
     checks = {arm: np.zeros(n, dtype=bool) for arm in ARMS}
+    checked_step = {arm: np.full(n, -1, dtype=np.int64) for arm in ARMS}
     for i, s in enumerate(plan.steps):
         inside = np.flatnonzero(sched.arm_step[s.arm] == i)
         if not len(inside):
             continue
         if s.kind == "hold":
             checks[s.arm][inside] = True
+            checked_step[s.arm][inside] = i
         else:
-            checks[s.arm][inside[-1]] = True
+            k_end = int(inside[-1])
+            if arrival == "before-next-step":
+                # the first tick from the step's end on where the arm is there, if it
+                # gets there before its next step (else the last tick before it)
+                later = np.flatnonzero(sched.arm_step[s.arm][k_end + 1:] >= 0)
+                k_last = k_end + int(later[0]) if len(later) else n - 1
+                window = np.arange(k_end, k_last + 1)
+                there = np.flatnonzero(
+                    (result.position_error[s.arm][window] <= TRACK_POSITION_TOLERANCE)
+                    & (result.orientation_error[s.arm][window] <= TRACK_ORIENTATION_TOLERANCE)
+                )
+                k_end = int(window[there[0]]) if len(there) else k_last
+            checks[s.arm][k_end] = True
+            checked_step[s.arm][k_end] = i
     max_p = {arm: float(np.max(result.position_error[arm][checks[arm]], initial=0.0))
              for arm in ARMS}
     max_r = {arm: float(np.max(result.orientation_error[arm][checks[arm]], initial=0.0))
              for arm in ARMS}
     reason, message = None, "the plan is collision-free and trackable"
+    untracked: tuple[str, int] | None = None
     if result.infeasible:
         t, arm = result.infeasible[0]
         k = int(np.argmin(np.abs(sched.tick_times - sched.t0 - t)))
@@ -396,8 +580,9 @@ def evaluate_sweep(
                 k = int(bad[0])
                 t = float(sched.tick_times[k] - sched.t0)
                 reason = "unreachable"
+                untracked = (arm, int(checked_step[arm][k]))
                 message = (
-                    f"the {arm} arm cannot track {_step_name(plan, int(sched.arm_step[arm][k]), t)}"
+                    f"the {arm} arm cannot track {_step_name(plan, int(checked_step[arm][k]), t)}"
                     f": its grip site would stay {result.position_error[arm][k] * 1000:.1f} mm "
                     f"and {np.rad2deg(result.orientation_error[arm][k]):.1f} deg off the plan "
                     f"(limits {TRACK_POSITION_TOLERANCE * 1000:.0f} mm, "
@@ -406,10 +591,40 @@ def evaluate_sweep(
                 )
                 break
     return PlanCheck(reason is None, reason, message, best, when, max_p, max_r,
-                     tuple(result.infeasible))
+                     tuple(result.infeasible), untracked, sched.transits)
+
+
+def transit_for(plan: Plan, sched: TickSchedule, arm: str, step: int,
+                radius: float) -> Transit | None:
+    """The joint-space transit of a Cartesian motion step that keeps its path only within
+    ``radius`` of the step's start and end poses.
+
+    The transit starts at the first tick where the planned grip site is farther than
+    ``radius`` from the step's start and ends at the first tick from which it stays
+    within ``radius`` of the step's end. None when the path never leaves those two balls
+    (nothing to replace) or the step is not a Cartesian motion of ``arm``.
+    """
+    s = plan.steps[step]
+    if s.arm != arm or s.kind == "hold" or s.interpolation != "cartesian":
+        return None
+    inside = np.flatnonzero(sched.arm_step[arm] == step)
+    if len(inside) < 3:
+        return None
+    pos = sched.targets[arm][0][inside]
+    start, end = pos[0], pos[-1]
+    away = np.flatnonzero(np.linalg.norm(pos - start, axis=1) > radius)
+    far = np.flatnonzero(np.linalg.norm(pos - end, axis=1) > radius)
+    if not len(away) or not len(far):
+        return None
+    a, b = int(away[0]), int(far[-1]) + 1
+    if b >= len(inside) or b - a < 2:
+        return None
+    return Transit(arm, step, float(sched.plan_times[inside[a]]),
+                   float(sched.plan_times[inside[b]]), float(radius))
 
 
 __all__ = [
+    "ARRIVALS",
     "CLEARANCE_STRIDE",
     "FINGER_ZONE",
     "TRACK_ORIENTATION_TOLERANCE",
@@ -418,9 +633,13 @@ __all__ = [
     "PlanRejected",
     "Sweep",
     "TickSchedule",
+    "Transit",
     "evaluate_sweep",
     "interaction_phase",
     "interaction_phases",
+    "plan_clock",
+    "plan_transit",
     "schedule",
     "sweep",
+    "transit_for",
 ]

@@ -408,9 +408,13 @@ def teach_run(
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
     script = teaching_script(spec, action_point, neutral, tool_arm=tool_arm, seed=seed,
                              speed=speed)
+    # the collision-aware executions differ only in how a plan is checked and replanned,
+    # which the teacher's own (unchecked) execution does not do: one teacher for both
+    if execution == "aware-noreplan":
+        execution = "aware"
     if execution == "aware":
-        options = ExecutorOptions(check_plan=False, margins=TEACHER_MARGINS,
-                                  joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
+        options = ExecutorOptions.noreplan(check_plan=False, margins=TEACHER_MARGINS,
+                                           joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
     else:
         options = ExecutorOptions.for_execution(execution)
     episode = execute(scene, script.plan, seed=seed, options=options)
