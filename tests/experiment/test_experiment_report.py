@@ -100,3 +100,20 @@ def test_unknown_protocol_or_tool(tmp_path: Path) -> None:
         run_protocol("paper", tmp_path, tools=["hammer"], trial="synthetic", progress=False)
     with pytest.raises(ValidationError, match="trial"):
         run_protocol("paper", tmp_path, trial="dream", progress=False)
+
+
+def test_replanned_counts_runs_with_transits_per_tool_and_method() -> None:
+    from tooluse.experiment.report import replanned
+
+    def row(tool: str, method: str, success: bool, details: object) -> dict[str, object]:
+        return {"tool": tool, "method": method, "success": success, "details": details}
+
+    rows = [
+        row("drill", "dmp", True, json.dumps({"transits": 1, "transit_delay": 2.5})),
+        row("drill", "dmp", False, {"transits": 2}),
+        row("drill", "dmp", True, "{}"),
+        row("tacker", "dmp", True, "not json"),
+        row("drill", "sequential-joint", False, None),
+    ]
+    assert replanned(rows) == {"drill/dmp": {"runs": 2, "successes": 1}}
+    assert replanned(rows[2:]) == {}

@@ -149,6 +149,8 @@ def run(
     else:
         outcome = evaluate(episode, scene.tool_spec)
     _print_outcome(console, outcome, plan.method)
+    if episode is not None:
+        _print_replanning(console, episode)
     if episode is not None and episode_path is not None:
         episode.to_parquet(episode_path)
         console.print(f"episode written to {episode_path}", markup=False)
@@ -178,6 +180,18 @@ def _print_outcome(console: Any, outcome: Any, method: str) -> None:
         console.print(outcome.message, highlight=False, soft_wrap=True, markup=False)
     for key, value in dict(outcome.details).items():
         console.print(f"  {key}: {value:.4g}", highlight=False)
+
+
+def _print_replanning(console: Any, episode: Any) -> None:
+    """One line per joint-space transit the executor replanned the plan with."""
+    check = (episode.metadata.get("execution") or {}).get("plan_check") or {}
+    for tr in check.get("transits", []):
+        console.print(
+            f"replanned: the {tr['arm']} arm's step {tr['step']} moves in joint space from "
+            f"t={tr['t_start']:.2f} s to t={tr['t_end']:.2f} s of the plan (a collision-free "
+            f"path of {len(tr['waypoints'] or [])} waypoints, {tr['delay']:.2f} s slower)",
+            highlight=False, markup=False, soft_wrap=True,
+        )
 
 
 @sim_app.command("teach")

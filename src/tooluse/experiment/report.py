@@ -130,6 +130,25 @@ def table_i_rich(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> Any:
 # --------------------------------------------------------------------------- summaries
 
 
+def replanned(rows: Sequence[Row]) -> dict[str, dict[str, int]]:
+    """Per ``tool/method``: runs the executor replanned with joint-space transits, and how
+    many of them succeeded (only cells that have some)."""
+    out: dict[str, dict[str, int]] = {}
+    for r in rows:
+        details = r.get("details") or {}
+        if isinstance(details, str):
+            try:
+                details = json.loads(details)
+            except ValueError:
+                details = {}
+        if not isinstance(details, dict) or not details.get("transits"):
+            continue
+        cell_ = out.setdefault(f"{r['tool']}/{r['method']}", {"runs": 0, "successes": 0})
+        cell_["runs"] += 1
+        cell_["successes"] += int(bool(r.get("success")))
+    return out
+
+
 def summary(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> dict[str, Any]:
     """Per tool and method (and per condition): trials, successes, stages, failures, CIs;
     McNemar's exact test per tool (DMP vs baseline, paired by configuration and draw)."""
@@ -163,6 +182,7 @@ def summary(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> dict[str, An
         "conditions": per_condition,
         "regions": per_region,
         "failure_taxonomy": taxonomy,
+        "replanned": replanned(rows),
         "perception": perception_summary(rows),
         "paper_table_i": {t: {m: list(v) for m, v in d.items()} for t, d in PAPER_TABLE_I.items()},
     }
@@ -243,6 +263,10 @@ def extended_markdown(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> st
     for (tool, method), counts in failure_taxonomy(rows, "tool", "method").items():
         items = ", ".join(f"{k} {v}" for k, v in counts.items())
         lines.append(f"- {tool} / {method}: {items}")
+    again = replanned(rows)
+    if again:
+        lines += ["", "Replanned with joint-space transits (runs, of them successes):", ""]
+        lines += [f"- {k}: {v['runs']}, {v['successes']}" for k, v in again.items()]
     return "\n".join(lines) + "\n"
 
 

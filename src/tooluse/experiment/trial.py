@@ -349,6 +349,10 @@ def run_sim(
         return result, artifacts
     if keep:
         artifacts.episode = episode
+    check = (episode.metadata.get("execution") or {}).get("plan_check") or {}
+    if check.get("transits"):  # replanned (rows of runs without transits stay as they were)
+        extra["transits"] = len(check["transits"])
+        extra["transit_delay"] = float(sum(tr["delay"] for tr in check["transits"]))
     outcome = monitor.evaluate(episode, scene.tool_spec)
     duration = float(episode.times[-1] - episode.times[0]) if len(episode.times) else 0.0
     result = _from_outcome(outcome, duration, extra)
