@@ -5,15 +5,25 @@ bit, in random poses (joints anywhere in their range, fingers anywhere, every ph
 
 from __future__ import annotations
 
+import math
+
 import mink
 import mujoco
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
 
+from tooluse.frames import Pose
 from tooluse.sim.collision import INTERACTION_PHASES, PAIR_CLASSES, build_collision_model
-from tooluse.sim.ik import COLLISION_PUSH, COLLISION_TIME_CONSTANT, ArmIK, solve_ik_daqp
+from tooluse.sim.ik import (
+    COLLISION_PUSH,
+    COLLISION_TIME_CONSTANT,
+    ArmIK,
+    _unit_quat,
+    solve_ik_daqp,
+)
 from tooluse.sim.scene import build_scene
 
 SEEDS = st.integers(0, 2**32 - 1)
@@ -180,3 +190,49 @@ def test_rows_in_poses_with_many_pairs_in_reach(scene) -> None:
             assert got is not None
             assert (got.tobytes(), got_h.tobytes()) == (want.tobytes(), want_h.tobytes())
     assert max(counts) >= 3
+
+
+def _random_unit_quaternions(rng: np.random.Generator, n: int) -> np.ndarray:
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1)[:, None]
+
+
+def test_unit_quat_is_scipys_normalisation() -> None:
+    """``_unit_quat`` is what ``Rotation.from_quat`` stores (and numpy's norm of 4 values
+    sums in the order it assumes), for quaternions of any norm near 1."""
+    rng = np.random.default_rng(3)
+    q = _random_unit_quaternions(rng, 20000) * (1 + rng.uniform(-1e-3, 1e-3, (20000, 1)))
+    for row in q:
+        want = Rotation.from_quat(row.copy()).as_quat(canonical=False)
+        assert np.array(_unit_quat(row)).tobytes() == want.tobytes()
+        x, y, z, w = row.tolist()
+        assert float(np.linalg.norm(row, axis=-1)) == math.sqrt(x * x + y * y + z * z + w * w)
+
+
+@pytest.mark.parametrize("aware", [False, True])
+def test_site_errors_are_bit_identical_to_pose_distance(scene, aware) -> None:
+    """``ArmIK._errors`` (plain floats) against ``Pose.distance_to`` (the code before the
+    speed work) in random joint poses, towards random targets far and near (down to a few
+    micrometres and microradians, where the IK's tolerances decide)."""
+    rng = np.random.default_rng(11 if aware else 12)
+    ik = ArmIK("left", collision=build_collision_model(scene)) if aware else ArmIK("left")
+    lo, hi = ik._joint_range()
+    scales = [1.0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6]
+    for i in range(1500):
+        ik._set_q(rng.uniform(lo, hi))
+        site = ik._site_pose()
+        scale = scales[i % len(scales)]
+        if i % 2:
+            quat = _random_unit_quaternions(rng, 1)[0]
+            position = rng.uniform(-1.5, 1.5, 3)
+        else:  # near the site: a small rotation and offset
+            small = Rotation.from_rotvec(rng.normal(0, scale, 3))
+            quat = (site.rotation * small).as_quat()
+            position = site.position + rng.normal(0, scale, 3)
+        target = Pose(position, quat)
+        want = site.distance_to(target)
+        got = ik._errors(target)
+        assert np.array(got).tobytes() == np.array(want).tobytes(), (i, got, want)
+        assert ik.current_error(target) == want
+        # the identical pose: zero or a few ulps, as before
+        assert ik._errors(site) == site.distance_to(site)

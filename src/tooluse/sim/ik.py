@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -159,6 +160,7 @@ class ArmIK:
             self.model, {j: float(v) for j, v in zip(ARM_JOINTS[arm], vel, strict=True)}
         )
         self._site_id = self.model.site(GRIP_SITE[arm]).id
+        self._quat_buf = np.empty(4)
         # joint angles of the whole model; this arm's 7 are the variables
         if collision is None:
             self._idx = np.arange(7)
@@ -258,7 +260,16 @@ class ArmIK:
         return Pose(data.site_xpos[self._site_id].copy(), np.roll(quat, -1))
 
     def _errors(self, target: Pose) -> tuple[float, float]:
-        return self._site_pose().distance_to(target)
+        return self._errors_to(target.position, _unit_quat(target.quaternion))
+
+    def _errors_to(self, position: FloatArray,
+                   quat: tuple[float, float, float, float]) -> tuple[float, float]:
+        """``self._site_pose().distance_to(target)`` bit for bit, without the Pose and
+        Rotation objects (:func:`_site_errors`); ``quat`` is ``_unit_quat(target.quaternion)``."""
+        data = self.configuration.data
+        sid = self._site_id
+        return _site_errors(data.site_xpos[sid], data.site_xmat[sid], self._quat_buf,
+                            position, quat)
 
     def _iterate(self, dt: float, limits: list, with_posture: bool) -> None:
         tasks: list[mink.Task] = (
@@ -299,7 +310,8 @@ class ArmIK:
             step = np.full(7, SOLVE_STEP)
             limits = [*limits, _BoxLimit(self.model.nv, dofs, -step, step)]
             max_iterations = max_iterations * SOLVE_ITERATION_FACTOR
-        best_q, best = self._q(), self._errors(target)
+        target_position, target_quat = target.position, _unit_quat(target.quaternion)
+        best_q, best = self._q(), self._errors_to(target_position, target_quat)
         it = 0
         for it in range(1, max_iterations + 1):
             # the posture task keeps the arm near neutral while far from the goal, then
@@ -309,7 +321,7 @@ class ArmIK:
                               with_posture=it <= max_iterations // 2 and best[0] > 0.02)
             except IKInfeasible:
                 break  # the best so far stands; its error says how far off it is
-            err = self._errors(target)
+            err = self._errors_to(target_position, target_quat)
             if err[0] + 0.05 * err[1] < best[0] + 0.05 * best[1]:
                 best_q, best = self._q(), err
             if err[0] <= position_tolerance and err[1] <= orientation_tolerance:
@@ -397,6 +409,58 @@ class ArmIK:
     def current_error(self, target: Pose) -> tuple[float, float]:
         """Pose error (m, rad) of the configuration left by the last solve/track call."""
         return self._errors(target)
+
+
+def _unit_quat(q: FloatArray) -> tuple[float, float, float, float]:
+    """``q`` (xyzw) normalised as :meth:`scipy.spatial.transform.Rotation.from_quat` does
+    it (each component divided by ``sqrt(x*x + y*y + z*z + w*w)``, summed in that order)."""
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
+
+
+def _site_errors(
+    xpos: FloatArray, xmat: FloatArray, buf: FloatArray, position: FloatArray,
+    quat: tuple[float, float, float, float],
+) -> tuple[float, float]:
+    """Position (m) and rotation angle (rad) from a site (``xpos``, flat ``xmat``) to a
+    target (``position``, ``quat`` = :func:`_unit_quat` of its quaternion), equal bit for
+    bit to ``Pose(xpos, quat_of(xmat)).distance_to(target)`` (tests/sim/test_ik_fast_paths.py).
+
+    The same floating-point operations in the same order as that path, on Python floats
+    (IEEE doubles, like scipy's compiled rotation code, which does not fuse
+    multiply-adds): the matrix to quaternion conversion is MuJoCo's; the Pose normalises
+    it (numpy's norm of 4 values, summed in order); scipy normalises both rotations
+    again, composes ``site.inv() * target`` (Hamilton product, the cross product's terms
+    added last) and normalises the product once more; the angle is
+    ``2 atan2(|xyz|, |w|)``. The position error is numpy's ``norm`` of the difference
+    (``sqrt(d.dot(d))``, the same BLAS call).
+    """
+    d = xpos - position
+    dp = math.sqrt(float(d.dot(d)))
+    mujoco.mju_mat2Quat(buf, xmat)
+    w, x, y, z = buf.tolist()
+    # the Pose: check_quaternions divides by numpy's norm
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    # Rotation.from_quat of it: normalised again; inv() negates the vector part
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    px, py, pz, pw = -(x / n), -(y / n), -(z / n), w / n
+    tx, ty, tz, tw = quat
+    cx = py * tz - pz * ty
+    cy = pz * tx - px * tz
+    cz = px * ty - py * tx
+    rx = pw * tx + tw * px + cx
+    ry = pw * ty + tw * py + cy
+    rz = pw * tz + tw * pz + cz
+    rw = pw * tw - px * tx - py * ty - pz * tz
+    n = math.sqrt(rx * rx + ry * ry + rz * rz + rw * rw)
+    rx, ry, rz, rw = rx / n, ry / n, rz / n, rw / n
+    da = 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
+    if not (math.isfinite(dp) and math.isfinite(da)):
+        # the Pose path refuses a non-finite pose: let it say so
+        return Pose(xpos.copy(), np.roll(buf, -1)).distance_to(Pose(position, np.array(quat)))
+    return dp, da
 
 
 _SENSE_DTYPE = np.dtype(ctypes.c_int)
