@@ -70,3 +70,83 @@ def test_cli_render_writes_a_png(tmp_path) -> None:
     assert iio.imread(out).shape == (120, 160, 3)
     bad = CliRunner().invoke(sim_app, ["render", "-o", str(tmp_path / "f.jpg")])
     assert bad.exit_code != 0
+
+
+class _FrameSink:
+    """Stands in for imageio's writer: keeps copies of the frames it is given."""
+
+    def __init__(self, frames: list[np.ndarray]) -> None:
+        self.frames = frames
+
+    def append_data(self, frame: np.ndarray) -> None:
+        self.frames.append(frame.copy())
+
+    def close(self) -> None:
+        pass
+
+
+def _frames(scene, ep, monkeypatch, tmp_path, **kw) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
+    import imageio.v2 as imageio
+
+    frames: list[np.ndarray] = []
+
+    def get_writer(path, **_: object) -> _FrameSink:  # type: ignore[no-untyped-def]
+        path.write_bytes(b"")
+        return _FrameSink(frames)
+
+    monkeypatch.setattr(imageio, "get_writer", get_writer)
+    render_episode(scene, ep, tmp_path / "ep.mp4", fps=5, width=160, height=120, **kw)
+    return frames
+
+
+def _reference_frames(scene, ep, offsamples: int) -> list[np.ndarray]:  # type: ignore[no-untyped-def]
+    """The frames as render_episode made them before the speed work (a renderer per
+    call, set_replay_state, a copy per view, concatenated), at ``offsamples``."""
+    import mujoco
+
+    from tooluse.sim.render import CAMERAS, set_replay_state
+
+    times = np.arange(ep.times[0], ep.times[-1] + 1e-9, 1.0 / 5)
+    indices = np.searchsorted(ep.times, times).clip(0, len(ep) - 1)
+    old = scene.model.vis.quality.offsamples
+    scene.model.vis.quality.offsamples = offsamples
+    renderer = mujoco.Renderer(scene.model, height=120, width=160)
+    scene.model.vis.quality.offsamples = old
+    out = []
+    try:
+        for index in indices:
+            set_replay_state(scene, ep, int(index))
+            views = []
+            for cam in CAMERAS:
+                renderer.update_scene(scene.data, cam)
+                views.append(renderer.render().copy())
+            out.append(np.concatenate(views, axis=1))
+    finally:
+        renderer.close()
+        scene.reset()
+    return out
+
+
+def test_video_frames_are_the_plain_loops_and_antialias_only_changes_edges(
+    scene, tmp_path, monkeypatch
+) -> None:
+    n = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
+    goal = shifted(n["right"], (0.0, 0.05, 0.05))
+    keys = {"right": [(0.0, n["right"], 0.0), (0.6, goal, 0.0)]}
+    plan = keyframe_plan(n, keys, (PlanStep("right", "motion", "mp0", 0.0, 0.6, 0.0),))
+    ep = execute(scene, plan)
+    samples = int(scene.model.vis.quality.offsamples)
+    assert samples > 0  # the scene antialiases by default
+    smooth = _frames(scene, ep, monkeypatch, tmp_path)
+    jagged = _frames(scene, ep, monkeypatch, tmp_path, antialias=False)
+    assert scene.model.vis.quality.offsamples == samples  # restored
+    want_smooth = _reference_frames(scene, ep, samples)
+    want_jagged = _reference_frames(scene, ep, 0)
+    assert len(smooth) == len(want_smooth) == len(jagged) >= 3
+    for got, want in zip(smooth, want_smooth, strict=True):
+        assert np.array_equal(got, want)
+    for got, want in zip(jagged, want_jagged, strict=True):
+        assert np.array_equal(got, want)
+    # the same picture, only the edges differ
+    diff = np.any(smooth[0] != jagged[0], axis=2)
+    assert 0 < diff.mean() < 0.2

@@ -458,7 +458,8 @@ def _video(scene: Any, episode: Any, path: Path, notes: list[str]) -> Path | Non
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            return Path(render.render_episode(scene, episode, path))
+            # the kept runs' videos without multisampling: half the rendering time
+            return Path(render.render_episode(scene, episode, path, antialias=False))
         except (ToolUseError, RuntimeError, OSError) as exc:
             notes.append(f"video: rendering failed ({exc}); skipped")
             return None

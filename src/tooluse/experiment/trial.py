@@ -559,7 +559,7 @@ def save_artifacts(spec: RunSpec, art: TrialArtifacts, setup: TrialSetup) -> Non
     if setup.video:
         render = importlib.import_module("tooluse.sim.render")
         try:
-            render.render_episode(art.scene, art.episode, paths["video"])
+            render.render_episode(art.scene, art.episode, paths["video"], antialias=False)
         except (ToolUseError, RuntimeError, OSError):
             return  # the parent notes the missing video
 

@@ -22,6 +22,7 @@ import numpy as np
 from tooluse._atomic import atomic_path
 from tooluse._schema import ARMS
 from tooluse.errors import ValidationError
+from tooluse.frames import Pose
 from tooluse.sim.episode import Episode
 from tooluse.sim.robot import finger_positions
 from tooluse.sim.scene import Scene
@@ -37,14 +38,24 @@ def _check_camera(scene: Scene, camera: str) -> None:
         raise ValidationError(f"camera {camera!r} is not in the scene; use one of {names}") from exc
 
 
-def _renderer(scene: Scene, width: int, height: int) -> mujoco.Renderer:
+def _renderer(scene: Scene, width: int, height: int, antialias: bool = True) -> mujoco.Renderer:
+    """An offscreen renderer; ``antialias`` False makes its buffer without multisampling
+    (the model's ``vis.quality.offsamples`` is 0 while the context is made, then restored:
+    the renderer keeps the buffer it was made with)."""
     gl = scene.model.vis.global_
     if width > gl.offwidth or height > gl.offheight:
         raise ValidationError(
             f"image size {width}x{height} exceeds the offscreen buffer "
             f"{gl.offwidth}x{gl.offheight}; render smaller images"
         )
-    return mujoco.Renderer(scene.model, height=height, width=width)
+    quality = scene.model.vis.quality
+    samples = int(quality.offsamples)
+    if not antialias:
+        quality.offsamples = 0
+    try:
+        return mujoco.Renderer(scene.model, height=height, width=width)
+    finally:
+        quality.offsamples = samples
 
 
 def render_frame(
@@ -78,14 +89,22 @@ def save_frame(
 
 def set_replay_state(scene: Scene, episode: Episode, index: int) -> None:
     """Pose the scene as in sample ``index`` of ``episode`` (kinematics only)."""
+    tip_from_tool = (scene.tool_spec.tool_from_tip.inverse()
+                     if scene.tool_spec is not None else None)
+    _set_replay_state(scene, episode, index, tip_from_tool)
+
+
+def _set_replay_state(scene: Scene, episode: Episode, index: int,
+                      tip_from_tool: Pose | None) -> None:
+    """:func:`set_replay_state` with the tool's ``tip_from_tool`` computed once."""
     model, data, names = scene.model, scene.data, scene.names
     for arm in ARMS:
         data.qpos[names.arm_qpos[arm]] = episode.joint_positions[arm][index]
         data.qpos[names.finger_qpos[arm]] = finger_positions(
             float(episode.gripper_opening[arm][index])
         )
-    if names.tool_body >= 0 and scene.tool_spec is not None:
-        world_from_tool = episode.tip_pose(index) @ scene.tool_spec.tool_from_tip.inverse()
+    if names.tool_body >= 0 and tip_from_tool is not None:
+        world_from_tool = episode.tip_pose(index) @ tip_from_tool
         q = world_from_tool.quaternion
         data.qpos[names.tool_qpos:names.tool_qpos + 3] = world_from_tool.position
         data.qpos[names.tool_qpos + 3:names.tool_qpos + 7] = [q[3], q[0], q[1], q[2]]
@@ -103,11 +122,14 @@ def render_episode(
     fps: float = 10.0,
     width: int = 480,
     height: int = 360,
+    antialias: bool = True,
 ) -> Path:
     """Write a video of ``episode`` (``.mp4`` via imageio-ffmpeg, or ``.gif``).
 
     The views of ``cameras`` are placed side by side; ``fps`` frames per simulated second.
-    The scene is reset afterwards.
+    ``antialias`` False renders without multisampling (the model's
+    ``vis.quality.offsamples``): jagged edges, about half the rendering time with a
+    software OpenGL. The scene is reset afterwards.
     """
     import imageio.v2 as imageio
 
@@ -123,7 +145,10 @@ def render_episode(
         raise ValidationError("the episode has no samples to render")
     frame_times = np.arange(episode.times[0], episode.times[-1] + 1e-9, 1.0 / fps)
     indices = np.searchsorted(episode.times, frame_times).clip(0, len(episode) - 1)
-    renderer = _renderer(scene, width, height)
+    tip_from_tool = (scene.tool_spec.tool_from_tip.inverse()
+                     if scene.tool_spec is not None else None)
+    view = np.empty((height, width, 3), dtype=np.uint8)
+    renderer = _renderer(scene, width, height, antialias)
     try:
         with atomic_path(out) as tmp:
             # the writers pick the container from the file name: write beside, then rename
@@ -137,13 +162,14 @@ def render_episode(
                 writer = imageio.get_writer(named, format="GIF", mode="I", duration=1.0 / fps,
                                             loop=0)
             try:
-                for index in indices:
-                    set_replay_state(scene, episode, int(index))
-                    views = []
-                    for cam in cameras:
+                for index in indices.tolist():
+                    _set_replay_state(scene, episode, index, tip_from_tool)
+                    # a new frame each time: a writer may keep the last one (GIF)
+                    frame = np.empty((height, width * len(cameras), 3), dtype=np.uint8)
+                    for k, cam in enumerate(cameras):
                         renderer.update_scene(scene.data, cam)
-                        views.append(renderer.render().copy())
-                    writer.append_data(np.concatenate(views, axis=1))
+                        frame[:, k * width:(k + 1) * width] = renderer.render(out=view)
+                    writer.append_data(frame)
             finally:
                 writer.close()
             named.rename(tmp)
