@@ -236,3 +236,68 @@ def test_site_errors_are_bit_identical_to_pose_distance(scene, aware) -> None:
         assert ik.current_error(target) == want
         # the identical pose: zero or a few ulps, as before
         assert ik._errors(site) == site.distance_to(site)
+
+
+def _reference_candidates(pairs, data: mujoco.MjData) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """The pre-filter as it was before the speed work (fresh arrays every call)."""
+    xpos = data.geom_xpos
+    diff = xpos[pairs.g1] - xpos[pairs.g2]
+    near = ~pairs._bounded | (np.einsum("ij,ij->i", diff, diff) <= pairs._rsum**2)
+    if len(pairs._plane_k):
+        normal = data.geom_xmat[pairs._plane_geom][:, [2, 5, 8]]
+        rel = xpos[pairs._plane_other] - xpos[pairs._plane_geom]
+        near[pairs._plane_k] = np.einsum("ij,ij->i", normal, rel) <= pairs._plane_reach
+    return np.asarray(near)
+
+
+@SETTINGS
+@given(seed=SEEDS, phase=st.sampled_from(INTERACTION_PHASES),
+       arm=st.sampled_from(["left", "right"]))
+def test_candidates_are_the_plain_pre_filter(scene, seed, phase, arm) -> None:
+    rng = np.random.default_rng(seed)
+    ik = ArmIK(arm, collision=build_collision_model(scene))
+    ik.set_interaction(phase)
+    pairs = ik._limits(with_velocity=True)[-1]._pairs
+    assert len(pairs._plane_k) > 0  # the floor's pairs take the plane branch
+    counts = []
+    for _ in range(4):
+        _random_pose(ik, rng)
+        data = ik.configuration.data
+        got = pairs.candidates(data)
+        assert got.dtype == bool
+        assert np.array_equal(got, _reference_candidates(pairs, data))
+        counts.append(int(got.sum()))
+    assert 0 < max(counts) < len(pairs)  # some pairs in, some out
+
+
+def test_rows_of_touching_pairs_are_the_one_pair_at_a_time_ones(scene, monkeypatch) -> None:
+    """Pairs whose closest points coincide (no normal: the centres' line is used) give
+    the same rows as the code one pair at a time."""
+    real = mujoco.mj_geomDistance
+    touched = []
+
+    def touching(model, data, g1, g2, distmax, fromto):  # type: ignore[no-untyped-def]
+        dist = real(model, data, g1, g2, distmax, fromto)
+        if (g1 + g2) % 2 == 0 and dist < distmax:
+            fromto[3:] = fromto[:3]
+            touched.append((g1, g2))
+            return 0.0
+        return dist
+
+    monkeypatch.setattr(mujoco, "mj_geomDistance", touching)
+    rng = np.random.default_rng(5)
+    ik = ArmIK("right", collision=build_collision_model(scene))
+    limit = ik._limits(with_velocity=True)[-1]
+    compared = 0
+    for _ in range(20):
+        _random_pose(ik, rng)
+        got, got_h = limit.rows(ik.configuration.data, 0.01)
+        want, want_h = _reference_rows(limit, ik.configuration.data, 0.01)
+        if want is None:
+            assert got is None
+            continue
+        assert got is not None
+        assert (got.tobytes(), got_h.tobytes()) == (want.tobytes(), want_h.tobytes())
+        compared += len(want)
+    assert compared >= 3
+    assert len(touched) >= 4

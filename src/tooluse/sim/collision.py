@@ -101,6 +101,12 @@ class PairArrays:
         self._plane_geom = self.g1[self._plane_k]
         self._plane_other = self.g2[self._plane_k]
         self._plane_reach = rbound[self._plane_other] + self.reach[self._plane_k]
+        # what candidates() reads every call, computed once (the same values)
+        self._unbounded = ~self._bounded
+        self._rsum2 = self._rsum**2
+        self._plane_normal = (self._plane_geom[:, None] * 9 + np.array([2, 5, 8])).ravel()
+        self._x1 = np.empty((len(self.g1), 3))
+        self._x2 = np.empty((len(self.g1), 3))
         self._lists: tuple[list[int], list[int], list[float], list[str], list[int]] | None = None
 
     def __len__(self) -> int:
@@ -120,13 +126,16 @@ class PairArrays:
     def candidates(self, data: mujoco.MjData) -> np.ndarray:
         """Boolean mask of the pairs that may be within their ``reach`` in ``data``'s pose."""
         xpos = data.geom_xpos
-        diff = xpos[self.g1] - xpos[self.g2]
-        near = ~self._bounded | (np.einsum("ij,ij->i", diff, diff) <= self._rsum**2)
+        # the centres' differences into scratch buffers (no per-call arrays)
+        diff = np.subtract(xpos.take(self.g1, axis=0, out=self._x1),
+                           xpos.take(self.g2, axis=0, out=self._x2), out=self._x1)
+        near = self._unbounded | (np.einsum("ij,ij->i", diff, diff) <= self._rsum2)
         if len(self._plane_k):
-            normal = data.geom_xmat[self._plane_geom][:, [2, 5, 8]]
+            # the planes' z axes: columns 2 of their rotation matrices
+            normal = data.geom_xmat.reshape(-1).take(self._plane_normal).reshape(-1, 3)
             rel = xpos[self._plane_other] - xpos[self._plane_geom]
             near[self._plane_k] = np.einsum("ij,ij->i", normal, rel) <= self._plane_reach
-        return np.asarray(near)
+        return near
 
 
 @dataclass(frozen=True)

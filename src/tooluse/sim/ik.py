@@ -589,10 +589,9 @@ class _PairLimit(mink.Limit):
         self._cut = [r - 1e-12 for r in self._reach]
         self._b1 = [int(body[g]) for g in self._g1]
         self._b2 = [int(body[g]) for g in self._g2]
-        self._mv1_a = moves[np.asarray(self._b1, dtype=np.int64)]
-        self._mv2_a = moves[np.asarray(self._b2, dtype=np.int64)]
-        self._mv1, self._mv2 = self._mv1_a.tolist(), self._mv2_a.tolist()
-        self._margin_a = pairs.margin.copy()
+        self._mv1 = moves[np.asarray(self._b1, dtype=np.int64)].tolist()
+        self._mv2 = moves[np.asarray(self._b2, dtype=np.int64)].tolist()
+        self._margin = pairs.margin.tolist()
         n = max(1, len(pairs))
         self._fromto_buf = np.empty((n, 6))
         self._jac1_buf = np.zeros((n, 3, model.nv))
@@ -609,10 +608,11 @@ class _PairLimit(mink.Limit):
     def rows(self, data: mujoco.MjData, dt: float) -> tuple[FloatArray | None, FloatArray]:
         """``G`` and ``h`` of the damper rows in ``data``'s pose (None: no pair in reach).
 
-        Only the exact distance query is per pair (one ``mj_geomDistance`` per
-        pre-filtered pair, one ``mj_jac`` per moving body of a pair in reach); the normals,
-        signs, rows and bounds are computed for all pairs in reach at once, with the same
-        floating-point operations, in the same order, as one pair at a time.
+        One ``mj_geomDistance`` per pre-filtered pair and one ``mj_jac`` per moving body
+        of a pair in reach; the normals, signs and bounds per pair in plain floats, the
+        rows (normal times Jacobian) for all pairs in reach at once; the same
+        floating-point operations, in the same order, as one pair at a time with numpy
+        (tests/sim/test_ik_fast_paths.py).
         """
         model = self.model
         near = self._pairs.candidates(data)
@@ -631,58 +631,67 @@ class _PairLimit(mink.Limit):
             j += 1
         if not hits:
             return None, np.zeros(0)
-        kk = np.array(hits)
-        fromto = buf[:j]
-        dist_a = np.array(dists)
-        normal = fromto[:, 3:] - fromto[:, :3]
-        # = np.linalg.norm of each row, bit for bit (elementwise squares, summed in order)
-        norm = np.sqrt((normal * normal).sum(axis=1))
-        # MuJoCo's closest points run from g1 to g2 while apart, the other way round
-        # while penetrating
-        sign = np.where(dist_a >= 0, -1.0, 1.0)
-        keep = np.ones(j, dtype=bool)
-        for i in np.flatnonzero(norm < 1e-12).tolist():
-            # touching exactly: no closest-point direction; push along the line between
-            # the geoms' centres so the pair is never left unconstrained
-            xpos = data.geom_xpos
-            k = hits[i]
-            normal[i] = xpos[g2[k]] - xpos[g1[k]]
-            norm[i] = np.sqrt((normal[i] * normal[i]).sum())
-            sign[i] = -1.0
-            if norm[i] < 1e-12:
-                keep[i] = False
-        normal = normal / norm[:, None] if keep.all() else normal
-        if not keep.all():
-            normal[keep] = normal[keep] / norm[keep, None]
-        jac1, jac2 = self._jac1_buf, self._jac2_buf
-        mv1, mv2, b1, b2 = self._mv1, self._mv2, self._b1, self._b2
-        jac = mujoco.mj_jac
-        for i, k in enumerate(hits):
-            if keep[i]:
-                if mv2[k]:
-                    jac(model, data, jac2[i], None, fromto[i, 3:], b2[k])
-                if mv1[k]:
-                    jac(model, data, jac1[i], None, fromto[i, :3], b1[k])
-        rows = np.zeros((j, model.nv))
-        m2 = self._mv2_a[kk] & keep
-        m1 = self._mv1_a[kk] & keep
-        if m2.any():
-            rows[m2] += _matvec(normal[m2], jac2[:j][m2])
-        if m1.any():
-            rows[m1] -= _matvec(normal[m1], jac1[:j][m1])
-        rows = sign[:, None] * rows
-        # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
-        # closing distance of one step, whatever dt is; inside the margin the bound turns
-        # negative: the pair must separate again (by at most COLLISION_PUSH per step), so
-        # the curvature of the surfaces cannot let a pair creep in step by step along
-        # the constraint
+        # per pair in plain floats (the same operations as numpy's, elementwise and summed
+        # in order): the unit normal from g1's closest point to g2's, its sign, the bound
         gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
-        bounds = np.maximum(gain * (dist_a - self._margin_a[kk]), -COLLISION_PUSH)
-        if not keep.all():
-            rows, bounds = rows[keep], bounds[keep]
-            if not len(bounds):
-                return None, bounds
-        return rows, bounds
+        margin, mv1, mv2, b1, b2 = self._margin, self._mv1, self._mv2, self._b1, self._b2
+        normals: list[tuple[float, float, float]] = []
+        signs: list[float] = []
+        bounds_l: list[float] = []
+        kept: list[int] = []
+        for i, (k, ft) in enumerate(zip(hits, buf[:j].tolist(), strict=True)):
+            dist = dists[i]
+            nx, ny, nz = ft[3] - ft[0], ft[4] - ft[1], ft[5] - ft[2]
+            norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+            sign = -1.0 if dist >= 0 else 1.0
+            if norm < 1e-12:
+                # touching exactly: no closest-point direction; push along the line between
+                # the geoms' centres so the pair is never left unconstrained
+                c1, c2 = data.geom_xpos[g1[k]].tolist(), data.geom_xpos[g2[k]].tolist()
+                nx, ny, nz = c2[0] - c1[0], c2[1] - c1[1], c2[2] - c1[2]
+                norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+                sign = -1.0
+                if norm < 1e-12:
+                    continue
+            kept.append(i)
+            normals.append((nx / norm, ny / norm, nz / norm))
+            signs.append(sign)
+            # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds
+            # the closing distance of one step, whatever dt is; inside the margin the bound
+            # turns negative: the pair must separate again (by at most COLLISION_PUSH per
+            # step), so the curvature of the surfaces cannot let a pair creep in step by
+            # step along the constraint
+            bounds_l.append(max(gain * (dist - margin[k]), -COLLISION_PUSH))
+        if not kept:
+            return None, np.zeros(0)
+        n = len(kept)
+        jac1, jac2 = self._jac1_buf, self._jac2_buf
+        jac = mujoco.mj_jac
+        use1: list[bool] = []
+        use2: list[bool] = []
+        for r, i in enumerate(kept):
+            k = hits[i]
+            use2.append(mv2[k])
+            use1.append(mv1[k])
+            if mv2[k]:
+                jac(model, data, jac2[r], None, buf[i, 3:], b2[k])
+            if mv1[k]:
+                jac(model, data, jac1[r], None, buf[i, :3], b1[k])
+        normal = np.array(normals)
+        rows = np.zeros((n, model.nv))
+        # = rows[m] += normal[m] @ jac[m] for each pair, x, then y, then z (as before)
+        if all(use2):
+            rows += _matvec(normal, jac2[:n])
+        elif any(use2):
+            m2 = np.array(use2)
+            rows[m2] += _matvec(normal[m2], jac2[:n][m2])
+        if all(use1):
+            rows -= _matvec(normal, jac1[:n])
+        elif any(use1):
+            m1 = np.array(use1)
+            rows[m1] -= _matvec(normal[m1], jac1[:n][m1])
+        rows = np.array(signs)[:, None] * rows
+        return rows, np.array(bounds_l)
 
 
 def _matvec(normal: FloatArray, jac: FloatArray) -> FloatArray:
