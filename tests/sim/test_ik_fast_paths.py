@@ -20,10 +20,12 @@ from tooluse.sim.collision import INTERACTION_PHASES, PAIR_CLASSES, build_collis
 from tooluse.sim.ik import (
     COLLISION_PUSH,
     COLLISION_TIME_CONSTANT,
+    VELOCITY_LIMITS,
     ArmIK,
     _unit_quat,
     solve_ik_daqp,
 )
+from tooluse.sim.robot import ARM_JOINTS
 from tooluse.sim.scene import build_scene
 
 SEEDS = st.integers(0, 2**32 - 1)
@@ -301,3 +303,29 @@ def test_rows_of_touching_pairs_are_the_one_pair_at_a_time_ones(scene, monkeypat
         compared += len(want)
     assert compared >= 3
     assert len(touched) >= 4
+
+
+@pytest.mark.parametrize("aware", [False, True])
+def test_limits_are_minks_bit_for_bit(scene, aware) -> None:
+    """The configuration limit (constant G stacked once) and the velocity limit (rows
+    kept per dt) give mink's own rows, in random configurations (some beyond the joint
+    limits) and for several dt."""
+    rng = np.random.default_rng(21)
+    ik = ArmIK("right", collision=build_collision_model(scene)) if aware else ArmIK("right")
+    model = ik.model
+    plain_config = mink.ConfigurationLimit(model)
+    plain_velocity = mink.VelocityLimit(
+        model, {j: float(v) for j, v in zip(ARM_JOINTS["right"], VELOCITY_LIMITS, strict=True)})
+    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
+    assert model.nq == model.njnt  # one coordinate per joint (hinges and slides)
+    for i in range(60):
+        q = np.empty(model.nq)
+        q[model.jnt_qposadr] = rng.uniform(lo - 0.3, hi + 0.3)
+        ik.configuration.update(q)
+        got = ik.config_limit.compute_qp_inequalities(ik.configuration, 0.01)
+        want = plain_config.compute_qp_inequalities(ik.configuration, 0.01)
+        assert (got.G.tobytes(), got.h.tobytes()) == (want.G.tobytes(), want.h.tobytes())
+        dt = [0.01, 1.0, 0.002][i % 3]
+        got = ik.velocity_limit.compute_qp_inequalities(ik.configuration, dt)
+        want = plain_velocity.compute_qp_inequalities(ik.configuration, dt)
+        assert (got.G.tobytes(), got.h.tobytes()) == (want.G.tobytes(), want.h.tobytes())

@@ -153,10 +153,10 @@ class ArmIK:
             raise ValidationError(
                 f"joint_limit_margin must be between 0 and 0.5 rad, got {joint_limit_margin!r}"
             )
-        self.config_limit = mink.ConfigurationLimit(self.model)
+        self.config_limit = _ConfigurationLimit(self.model)
         self.joint_limit_margin = float(joint_limit_margin)
         vel = VELOCITY_LIMITS if velocity_limits is None else np.asarray(velocity_limits)
-        self.velocity_limit = mink.VelocityLimit(
+        self.velocity_limit = _VelocityLimit(
             self.model, {j: float(v) for j, v in zip(ARM_JOINTS[arm], vel, strict=True)}
         )
         self._site_id = self.model.site(GRIP_SITE[arm]).id
@@ -513,6 +513,46 @@ def solve_ik_daqp(
     if exitflag <= 0:
         raise mink.NoSolutionFound("daqp")
     return np.asarray(x) / dt
+
+
+class _ConfigurationLimit(mink.ConfigurationLimit):
+    """:class:`mink.ConfigurationLimit` with its constant ``G`` stacked once: ``h`` is
+    mink's (``mj_differentiatePos`` to both bounds, times the gain), bit for bit
+    (tests/sim/test_ik_fast_paths.py). Models with ball joints take mink's own path."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        super().__init__(model)
+        self._fast = self.projection_matrix is not None and len(self._ball_qposadr) == 0
+        if self._fast:
+            assert self.projection_matrix is not None
+            self._g = np.vstack([self.projection_matrix, -self.projection_matrix])
+            self._up = np.empty(model.nv)
+            self._down = np.empty(model.nv)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        if not self._fast:
+            return super().compute_qp_inequalities(configuration, dt)
+        q = configuration.data.qpos
+        mujoco.mj_differentiatePos(self.model, self._up, 1.0, q, self.upper)
+        mujoco.mj_differentiatePos(self.model, self._down, 1.0, self.lower, q)
+        h = np.concatenate([self.gain * self._up[self.indices],
+                            self.gain * self._down[self.indices]])
+        return mink.Constraint(G=self._g, h=h)
+
+
+class _VelocityLimit(mink.VelocityLimit):
+    """:class:`mink.VelocityLimit` whose rows (constant for a given ``dt``) are made once
+    per ``dt`` by mink itself and then reused."""
+
+    _cached: tuple[float, mink.Constraint] | None = None
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        cached = self._cached
+        if cached is None or cached[0] != dt:
+            cached = self._cached = (dt, super().compute_qp_inequalities(configuration, dt))
+        return cached[1]
 
 
 def _box_rows(nv: int, dofs: np.ndarray) -> FloatArray:
