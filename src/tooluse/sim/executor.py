@@ -28,6 +28,7 @@ off the head or the tool by a contact force shows up in ``Episode.collisions``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -248,12 +249,6 @@ def check_plan(
     return prepared.check
 
 
-def _mat_to_xyzw(mat: FloatArray) -> FloatArray:
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, mat)
-    return quat[_XYZW]
-
-
 #: wxyz -> xyzw (a gather: the same values np.roll(q, -1) gives, without its overhead)
 _XYZW = np.array([1, 2, 3, 0])
 
@@ -283,6 +278,9 @@ class _Recorder:
             [codes[g] if g is not None else -1 for g in self._groups], dtype=np.int64
         )
         self._geom_body = np.asarray(m.geom_bodyid, dtype=np.int64)
+        self._geom_body_l: list[int] = self._geom_body.tolist()
+        self._group_code_l: list[int] = self._group_code.tolist()
+        self._quat = np.empty(4)
         self._grip_from_tool = (
             scene.tool_spec.grip_from_tool.position.copy() if scene.tool_spec is not None else None
         )
@@ -290,23 +288,28 @@ class _Recorder:
     def record(self, t: float) -> None:
         sc, d, k = self.scene, self.scene.data, self.n
         names = sc.names
+        site_xpos, site_xmat, qpos = d.site_xpos, d.site_xmat, d.qpos
+        quat = self._quat
         self.times[k] = t
         for arm in ARMS:
             sid = names.grip_site[arm]
-            self.ee_p[arm][k] = d.site_xpos[sid]
-            self.ee_q[arm][k] = _mat_to_xyzw(d.site_xmat[sid])
-            self.joints[arm][k] = d.qpos[names.arm_qpos[arm]]
-            ql, qr = d.qpos[names.finger_qpos[arm]]
-            self.opening[arm][k] = opening_from_fingers(float(ql), float(qr))
+            self.ee_p[arm][k] = site_xpos[sid]
+            mujoco.mju_mat2Quat(quat, site_xmat[sid])
+            self.ee_q[arm][k] = quat[_XYZW]
+            self.joints[arm][k] = qpos[names.arm_qpos[arm]]
+            ql, qr = qpos[names.finger_qpos[arm]].tolist()
+            self.opening[arm][k] = opening_from_fingers(ql, qr)
         if names.tool_body >= 0 and self._grip_from_tool is not None:
-            self.button[k] = d.qpos[names.button_qpos]
+            self.button[k] = qpos[names.button_qpos]
             tip = names.tool_tip_site
-            self.tip_p[k] = d.site_xpos[tip]
-            self.tip_q[k] = _mat_to_xyzw(d.site_xmat[tip])
+            self.tip_p[k] = site_xpos[tip]
+            mujoco.mju_mat2Quat(quat, site_xmat[tip])
+            self.tip_q[k] = quat[_XYZW]
             grip = names.grip_site[sc.tool_arm]
-            rot = d.site_xmat[grip].reshape(3, 3)
-            want = d.site_xpos[grip] + rot @ self._grip_from_tool
-            self.slip[k] = float(np.linalg.norm(d.xpos[names.tool_body] - want))
+            rot = site_xmat[grip].reshape(3, 3)
+            want = site_xpos[grip] + rot @ self._grip_from_tool
+            off = d.xpos[names.tool_body] - want
+            self.slip[k] = math.sqrt(float(off.dot(off)))  # = np.linalg.norm, bit for bit
         else:
             self.tip_p[k] = self.ee_p[sc.tool_arm][k]
             self.tip_q[k] = self.ee_q[sc.tool_arm][k]
@@ -316,23 +319,28 @@ class _Recorder:
     def _contacts(self, t: float) -> None:
         d = self.scene.data
         pairs: dict[tuple[int, int], float] = {}
-        if d.ncon:
-            geoms = np.asarray(d.contact.geom)[: d.ncon]
-            dist = np.asarray(d.contact.dist)[: d.ncon]
+        n = d.ncon
+        if n:
+            con = d.contact
+            body, code = self._geom_body_l, self._group_code_l
             # every contact the solver acts on (exclude == 0), also those still inside the
             # geoms' margin (dist > 0): the arm links and the head have a 1 mm margin each,
             # so such a contact pushes (tens of N m) before the surfaces touch. Dropping
             # dist > 0 hid e.g. an elbow held off the head; depth stays the geometric
-            # penetration (0 inside the margin).
-            active = np.asarray(d.contact.exclude)[: d.ncon] == 0
-            bodies = self._geom_body[geoms]
-            codes = self._group_code[bodies]
-            keep = active & (codes[:, 0] >= 0) & (codes[:, 1] >= 0) & (
-                codes[:, 0] != codes[:, 1]
-            )
-            for (b1, b2), dd in zip(bodies[keep].tolist(), dist[keep].tolist(), strict=True):
+            # penetration (0 inside the margin). One contact at a time in plain Python
+            # (a handful per tick: cheaper than numpy's per-call overhead).
+            for (g1, g2), dd, ex in zip(con.geom[:n].tolist(), con.dist[:n].tolist(),
+                                        con.exclude[:n].tolist(), strict=True):
+                if ex != 0:
+                    continue
+                b1, b2 = body[g1], body[g2]
+                c1, c2 = code[b1], code[b2]
+                if c1 < 0 or c2 < 0 or c1 == c2:
+                    continue
                 key = (b1, b2) if b1 < b2 else (b2, b1)
                 pairs[key] = max(pairs.get(key, 0.0), max(-dd, 0.0))
+        if not pairs and not self._active:
+            return
         for key, depth in sorted(pairs.items()):
             if key in self._active:
                 i = self._active[key]
