@@ -136,6 +136,36 @@ def main() -> None:
               f"({sim_time / med_wall:.1f}x real time), CPU {best_cpu:.2f} s "
               f"({sim_time / best_cpu:.1f}x)")
 
+    # 3. video views (what a kept run's video costs per frame and camera)
+    _views(scene)
+
+
+def _views(scene, width: int = 480, height: int = 360, n: int = 20) -> None:  # type: ignore[no-untyped-def]
+    """One 480 x 360 view (head and side cameras in turn), antialiased (the model's
+    offscreen multisampling, ``tooluse sim run --video``) and not (the experiment's videos)."""
+    from tooluse.sim.render import CAMERAS, _renderer
+
+    rows = []
+    for antialias in (True, False):
+        renderer = _renderer(scene, width, height, antialias)
+        try:
+            renderer.update_scene(scene.data, CAMERAS[0])
+            renderer.render()  # the first frame sets up the buffers
+            cpus, walls = [], []
+            for i in range(n):
+                w0, c0 = time.perf_counter(), time.process_time()
+                renderer.update_scene(scene.data, CAMERAS[i % len(CAMERAS)])
+                renderer.render()
+                cpus.append(time.process_time() - c0)
+                walls.append(time.perf_counter() - w0)
+        finally:
+            renderer.close()
+        rows.append([f"{width} x {height} view, antialias {'on' if antialias else 'off'}",
+                     fmt_time(statistics.median(walls)), fmt_time(min(cpus)),
+                     f"offsamples {scene.model.vis.quality.offsamples if antialias else 0}"])
+    print_table("video views (render_episode: two per frame, 10 frames per simulated s)",
+                ["what", "wall (median)", "CPU (best; with the GL threads)", "note"], rows)
+
 
 if __name__ == "__main__":
     main()
