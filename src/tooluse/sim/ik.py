@@ -46,7 +46,13 @@ from tooluse._schema import ARMS, check_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.sim.collision import CollisionModel, PairArrays, PairSet
-from tooluse.sim.robot import ARM_JOINTS, GRIP_SITE, NEUTRAL_Q, build_robot_spec
+from tooluse.sim.robot import (
+    ARM_JOINTS,
+    GRIP_SITE,
+    NEUTRAL_Q,
+    build_robot_spec,
+    finger_positions,
+)
 
 #: Baxter's joint velocity limits (rad/s), s0..w2.
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
@@ -173,6 +179,7 @@ class ArmIK:
             frozen = [d for d in range(self.model.nv) if d not in dofs]
             self._constraints = [mink.DofFreezingTask(self.model, dof_indices=frozen)]
         self._collision_limits: dict[str, list[mink.Limit]] = {}
+        self._openings: dict[str, float] = {}  # the openings set_world last posed
         self._interaction = "free"
         self.set_posture(None)
 
@@ -188,10 +195,12 @@ class ArmIK:
         for arm, qa in q.items():
             self._full[cm.arm_qpos[arm]] = qa
         if openings:
-            from tooluse.sim.robot import finger_positions
-
+            last = self._openings
             for arm, o in openings.items():
-                self._full[cm.finger_qpos[arm]] = finger_positions(float(o))
+                o = float(o)
+                if last.get(arm) != o:  # the fingers stand where the last call put them
+                    self._full[cm.finger_qpos[arm]] = finger_positions(o)
+                    last[arm] = o
 
     def set_interaction(self, phase: str) -> None:
         """Use the pairs of an interaction phase (``"free"``, ``"approach"``, ``"press"``;
