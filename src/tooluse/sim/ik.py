@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -45,7 +46,13 @@ from tooluse._schema import ARMS, check_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.sim.collision import CollisionModel, PairArrays, PairSet
-from tooluse.sim.robot import ARM_JOINTS, GRIP_SITE, NEUTRAL_Q, build_robot_spec
+from tooluse.sim.robot import (
+    ARM_JOINTS,
+    GRIP_SITE,
+    NEUTRAL_Q,
+    build_robot_spec,
+    finger_positions,
+)
 
 #: Baxter's joint velocity limits (rad/s), s0..w2.
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
@@ -152,13 +159,14 @@ class ArmIK:
             raise ValidationError(
                 f"joint_limit_margin must be between 0 and 0.5 rad, got {joint_limit_margin!r}"
             )
-        self.config_limit = mink.ConfigurationLimit(self.model)
+        self.config_limit = _ConfigurationLimit(self.model)
         self.joint_limit_margin = float(joint_limit_margin)
         vel = VELOCITY_LIMITS if velocity_limits is None else np.asarray(velocity_limits)
-        self.velocity_limit = mink.VelocityLimit(
+        self.velocity_limit = _VelocityLimit(
             self.model, {j: float(v) for j, v in zip(ARM_JOINTS[arm], vel, strict=True)}
         )
         self._site_id = self.model.site(GRIP_SITE[arm]).id
+        self._quat_buf = np.empty(4)
         # joint angles of the whole model; this arm's 7 are the variables
         if collision is None:
             self._idx = np.arange(7)
@@ -171,6 +179,7 @@ class ArmIK:
             frozen = [d for d in range(self.model.nv) if d not in dofs]
             self._constraints = [mink.DofFreezingTask(self.model, dof_indices=frozen)]
         self._collision_limits: dict[str, list[mink.Limit]] = {}
+        self._openings: dict[str, float] = {}  # the openings set_world last posed
         self._interaction = "free"
         self.set_posture(None)
 
@@ -186,10 +195,12 @@ class ArmIK:
         for arm, qa in q.items():
             self._full[cm.arm_qpos[arm]] = qa
         if openings:
-            from tooluse.sim.robot import finger_positions
-
+            last = self._openings
             for arm, o in openings.items():
-                self._full[cm.finger_qpos[arm]] = finger_positions(float(o))
+                o = float(o)
+                if last.get(arm) != o:  # the fingers stand where the last call put them
+                    self._full[cm.finger_qpos[arm]] = finger_positions(o)
+                    last[arm] = o
 
     def set_interaction(self, phase: str) -> None:
         """Use the pairs of an interaction phase (``"free"``, ``"approach"``, ``"press"``;
@@ -258,7 +269,16 @@ class ArmIK:
         return Pose(data.site_xpos[self._site_id].copy(), np.roll(quat, -1))
 
     def _errors(self, target: Pose) -> tuple[float, float]:
-        return self._site_pose().distance_to(target)
+        return self._errors_to(target.position, _unit_quat(target.quaternion))
+
+    def _errors_to(self, position: FloatArray,
+                   quat: tuple[float, float, float, float]) -> tuple[float, float]:
+        """``self._site_pose().distance_to(target)`` bit for bit, without the Pose and
+        Rotation objects (:func:`_site_errors`); ``quat`` is ``_unit_quat(target.quaternion)``."""
+        data = self.configuration.data
+        sid = self._site_id
+        return _site_errors(data.site_xpos[sid], data.site_xmat[sid], self._quat_buf,
+                            position, quat)
 
     def _iterate(self, dt: float, limits: list, with_posture: bool) -> None:
         tasks: list[mink.Task] = (
@@ -299,7 +319,8 @@ class ArmIK:
             step = np.full(7, SOLVE_STEP)
             limits = [*limits, _BoxLimit(self.model.nv, dofs, -step, step)]
             max_iterations = max_iterations * SOLVE_ITERATION_FACTOR
-        best_q, best = self._q(), self._errors(target)
+        target_position, target_quat = target.position, _unit_quat(target.quaternion)
+        best_q, best = self._q(), self._errors_to(target_position, target_quat)
         it = 0
         for it in range(1, max_iterations + 1):
             # the posture task keeps the arm near neutral while far from the goal, then
@@ -309,7 +330,7 @@ class ArmIK:
                               with_posture=it <= max_iterations // 2 and best[0] > 0.02)
             except IKInfeasible:
                 break  # the best so far stands; its error says how far off it is
-            err = self._errors(target)
+            err = self._errors_to(target_position, target_quat)
             if err[0] + 0.05 * err[1] < best[0] + 0.05 * best[1]:
                 best_q, best = self._q(), err
             if err[0] <= position_tolerance and err[1] <= orientation_tolerance:
@@ -399,6 +420,58 @@ class ArmIK:
         return self._errors(target)
 
 
+def _unit_quat(q: FloatArray) -> tuple[float, float, float, float]:
+    """``q`` (xyzw) normalised as :meth:`scipy.spatial.transform.Rotation.from_quat` does
+    it (each component divided by ``sqrt(x*x + y*y + z*z + w*w)``, summed in that order)."""
+    x, y, z, w = (float(v) for v in q)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
+
+
+def _site_errors(
+    xpos: FloatArray, xmat: FloatArray, buf: FloatArray, position: FloatArray,
+    quat: tuple[float, float, float, float],
+) -> tuple[float, float]:
+    """Position (m) and rotation angle (rad) from a site (``xpos``, flat ``xmat``) to a
+    target (``position``, ``quat`` = :func:`_unit_quat` of its quaternion), equal bit for
+    bit to ``Pose(xpos, quat_of(xmat)).distance_to(target)`` (tests/sim/test_ik_fast_paths.py).
+
+    The same floating-point operations in the same order as that path, on Python floats
+    (IEEE doubles, like scipy's compiled rotation code, which does not fuse
+    multiply-adds): the matrix to quaternion conversion is MuJoCo's; the Pose normalises
+    it (numpy's norm of 4 values, summed in order); scipy normalises both rotations
+    again, composes ``site.inv() * target`` (Hamilton product, the cross product's terms
+    added last) and normalises the product once more; the angle is
+    ``2 atan2(|xyz|, |w|)``. The position error is numpy's ``norm`` of the difference
+    (``sqrt(d.dot(d))``, the same BLAS call).
+    """
+    d = xpos - position
+    dp = math.sqrt(float(d.dot(d)))
+    mujoco.mju_mat2Quat(buf, xmat)
+    w, x, y, z = buf.tolist()
+    # the Pose: check_quaternions divides by numpy's norm
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    # Rotation.from_quat of it: normalised again; inv() negates the vector part
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    px, py, pz, pw = -(x / n), -(y / n), -(z / n), w / n
+    tx, ty, tz, tw = quat
+    cx = py * tz - pz * ty
+    cy = pz * tx - px * tz
+    cz = px * ty - py * tx
+    rx = pw * tx + tw * px + cx
+    ry = pw * ty + tw * py + cy
+    rz = pw * tz + tw * pz + cz
+    rw = pw * tw - px * tx - py * ty - pz * tz
+    n = math.sqrt(rx * rx + ry * ry + rz * rz + rw * rw)
+    rx, ry, rz, rw = rx / n, ry / n, rz / n, rw / n
+    da = 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
+    if not (math.isfinite(dp) and math.isfinite(da)):
+        # the Pose path refuses a non-finite pose: let it say so
+        return Pose(xpos.copy(), np.roll(buf, -1)).distance_to(Pose(position, np.array(quat)))
+    return dp, da
+
+
 _SENSE_DTYPE = np.dtype(ctypes.c_int)
 
 
@@ -449,6 +522,46 @@ def solve_ik_daqp(
     if exitflag <= 0:
         raise mink.NoSolutionFound("daqp")
     return np.asarray(x) / dt
+
+
+class _ConfigurationLimit(mink.ConfigurationLimit):
+    """:class:`mink.ConfigurationLimit` with its constant ``G`` stacked once: ``h`` is
+    mink's (``mj_differentiatePos`` to both bounds, times the gain), bit for bit
+    (tests/sim/test_ik_fast_paths.py). Models with ball joints take mink's own path."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        super().__init__(model)
+        self._fast = self.projection_matrix is not None and len(self._ball_qposadr) == 0
+        if self._fast:
+            assert self.projection_matrix is not None
+            self._g = np.vstack([self.projection_matrix, -self.projection_matrix])
+            self._up = np.empty(model.nv)
+            self._down = np.empty(model.nv)
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        if not self._fast:
+            return super().compute_qp_inequalities(configuration, dt)
+        q = configuration.data.qpos
+        mujoco.mj_differentiatePos(self.model, self._up, 1.0, q, self.upper)
+        mujoco.mj_differentiatePos(self.model, self._down, 1.0, self.lower, q)
+        h = np.concatenate([self.gain * self._up[self.indices],
+                            self.gain * self._down[self.indices]])
+        return mink.Constraint(G=self._g, h=h)
+
+
+class _VelocityLimit(mink.VelocityLimit):
+    """:class:`mink.VelocityLimit` whose rows (constant for a given ``dt``) are made once
+    per ``dt`` by mink itself and then reused."""
+
+    _cached: tuple[float, mink.Constraint] | None = None
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration,
+                                dt: float) -> mink.Constraint:
+        cached = self._cached
+        if cached is None or cached[0] != dt:
+            cached = self._cached = (dt, super().compute_qp_inequalities(configuration, dt))
+        return cached[1]
 
 
 def _box_rows(nv: int, dofs: np.ndarray) -> FloatArray:
@@ -525,10 +638,9 @@ class _PairLimit(mink.Limit):
         self._cut = [r - 1e-12 for r in self._reach]
         self._b1 = [int(body[g]) for g in self._g1]
         self._b2 = [int(body[g]) for g in self._g2]
-        self._mv1_a = moves[np.asarray(self._b1, dtype=np.int64)]
-        self._mv2_a = moves[np.asarray(self._b2, dtype=np.int64)]
-        self._mv1, self._mv2 = self._mv1_a.tolist(), self._mv2_a.tolist()
-        self._margin_a = pairs.margin.copy()
+        self._mv1 = moves[np.asarray(self._b1, dtype=np.int64)].tolist()
+        self._mv2 = moves[np.asarray(self._b2, dtype=np.int64)].tolist()
+        self._margin = pairs.margin.tolist()
         n = max(1, len(pairs))
         self._fromto_buf = np.empty((n, 6))
         self._jac1_buf = np.zeros((n, 3, model.nv))
@@ -545,10 +657,11 @@ class _PairLimit(mink.Limit):
     def rows(self, data: mujoco.MjData, dt: float) -> tuple[FloatArray | None, FloatArray]:
         """``G`` and ``h`` of the damper rows in ``data``'s pose (None: no pair in reach).
 
-        Only the exact distance query is per pair (one ``mj_geomDistance`` per
-        pre-filtered pair, one ``mj_jac`` per moving body of a pair in reach); the normals,
-        signs, rows and bounds are computed for all pairs in reach at once, with the same
-        floating-point operations, in the same order, as one pair at a time.
+        One ``mj_geomDistance`` per pre-filtered pair and one ``mj_jac`` per moving body
+        of a pair in reach; the normals, signs and bounds per pair in plain floats, the
+        rows (normal times Jacobian) for all pairs in reach at once; the same
+        floating-point operations, in the same order, as one pair at a time with numpy
+        (tests/sim/test_ik_fast_paths.py).
         """
         model = self.model
         near = self._pairs.candidates(data)
@@ -567,58 +680,67 @@ class _PairLimit(mink.Limit):
             j += 1
         if not hits:
             return None, np.zeros(0)
-        kk = np.array(hits)
-        fromto = buf[:j]
-        dist_a = np.array(dists)
-        normal = fromto[:, 3:] - fromto[:, :3]
-        # = np.linalg.norm of each row, bit for bit (elementwise squares, summed in order)
-        norm = np.sqrt((normal * normal).sum(axis=1))
-        # MuJoCo's closest points run from g1 to g2 while apart, the other way round
-        # while penetrating
-        sign = np.where(dist_a >= 0, -1.0, 1.0)
-        keep = np.ones(j, dtype=bool)
-        for i in np.flatnonzero(norm < 1e-12).tolist():
-            # touching exactly: no closest-point direction; push along the line between
-            # the geoms' centres so the pair is never left unconstrained
-            xpos = data.geom_xpos
-            k = hits[i]
-            normal[i] = xpos[g2[k]] - xpos[g1[k]]
-            norm[i] = np.sqrt((normal[i] * normal[i]).sum())
-            sign[i] = -1.0
-            if norm[i] < 1e-12:
-                keep[i] = False
-        normal = normal / norm[:, None] if keep.all() else normal
-        if not keep.all():
-            normal[keep] = normal[keep] / norm[keep, None]
-        jac1, jac2 = self._jac1_buf, self._jac2_buf
-        mv1, mv2, b1, b2 = self._mv1, self._mv2, self._b1, self._b2
-        jac = mujoco.mj_jac
-        for i, k in enumerate(hits):
-            if keep[i]:
-                if mv2[k]:
-                    jac(model, data, jac2[i], None, fromto[i, 3:], b2[k])
-                if mv1[k]:
-                    jac(model, data, jac1[i], None, fromto[i, :3], b1[k])
-        rows = np.zeros((j, model.nv))
-        m2 = self._mv2_a[kk] & keep
-        m1 = self._mv1_a[kk] & keep
-        if m2.any():
-            rows[m2] += _matvec(normal[m2], jac2[:j][m2])
-        if m1.any():
-            rows[m1] -= _matvec(normal[m1], jac1[:j][m1])
-        rows = sign[:, None] * rows
-        # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds the
-        # closing distance of one step, whatever dt is; inside the margin the bound turns
-        # negative: the pair must separate again (by at most COLLISION_PUSH per step), so
-        # the curvature of the surfaces cannot let a pair creep in step by step along
-        # the constraint
+        # per pair in plain floats (the same operations as numpy's, elementwise and summed
+        # in order): the unit normal from g1's closest point to g2's, its sign, the bound
         gain = min(1.0, dt / COLLISION_TIME_CONSTANT)
-        bounds = np.maximum(gain * (dist_a - self._margin_a[kk]), -COLLISION_PUSH)
-        if not keep.all():
-            rows, bounds = rows[keep], bounds[keep]
-            if not len(bounds):
-                return None, bounds
-        return rows, bounds
+        margin, mv1, mv2, b1, b2 = self._margin, self._mv1, self._mv2, self._b1, self._b2
+        normals: list[tuple[float, float, float]] = []
+        signs: list[float] = []
+        bounds_l: list[float] = []
+        kept: list[int] = []
+        for i, (k, ft) in enumerate(zip(hits, buf[:j].tolist(), strict=True)):
+            dist = dists[i]
+            nx, ny, nz = ft[3] - ft[0], ft[4] - ft[1], ft[5] - ft[2]
+            norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+            sign = -1.0 if dist >= 0 else 1.0
+            if norm < 1e-12:
+                # touching exactly: no closest-point direction; push along the line between
+                # the geoms' centres so the pair is never left unconstrained
+                c1, c2 = data.geom_xpos[g1[k]].tolist(), data.geom_xpos[g2[k]].tolist()
+                nx, ny, nz = c2[0] - c1[0], c2[1] - c1[1], c2[2] - c1[2]
+                norm = math.sqrt(nx * nx + ny * ny + nz * nz)
+                sign = -1.0
+                if norm < 1e-12:
+                    continue
+            kept.append(i)
+            normals.append((nx / norm, ny / norm, nz / norm))
+            signs.append(sign)
+            # the QP's variable is the step dq (mink: v = dq / dt), so the damper bounds
+            # the closing distance of one step, whatever dt is; inside the margin the bound
+            # turns negative: the pair must separate again (by at most COLLISION_PUSH per
+            # step), so the curvature of the surfaces cannot let a pair creep in step by
+            # step along the constraint
+            bounds_l.append(max(gain * (dist - margin[k]), -COLLISION_PUSH))
+        if not kept:
+            return None, np.zeros(0)
+        n = len(kept)
+        jac1, jac2 = self._jac1_buf, self._jac2_buf
+        jac = mujoco.mj_jac
+        use1: list[bool] = []
+        use2: list[bool] = []
+        for r, i in enumerate(kept):
+            k = hits[i]
+            use2.append(mv2[k])
+            use1.append(mv1[k])
+            if mv2[k]:
+                jac(model, data, jac2[r], None, buf[i, 3:], b2[k])
+            if mv1[k]:
+                jac(model, data, jac1[r], None, buf[i, :3], b1[k])
+        normal = np.array(normals)
+        rows = np.zeros((n, model.nv))
+        # = rows[m] += normal[m] @ jac[m] for each pair, x, then y, then z (as before)
+        if all(use2):
+            rows += _matvec(normal, jac2[:n])
+        elif any(use2):
+            m2 = np.array(use2)
+            rows[m2] += _matvec(normal[m2], jac2[:n][m2])
+        if all(use1):
+            rows -= _matvec(normal, jac1[:n])
+        elif any(use1):
+            m1 = np.array(use1)
+            rows[m1] -= _matvec(normal[m1], jac1[:n][m1])
+        rows = np.array(signs)[:, None] * rows
+        return rows, np.array(bounds_l)
 
 
 def _matvec(normal: FloatArray, jac: FloatArray) -> FloatArray:
