@@ -28,6 +28,7 @@ off the head or the tool by a contact force shows up in ``Episode.collisions``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -188,9 +189,14 @@ def make_solvers(scene: Scene | None, options: ExecutorOptions | None = None) ->
             raise ValidationError(
                 "collision-aware IK needs the scene; pass it, or use ExecutorOptions.paper()"
             )
-        return {arm: ArmIK(arm, collision=_collision_model(scene, opt),
-                           joint_limit_margin=opt.joint_limit_margin) for arm in ARMS}
+        return {arm: _aware_solver(scene, opt, arm) for arm in ARMS}
     return {arm: ArmIK(arm) for arm in ARMS}
+
+
+def _aware_solver(scene: Scene, opt: ExecutorOptions, arm: str) -> ArmIK:
+    """The collision-aware IK of one arm on ``scene``'s collision model."""
+    return ArmIK(arm, collision=_collision_model(scene, opt),
+                 joint_limit_margin=opt.joint_limit_margin)
 
 
 def _collision_model(scene: Scene, opt: ExecutorOptions) -> CollisionModel:
@@ -555,11 +561,13 @@ def _replan_transits(
     time is too short for it. The plan is swept again from the transit on and checked;
     the first radius whose plan passes the check, or fails only at a later step, is kept
     (and that step is replanned in turn). When no radius helps, that step's check stands."""
+    if check.reason != "unreachable":
+        return sched, result, check
     transits: tuple[Transit, ...] = ()
     posture = opt.posture == "demonstration"
+    radii = transit_radii(scene)
     while check.reason == "unreachable" and check.untracked is not None \
             and len(transits) < MAX_TRANSITS:
-        radii = transit_radii(scene)
         arm, step = check.untracked
         if any(tr.step == step for tr in transits):
             break
@@ -605,7 +613,7 @@ def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedu
     q_from = result.commands[arm][k_a - 1]
     q_other = result.commands[other][k_a - 1]
     grips = {a: float(sched.targets[a][2][k_a]) for a in ARMS}
-    ik = make_solvers(scene, opt)[arm]
+    ik = _aware_solver(scene, opt, arm)
     ik.set_world({other: q_other}, grips)
     ik.set_interaction(result.interaction[k_b])
     pos, quat, _ = plan.sample(arm, tr.t_end)
@@ -619,13 +627,11 @@ def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedu
     if found is None:
         return None
     goal, path = found
-    tr = Transit(tr.arm, tr.step, tr.t_start, tr.t_end, tr.radius, 0.0, path,
-                 (goal.position_error, goal.orientation_error))
     delay = transit_delay(tr, path, 1.0 / opt.control_rate)
     if delay > MAX_TRANSIT_DELAY:
         return None
-    return Transit(tr.arm, tr.step, tr.t_start, tr.t_end, tr.radius, delay, path,
-                   tr.goal_error)
+    return dataclasses.replace(tr, delay=delay, path=path,
+                               goal_error=(goal.position_error, goal.orientation_error))
 
 
 def execute(

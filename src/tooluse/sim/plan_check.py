@@ -33,7 +33,7 @@ from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray
 from tooluse.plan import Plan, PlanStep
 from tooluse.sim.collision import Clearance, CollisionModel
-from tooluse.sim.ik import ArmIK, IKInfeasible, IKResult, shared_solver
+from tooluse.sim.ik import ArmIK, IKInfeasible, IKResult, _score, shared_solver
 from tooluse.sim.transit import JointPathPlanner, path_at, path_lengths
 
 #: m, largest grip-site error at a motion step's end (or in a hold) of a trackable plan.
@@ -313,7 +313,7 @@ def sweep(
             q_cmd[arm] = out[arm][k_first - 1].copy()
         t_first = float(sched.tick_times[k_first]) - sched.t0
         infeasible = [(t, a) for t, a in earlier.infeasible if t < t_first - 1e-9]
-        started = {int(sched.joint_step[arm][k]) for arm in ARMS for k in range(k_first)}
+        started = {int(js) for arm in ARMS for js in np.unique(sched.joint_step[arm][:k_first])}
         for js in started - {-1}:
             joint_segments[js] = earlier.joint_moves[js]
             joint_errors[js] = earlier.joint_move_errors[js]
@@ -419,7 +419,7 @@ def plan_transit(
         candidates.append(ik.solve(pose, reference))
     candidates.append(ik.solve(pose, shared_solver(ik.arm).solve_robust(pose, None).q))
     tried: list[FloatArray] = []
-    for goal in sorted(candidates, key=_ik_score):
+    for goal in sorted(candidates, key=_score):
         if not goal.converged or any(np.allclose(goal.q, q, atol=1e-6) for q in tried):
             continue
         tried.append(goal.q)
@@ -429,10 +429,6 @@ def plan_transit(
         if path is not None:
             return goal, path
     return None
-
-
-def _ik_score(result: IKResult) -> float:
-    return result.position_error + 0.05 * result.orientation_error
 
 
 def _pose_at(plan: Plan, arm: str, t: float) -> Any:

@@ -74,21 +74,20 @@ class JointPathPlanner:
 
     def valid(self, q: FloatArray) -> bool:
         """Within the joint limits and every class at least at its margin (or its floor)."""
+        return self._valid(q, self._floor)
+
+    def valid_goal(self, q: FloatArray) -> bool:
+        """Within the joint limits and every class at least at its margin."""
+        return self._valid(np.asarray(q, dtype=np.float64), {})
+
+    def _valid(self, q: FloatArray, floor: Mapping[str, float]) -> bool:
         self.checks += 1
         if np.any(q < self.lower - LIMIT_MARGIN) or np.any(q > self.upper + LIMIT_MARGIN):
             return False
         for cls, (dist, margin) in self.clearance_by_class(q).items():
-            if dist < min(margin, self._floor.get(cls, margin)):
+            if dist < min(margin, floor.get(cls, margin)):
                 return False
         return True
-
-    def valid_goal(self, q: FloatArray) -> bool:
-        """Within the joint limits and every class at least at its margin."""
-        floor, self._floor = self._floor, {}
-        try:
-            return self.valid(np.asarray(q, dtype=np.float64))
-        finally:
-            self._floor = floor
 
     def edge_valid(self, a: FloatArray, b: FloatArray) -> bool:
         """Every configuration on the straight line a -> b, every :data:`RESOLUTION` rad."""
