@@ -101,6 +101,11 @@ class ExecutorOptions:
     #: joint-space transit in its middle ("joint": the path is kept only near the step's
     #: start and end, :data:`TRANSIT_RADII`) or not ("none"). Applies with ``check_plan``.
     transit: str = "joint"
+    #: plan check: stop sweeping a plan at its first predicted collision (the check refuses
+    #: it whatever comes after; the verdict and its message are the same, only the refused
+    #: plan's clearances cover less of it). False sweeps every refused plan to its end.
+    #: Applies with ``check_plan``.
+    stop_at_collision: bool = True
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -496,10 +501,12 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
         arm: np.asarray(scene.neutral_q[arm], dtype=np.float64) for arm in ARMS
     }
     posture = opt.collision_avoidance and opt.posture == "demonstration"
-    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations, posture=posture)
+    collision = _collision_model(scene, opt) if opt.collision_avoidance else None
+    stop = collision is not None and opt.check_plan and opt.stop_at_collision
+    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations, posture=posture,
+                   scan=collision, stop_at_collision=stop)
     check = None
-    if opt.collision_avoidance:
-        collision = _collision_model(scene, opt)
+    if collision is not None:
         check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
         if opt.check_plan and opt.transit == "joint":
             sched, result, check = _replan_transits(scene, plan, opt, n_max, dt, starts,
@@ -585,7 +592,8 @@ def _replan_transits(
             k_start = int(np.searchsorted(sched.plan_times, tr.t_start))
             cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
                          iterations=opt.ik_iterations, posture=posture,
-                         resume=(result, k_start) if k_start > 0 else None)
+                         resume=(result, k_start) if k_start > 0 else None,
+                         scan=collision, stop_at_collision=opt.stop_at_collision)
             cand_check = evaluate_sweep(plan, cand_sched, cand, collision,
                                         arrival=opt.arrival)
             later = cand_check.reason == "unreachable" and cand_check.untracked is not None \
@@ -660,6 +668,7 @@ def execute(
     prep = _prepare(scene, plan, opt, timeout, q0)
     if prep.check is not None and opt.check_plan:
         prep.check.raise_if_rejected()
+    assert not prep.sweep.stopped, "a sweep stopped at a collision is refused, never run"
     dt, n_sub, sched = prep.dt, prep.n_sub, prep.schedule
     n_max = len(sched.tick_times)
     t0 = sched.t0

@@ -173,6 +173,11 @@ class Sweep:
     joint_move_errors: dict[int, tuple[float, float]] = field(default_factory=dict)
     #: arm -> (n,) whether the arm had reached its target after each tick
     reached: dict[str, np.ndarray] = field(default_factory=dict)
+    #: True when the sweep stopped at its first predicted collision (``stop_at_collision``):
+    #: its arrays cover the ticks up to it only, and it must not be executed
+    stopped: bool = False
+    #: the clearances looked at while sweeping (``scan``), reused by :func:`evaluate_sweep`
+    scan: _ClearanceScan | None = field(default=None, repr=False, compare=False)
 
 
 @dataclass(frozen=True)
@@ -273,6 +278,8 @@ def sweep(
     iterations: int = 1,
     posture: bool = False,
     resume: tuple[Sweep, int] | None = None,
+    scan: CollisionModel | None = None,
+    stop_at_collision: bool = False,
 ) -> Sweep:
     """The executor's joint commands, tick by tick (see the module docstring).
 
@@ -281,8 +288,14 @@ def sweep(
     demonstrated joint reference as the posture target where it has one. ``resume``
     ``(earlier, k)``: the first ``k`` ticks are ``earlier``'s (a sweep of a schedule that
     agrees with this one before tick ``k``, with fresh ``iks``): the same commands as a
-    sweep from the start, computed from tick ``k`` on only.
+    sweep from the start, computed from tick ``k`` on only. ``scan``: a collision model
+    whose clearances are looked at while sweeping (what :func:`evaluate_sweep` would
+    look at, so it need not look again); with ``stop_at_collision`` the sweep stops at the
+    first predicted collision (a penetration or an infeasible IK step), since the check
+    will refuse the plan whatever comes after it (:attr:`Sweep.stopped`).
     """
+    if stop_at_collision and scan is None:
+        raise ValidationError("stop_at_collision needs a collision model to scan with")
     n = len(sched.tick_times)
     n_steps = len(plan.steps)
     button = other_arm(plan.tool_arm)
@@ -321,6 +334,11 @@ def sweep(
                 path = np.asarray(sched.transits[js - n_steps].path)
                 transit_paths[js] = (path, path_lengths(path))
 
+    watch = _ClearanceScan(sched, scan) if scan is not None else None
+    if watch is not None:
+        for k in range(k_first):
+            watch.look(k, {arm: out[arm][k] for arm in ARMS}, inter[k])
+    stopped = False
     last_inter: dict[str, str | None] = {arm: None for arm in ARMS}
     for k in range(k_first, n):
         tp = float(sched.tick_times[k])
@@ -398,7 +416,17 @@ def sweep(
             out[arm][k] = q_new[arm]
             q_cmd[arm] = q_new[arm]
             reached_at[arm][k] = reached[arm]
-    return Sweep(out, perr, rerr, inter, infeasible, joint_segments, joint_errors, reached_at)
+        if watch is not None:
+            watch.look(k, q_new, inter[k])
+            if stop_at_collision and (infeasible or watch.first_hit is not None) and k + 1 < n:
+                stopped, n = True, k + 1
+                break
+    if stopped:
+        out, perr, rerr = ({arm: a[arm][:n] for arm in ARMS} for a in (out, perr, rerr))
+        reached_at = {arm: reached_at[arm][:n] for arm in ARMS}
+        inter = inter[:n]
+    return Sweep(out, perr, rerr, inter, infeasible, joint_segments, joint_errors, reached_at,
+                 stopped, watch)
 
 
 def plan_transit(
@@ -490,43 +518,67 @@ def _step_name(plan: Plan, index: int, t: float) -> str:
 ARRIVALS = ("step-end", "before-next-step")
 
 
+class _ClearanceScan:
+    """The clearances a plan check looks at: every :data:`CLEARANCE_STRIDE`-th tick and
+    every step boundary, skipping ticks where nothing moved since the last look; keeps
+    the closest pair of each class and the first penetration (signed distance < 0)."""
+
+    def __init__(self, sched: TickSchedule, collision: CollisionModel) -> None:
+        n = len(sched.tick_times)
+        boundary = np.zeros(n, dtype=bool)
+        boundary[0] = boundary[-1] = True
+        boundary[1:] |= sched.step_index[1:] != sched.step_index[:-1]
+        self.sched, self.collision, self.boundary = sched, collision, boundary
+        self.best: dict[str, Clearance] = {}
+        self.when: dict[str, float] = {}
+        self.first_hit: tuple[float, int, Clearance] | None = None
+        self._last: tuple[Any, ...] | None = None
+
+    def look(self, k: int, commands: Mapping[str, FloatArray], phase: str) -> None:
+        """Tick ``k`` with the arms at ``commands`` (arm -> (7,)) in interaction ``phase``."""
+        if k % CLEARANCE_STRIDE and not self.boundary[k]:
+            return
+        sched = self.sched
+        state = (np.concatenate([commands[arm] for arm in ARMS]),
+                 tuple(float(sched.targets[arm][2][k]) for arm in ARMS), phase)
+        last = self._last
+        if last is not None and state[1:] == last[1:] and np.array_equal(state[0], last[0]):
+            return  # nothing moved since the last look: the same clearances
+        self._last = state
+        self.collision.set_state({arm: commands[arm] for arm in ARMS},
+                                 {arm: float(sched.targets[arm][2][k]) for arm in ARMS})
+        t = float(sched.tick_times[k] - sched.t0)
+        for c in self.collision.clearances(None, phase=phase):
+            if c.pair_class not in self.best or c.distance < self.best[c.pair_class].distance:
+                self.best[c.pair_class], self.when[c.pair_class] = c, t
+            if c.distance < 0.0 and self.first_hit is None:
+                self.first_hit = (t, int(sched.step_index[k]), c)
+
+
 def evaluate_sweep(
     plan: Plan, sched: TickSchedule, result: Sweep, collision: CollisionModel,
     *, arrival: str = "step-end",
 ) -> PlanCheck:
     """Judge a :class:`Sweep`: clearances with the arms posed at their commands, and
-    tracking errors at step ends (``arrival``, :data:`ARRIVALS`) and in holds."""
+    tracking errors at step ends (``arrival``, :data:`ARRIVALS`) and in holds.
+
+    The first predicted collision in time is reported: a penetration, or a tick where the
+    collision-aware IK had no feasible step (at the same tick, the latter). A sweep that
+    stopped there (:attr:`Sweep.stopped`) is judged on the ticks it covers."""
     if arrival not in ARRIVALS:
         raise ValidationError(f"arrival must be one of {list(ARRIVALS)}, got {arrival!r}")
-    n = len(sched.tick_times)
-    boundary = np.zeros(n, dtype=bool)
-    boundary[0] = boundary[-1] = True
-    boundary[1:] |= sched.step_index[1:] != sched.step_index[:-1]
-    best: dict[str, Clearance] = {}
-    when: dict[str, float] = {}
-    first_hit: tuple[float, int, Clearance] | None = None
-    last: tuple[Any, ...] | None = None
-    for k in range(n):
-        if k % CLEARANCE_STRIDE and not boundary[k]:
-            continue
-        state = (np.concatenate([result.commands[arm][k] for arm in ARMS]),
-                 tuple(float(sched.targets[arm][2][k]) for arm in ARMS), result.interaction[k])
-        if last is not None and state[1:] == last[1:] and np.array_equal(state[0], last[0]):
-            continue  # nothing moved since the last look: the same clearances
-        last = state
-        collision.set_state({arm: result.commands[arm][k] for arm in ARMS},
-                            {arm: float(sched.targets[arm][2][k]) for arm in ARMS})
-        t = float(sched.tick_times[k] - sched.t0)
-        for c in collision.clearances(None, phase=result.interaction[k]):
-            if c.pair_class not in best or c.distance < best[c.pair_class].distance:
-                best[c.pair_class], when[c.pair_class] = c, t
-            if c.distance < 0.0 and first_hit is None:
-                first_hit = (t, int(sched.step_index[k]), c)
+    n = len(result.interaction)
+    scan = result.scan
+    if scan is None or scan.collision is not collision or scan.sched is not sched:
+        scan = _ClearanceScan(sched, collision)
+        for k in range(n):
+            scan.look(k, {arm: result.commands[arm][k] for arm in ARMS}, result.interaction[k])
+    best, when, first_hit = scan.best, scan.when, scan.first_hit
     # tracking: at the last tick of every motion step of the arm, and in its holds
     checks = {arm: np.zeros(n, dtype=bool) for arm in ARMS}
     checked_step = {arm: np.full(n, -1, dtype=np.int64) for arm in ARMS}
     for i, s in enumerate(plan.steps):
-        inside = np.flatnonzero(sched.arm_step[s.arm] == i)
+        inside = np.flatnonzero(sched.arm_step[s.arm][:n] == i)
         if not len(inside):
             continue
         if s.kind == "hold":
@@ -537,7 +589,7 @@ def evaluate_sweep(
             if arrival == "before-next-step":
                 # the first tick from the step's end on where the arm is there, if it
                 # gets there before its next step (else the last tick before it)
-                later = np.flatnonzero(sched.arm_step[s.arm][k_end + 1:] >= 0)
+                later = np.flatnonzero(sched.arm_step[s.arm][k_end + 1:n] >= 0)
                 k_last = k_end + int(later[0]) if len(later) else n - 1
                 window = np.arange(k_end, k_last + 1)
                 there = np.flatnonzero(
@@ -553,7 +605,7 @@ def evaluate_sweep(
              for arm in ARMS}
     reason, message = None, "the plan is collision-free and trackable"
     untracked: tuple[str, int] | None = None
-    if result.infeasible:
+    if result.infeasible and (first_hit is None or result.infeasible[0][0] <= first_hit[0]):
         t, arm = result.infeasible[0]
         k = int(np.argmin(np.abs(sched.tick_times - sched.t0 - t)))
         reason = "predicted_collision"
