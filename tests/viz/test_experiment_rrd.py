@@ -26,6 +26,13 @@ def test_the_experiment_writes_a_recording_per_tool_and_no_rrd_turns_it_off(
     roots = {"/".join(e.split("/")[:3]) for e in entities if e.count("/") >= 3}
     assert {r.split("/")[1] for r in roots} == {"demonstration", "plan", "episode"}
     assert "/demonstration/glue-pen" in roots
+    # the worker wrote it beside the run's files; the parent only moved it
+    assert not list((result.out_dir / "artifacts").glob("recording_*"))
+    # resumed (every run done already): the parent writes it again from the kept files
+    path.unlink()
+    again = run_protocol("paper", tmp_path / "on", tools=["glue-pen"], configs=["c00"],
+                         workers=1, progress=False, video=False, timelines=True)
+    assert again.files["recording_glue-pen"] == path and path.is_file()
     off = run_protocol("paper", tmp_path / "off", tools=["glue-pen"], configs=["c00"],
                        workers=1, progress=False, video=False, timelines=True, rrd=False)
     assert not any(k.startswith("recording_") for k in off.files)

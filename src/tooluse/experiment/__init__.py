@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import warnings
 from collections.abc import Sequence
@@ -304,6 +305,7 @@ def run_protocol(
         setup = replace(
             setup, artifact_keys=tuple(s.key for s in artifact_specs(specs)),
             artifact_dir=str(out / "artifacts"), video=video,
+            rrd=rrd and _rerun_available(),
         )
     run_experiment(
         specs, out, trial=trial_fn, setup=setup, workers=workers, backend=backend,
@@ -425,7 +427,7 @@ def _recordings(
 ) -> dict[str, Path]:
     """One Rerun recording per tool (``recording_<tool>.rrd``): the tool's demonstration,
     the kept run's plan and episode; skipped with a note without the ``viz`` extra."""
-    from tooluse.experiment.trial import artifact_paths, demo_path
+    from tooluse.experiment.trial import artifact_paths, save_recording
 
     viz = importlib.import_module("tooluse.viz")
     if not viz.rerun_available():
@@ -435,21 +437,28 @@ def _recordings(
     files: dict[str, Path] = {}
     for spec in artifact_specs([RunSpec.from_row(r) for r in rows]):
         paths = artifact_paths(out / "artifacts", spec)
-        inputs = [p for p in (paths["plan"], paths["episode"]) if p.exists()]
-        if paths["episode"] not in inputs:
+        if not paths["episode"].exists():
             notes.append(f"rrd: {spec.key} kept no episode; no recording for {spec.tool}")
             continue
-        if setup.demo_dir is not None and demo_path(setup.demo_dir, spec.tool).exists():
-            inputs.insert(0, demo_path(setup.demo_dir, spec.tool))
-        target = out / f"recording_{spec.tool}.rrd"
-        try:
-            report = viz.write_recording(inputs, target)
-        except (ToolUseError, RuntimeError, OSError) as exc:
-            notes.append(f"rrd: recording of {spec.key} failed ({exc}); skipped")
+        # written by the worker that ran it (or now, for a run done before: resume)
+        if not paths["recording"].exists() and not save_recording(spec, paths, setup.demo_dir):
+            notes.append(f"rrd: the recording of {spec.key} failed; skipped")
             continue
-        notes.extend(f"rrd: {n}" for n in report.notes if "step indices" not in n)
+        target = out / f"recording_{spec.tool}.rrd"
+        os.replace(paths["recording"], target)
+        if paths["recording_notes"].exists():
+            kept = json.loads(paths["recording_notes"].read_text())
+            paths["recording_notes"].unlink()
+            notes.extend(f"rrd: {n}" for n in kept if "step indices" not in n)
         files[f"recording_{spec.tool}"] = target
     return files
+
+
+def _rerun_available() -> bool:
+    try:
+        return bool(importlib.import_module("tooluse.viz").rerun_available())
+    except ImportError:
+        return False
 
 
 def _video(scene: Any, episode: Any, path: Path, notes: list[str]) -> Path | None:

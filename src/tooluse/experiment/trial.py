@@ -14,13 +14,14 @@ import importlib
 import json
 import os
 import platform
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from tooluse._atomic import atomic_path
 from tooluse.errors import ToolUseError, UnreachableError, ValidationError
 from tooluse.experiment.scenarios import RunSpec, run_seed_sequence
 
@@ -66,6 +67,9 @@ class TrialSetup:
     artifact_keys: tuple[str, ...] = ()
     artifact_dir: str | None = None
     video: bool = False
+    #: the worker also writes a kept run's Rerun recording (its demonstration, plan and
+    #: episode) beside its files, when the ``viz`` extra is installed
+    rrd: bool = False
 
 
 @dataclass
@@ -547,11 +551,14 @@ def artifact_paths(artifact_dir: str | os.PathLike[str], spec: RunSpec) -> dict[
         "plan": base / f"{stem}.plan.parquet",
         "episode": base / f"{stem}.episode.parquet",
         "video": base / f"run_{spec.tool}.mp4",
+        "recording": base / f"recording_{spec.tool}.rrd",
+        "recording_notes": base / f"recording_{spec.tool}.notes.json",
     }
 
 
 def save_artifacts(spec: RunSpec, art: TrialArtifacts, setup: TrialSetup) -> None:
-    """Store the plan and episode of a kept run (and its video when asked)."""
+    """Store the plan and episode of a kept run (and its video and Rerun recording when
+    asked)."""
     if setup.artifact_dir is None or art.plan is None:
         return
     paths = artifact_paths(setup.artifact_dir, spec)
@@ -565,7 +572,34 @@ def save_artifacts(spec: RunSpec, art: TrialArtifacts, setup: TrialSetup) -> Non
         try:
             render.render_episode(art.scene, art.episode, paths["video"], antialias=False)
         except (ToolUseError, RuntimeError, OSError):
-            return  # the parent notes the missing video
+            pass  # the parent notes the missing video
+    if setup.rrd:
+        save_recording(spec, paths, setup.demo_dir)
+
+
+#: The experiment's Rerun recordings: head-camera frames without multisampling (half the
+#: rendering time; the kept videos are rendered so too).
+RECORDING_OPTIONS: dict[str, Any] = {"antialias": False}
+
+
+def save_recording(spec: RunSpec, paths: Mapping[str, Path], demo_dir: str | None) -> bool:
+    """Write the Rerun recording of a kept run (``paths["recording"]``) from its
+    demonstration, plan and episode files, with the recording's notes beside it; False
+    (nothing written) without the ``viz`` extra or when the recording fails."""
+    viz = importlib.import_module("tooluse.viz")
+    if not viz.rerun_available() or not paths["episode"].exists():
+        return False
+    inputs = [p for p in (paths["plan"], paths["episode"]) if p.exists()]
+    if demo_dir is not None and demo_path(demo_dir, spec.tool).exists():
+        inputs.insert(0, demo_path(demo_dir, spec.tool))
+    try:
+        report = viz.write_recording(inputs, paths["recording"],
+                                     options=viz.ViewOptions(**RECORDING_OPTIONS))
+    except (ToolUseError, RuntimeError, OSError):
+        return False
+    with atomic_path(paths["recording_notes"]) as tmp:
+        tmp.write_text(json.dumps(list(report.notes)))
+    return True
 
 
 def _failed(reason: str, message: str) -> TrialResult:

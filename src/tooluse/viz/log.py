@@ -36,6 +36,9 @@ class ViewOptions:
     geometry: bool = True  #: the simulator's tool, table and workpiece geometry
     camera_fps: float = 2.0  #: head-camera frames per second of an episode (0 = none)
     image_size: tuple[int, int] = (320, 240)  #: width, height of those frames (px)
+    #: render those frames with the offscreen multisampling (False: jagged edges, about
+    #: half the rendering time on a software OpenGL)
+    antialias: bool = True
 
 
 @dataclass
@@ -653,7 +656,7 @@ def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
         import imageio.v3 as iio
         import mujoco
 
-        from tooluse.sim.render import set_replay_state
+        from tooluse.sim.render import _renderer, set_replay_state
     except ImportError as exc:  # pragma: no cover - core dependencies
         lg.note(f"no head-camera images ({exc})")
         return
@@ -662,7 +665,7 @@ def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
     frame_times = np.arange(t[0], t[-1] + 1e-9, 1.0 / lg.options.camera_fps)
     idx = np.searchsorted(t, frame_times - 1e-9).clip(0, len(t) - 1)
     try:
-        renderer = mujoco.Renderer(scene.model, height=height, width=width)
+        renderer = _renderer(scene, width, height, lg.options.antialias)
     except (RuntimeError, mujoco.FatalError) as exc:  # no GL context: no images
         lg.note(f"no head-camera images: offscreen rendering is not available ({exc})")
         return
