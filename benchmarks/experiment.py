@@ -231,9 +231,12 @@ def protocol(workers: int, execution: str, workdir: Path, step: float) -> None:
     bound = sim / TIMESTEP * step / workers
     teach, runs, arts = (sum(timings[k]) for k in ("teaching", "runs", "artifacts"))
     report_s = wall - teach - runs - arts
-    table = [
-        ["teaching (3 tools, in parallel)", fmt_time(teach), f"{teach / bound:.2f}x"],
-        ["the 72 runs (pool start-up included)", fmt_time(runs), f"{runs / bound:.2f}x"],
+    # the paper protocol's run pool teaches too (each tool's runs start once it is taught)
+    table = [["teaching (3 tools, in parallel)", fmt_time(teach), f"{teach / bound:.2f}x"]] \
+        if teach > 0 else []
+    table += [
+        [f"{'the' if teach > 0 else 'teaching and the'} {len(rows)} runs (one pool, start-up "
+         "included)", fmt_time(runs), f"{runs / bound:.2f}x"],
         ["  sum of the runs' own times / workers", fmt_time(run_cpu / workers),
          f"{run_cpu / workers / bound:.2f}x"],
         ["report (tables, plots)", fmt_time(report_s), f"{report_s / bound:.2f}x"],

@@ -183,3 +183,26 @@ def test_ray_missing_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.Monkey
     with pytest.raises(MissingDependencyError, match=r"tooluse\[ray\]"):
         run_experiment(specs(n_points=1), tmp_path, trial=synthetic_trial, backend="ray",
                        progress=False)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_prepare_jobs_run_before_their_tools_runs(tmp_path: Path, workers: int) -> None:
+    """``prepare`` (the teaching, in ``run_protocol``): each tool's job runs, in the pool,
+    before that tool's runs; the rows are those of a run without jobs; a job that fails
+    stops the experiment before any of its tool's runs."""
+    import functools
+
+    todo = specs()
+    plain = run_experiment(todo, tmp_path / "plain", trial=synthetic_trial, workers=workers,
+                           progress=False)
+    marker = tmp_path / "drill.ready"
+    job = functools.partial(Path.write_text, marker, "taught")
+    rows = run_experiment(todo, tmp_path / "jobs", trial=synthetic_trial, workers=workers,
+                          progress=False, prepare={"drill": job})
+    assert marker.read_text() == "taught"
+    assert comparable(rows) == comparable(plain)
+    failing = functools.partial(int, "not a number")
+    with pytest.raises(ValueError):
+        run_experiment(todo, tmp_path / "failed", trial=synthetic_trial, workers=workers,
+                       progress=False, prepare={"drill": failing})
+    assert done_keys(tmp_path / "failed") == set()

@@ -12,11 +12,12 @@
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -102,28 +103,46 @@ def prepare_demonstrations(
     import multiprocessing
 
     from tooluse.experiment.runner import default_workers
+
+    demo_dir, jobs = demonstration_jobs(out_dir, tools, tool_arm, master_seed, execution,
+                                        tool_specs)
+    n = min(len(jobs), workers or default_workers())
+    if n <= 1:
+        for job in jobs.values():
+            job()
+        return demo_dir
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = [pool.submit(job) for job in jobs.values()]
+        for future in futures:
+            future.result()
+    return demo_dir
+
+
+def demonstration_jobs(
+    out_dir: Path,
+    tools: Sequence[str],
+    tool_arm: str,
+    master_seed: int,
+    execution: str = "aware",
+    tool_specs: Sequence[Any] = (),
+) -> tuple[Path, dict[str, Callable[[], str]]]:
+    """The demonstration folder ``out_dir / "demos"`` and, per tool not taught there yet,
+    the job (picklable) that teaches it and stores ``<tool>.parquet``
+    (:func:`prepare_demonstrations` runs them; ``run_experiment(prepare=...)`` runs them
+    in its pool before that tool's runs)."""
     from tooluse.experiment.trial import demo_path
 
     demo_dir = out_dir / "demos"
     demo_dir.mkdir(parents=True, exist_ok=True)
-    todo = [t for t in tools if not demo_path(demo_dir, t).exists()]
-    n = min(len(todo), workers or default_workers())
     given = {s.name: s for s in tool_specs}
-    if n <= 1:
-        for tool in todo:
-            _teach_to(given.get(tool, tool), tool_arm, teach_seed(master_seed, tool),
-                      str(demo_path(demo_dir, tool)), execution)
-        return demo_dir
-    ctx = multiprocessing.get_context("spawn")
-    with cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-        futures = [
-            pool.submit(_teach_to, given.get(tool, tool), tool_arm, teach_seed(master_seed, tool),
-                        str(demo_path(demo_dir, tool)), execution)
-            for tool in todo
-        ]
-        for future in futures:
-            future.result()
-    return demo_dir
+    jobs: dict[str, Callable[[], str]] = {
+        tool: functools.partial(_teach_to, given.get(tool, tool), tool_arm,
+                                teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)),
+                                execution)
+        for tool in tools if not demo_path(demo_dir, tool).exists()
+    }
+    return demo_dir, jobs
 
 
 def artifact_specs(specs: Sequence[RunSpec]) -> list[RunSpec]:
@@ -274,9 +293,21 @@ def run_protocol(
     if demos > 1:
         trial_options["demos"] = demos
     setup = TrialSetup(teach_seed=master_seed, options=trial_options)
+    teaching: dict[str, Callable[[], str]] = {}
     if name == "sim":
-        demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers, execution,
-                                          tuple(given.values()))
+        from tooluse.experiment.runner import default_workers
+
+        # the extended protocol's points are chosen with the taught demonstrations, and
+        # several demonstrations are taught by the parent; else the run pool teaches, each
+        # tool's runs starting once its demonstration is stored
+        overlap = (protocol != "extended" and demos == 1 and backend == "process"
+                   and (workers or default_workers()) > 1)
+        if overlap:
+            demo_dir, teaching = demonstration_jobs(out, tools, tool_arm, master_seed,
+                                                    execution, tuple(given.values()))
+        else:
+            demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers,
+                                              execution, tuple(given.values()))
         if demos > 1:
             from tooluse.sim.teach_many import teach_many_to
 
@@ -310,6 +341,7 @@ def run_protocol(
     run_experiment(
         specs, out, trial=trial_fn, setup=setup, workers=workers, backend=backend,
         progress=progress, max_runs=max_runs, ray_address=ray_address, console=console,
+        prepare=teaching,
     )
     wanted = {s.key for s in specs}
     rows = [r for r in load_results(out) if r["key"] in wanted]

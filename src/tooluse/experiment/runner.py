@@ -18,7 +18,7 @@ import json
 import multiprocessing
 import os
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -147,11 +147,16 @@ def run_experiment(
     max_runs: int | None = None,
     ray_address: str | None = None,
     console: Any = None,
+    prepare: Mapping[str, Callable[[], Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every spec not already stored under ``results_dir``; return all stored rows.
 
     ``max_runs`` stops after that many new runs (an interruption on purpose: run again to
     resume). ``workers`` defaults to all cores; ``backend`` is ``"process"`` or ``"ray"``.
+    ``prepare``: per tool, a job (a picklable callable, e.g. teaching its demonstration)
+    that must finish before that tool's runs start; the process pool runs the jobs first,
+    and each tool's runs as soon as its job is done (one pool for both, no core idle
+    while another tool is still being taught); otherwise they run one by one first.
     """
     specs = list(specs)
     keys = [s.key for s in specs]
@@ -176,6 +181,12 @@ def run_experiment(
     if max_runs is not None:
         pending = pending[: max(0, max_runs)]
 
+    jobs = dict(prepare or {})
+    pooled = backend == "process" and workers > 1 and len(pending) + len(jobs) > 1
+    if not pooled:
+        for job in jobs.values():
+            job()
+        jobs = {}
     stats = {"done": 0, "success": 0}
     with _Progress(len(specs), len(specs) - len(pending), progress, console) as bar:
 
@@ -187,23 +198,45 @@ def run_experiment(
 
         if backend == "ray":
             _run_ray(pending, trial, setup, workers, on_done, ray_address)
-        elif workers == 1 or len(pending) <= 1:
+        elif not pooled:
             for spec in pending:
                 on_done(spec, _run_one(trial, spec, setup))
         else:
-            _run_pool(pending, trial, setup, workers, on_done)
+            _run_pool(pending, trial, setup, workers, on_done, jobs)
     return load_results(out)
 
 
 def _run_pool(
-    pending: Sequence[RunSpec], trial: TrialFn, setup: TrialSetup, workers: int, on_done: OnDone
+    pending: Sequence[RunSpec], trial: TrialFn, setup: TrialSetup, workers: int,
+    on_done: OnDone, jobs: Mapping[str, Callable[[], Any]] | None = None,
 ) -> None:
     ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=ctx)
+    jobs = jobs or {}
+    pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(pending) + len(jobs)),
+                                  mp_context=ctx)
     try:
-        futures = {pool.submit(_run_one, trial, spec, setup): spec for spec in pending}
-        for future in cf.as_completed(futures):
-            on_done(futures[future], future.result())
+        # the jobs first (the pool takes work in the order it is given); a tool's runs
+        # once its job is done
+        prep: dict[cf.Future[Any], str] = {pool.submit(job): tool for tool, job in jobs.items()}
+        runs: dict[cf.Future[Any], RunSpec] = {}
+        waiting: dict[str, list[RunSpec]] = {}
+        for spec in pending:
+            if spec.tool in jobs:
+                waiting.setdefault(spec.tool, []).append(spec)
+            else:
+                runs[pool.submit(_run_one, trial, spec, setup)] = spec
+        live: set[cf.Future[Any]] = set(prep) | set(runs)
+        while live:
+            finished, live = cf.wait(live, return_when=cf.FIRST_COMPLETED)
+            for future in finished:
+                if future in prep:
+                    future.result()  # a failed job stops the experiment here
+                    for spec in waiting.pop(prep[future], []):
+                        new = pool.submit(_run_one, trial, spec, setup)
+                        runs[new] = spec
+                        live.add(new)
+                else:
+                    on_done(runs[future], future.result())
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
