@@ -106,6 +106,12 @@ class ExecutorOptions:
     #: plan's clearances cover less of it). False sweeps every refused plan to its end.
     #: Applies with ``check_plan``.
     stop_at_collision: bool = True
+    #: collision-aware IK: an arm at rest on an unchanged target (its last IK step under
+    #: :data:`tooluse.sim.plan_check.SETTLE_STEP` in every joint, e.g. the tool arm holding
+    #: the tool while the other arm presses, kept a fraction of a millimetre off by its
+    #: posture task) holds its command until its target changes, as an arm that reached
+    #: its target does; False keeps solving its IK every tick (the step stays rounding noise)
+    hold_settled: bool = True
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -126,15 +132,17 @@ class ExecutorOptions:
     def paper(cls, **overrides: object) -> ExecutorOptions:
         """The paper-faithful execution: plain IK towards neutral, no plan check."""
         base: dict[str, object] = {"collision_avoidance": False, "posture": "neutral",
-                                   "check_plan": False}
+                                   "check_plan": False, "hold_settled": False}
         base.update(overrides)
         return cls(**base)  # type: ignore[arg-type]
 
     @classmethod
     def noreplan(cls, **overrides: object) -> ExecutorOptions:
         """The collision-aware execution as it was before replanning (issue 10's): every
-        motion step judged at its end, no joint-space transit."""
-        base: dict[str, object] = {"arrival": "step-end", "transit": "none"}
+        motion step judged at its end, no joint-space transit, every arm's IK solved every
+        tick until it reaches its target."""
+        base: dict[str, object] = {"arrival": "step-end", "transit": "none",
+                                   "hold_settled": False}
         base.update(overrides)
         return cls(**base)  # type: ignore[arg-type]
 
@@ -504,7 +512,7 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     collision = _collision_model(scene, opt) if opt.collision_avoidance else None
     stop = collision is not None and opt.check_plan and opt.stop_at_collision
     result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations, posture=posture,
-                   scan=collision, stop_at_collision=stop)
+                   scan=collision, stop_at_collision=stop, settle=opt.hold_settled)
     check = None
     if collision is not None:
         check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
@@ -593,7 +601,8 @@ def _replan_transits(
             cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
                          iterations=opt.ik_iterations, posture=posture,
                          resume=(result, k_start) if k_start > 0 else None,
-                         scan=collision, stop_at_collision=opt.stop_at_collision)
+                         scan=collision, stop_at_collision=opt.stop_at_collision,
+                         settle=opt.hold_settled)
             cand_check = evaluate_sweep(plan, cand_sched, cand, collision,
                                         arrival=opt.arrival)
             later = cand_check.reason == "unreachable" and cand_check.untracked is not None \

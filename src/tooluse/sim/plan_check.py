@@ -44,6 +44,11 @@ TRACK_ORIENTATION_TOLERANCE = float(np.deg2rad(5.0))
 #: close to a press pose: about the length of the Rethink gripper's fingers (the fingers
 #: cannot reach the tool's body from farther away).
 FINGER_ZONE = 0.06
+#: rad: an arm whose target has not changed and whose last IK step moved no joint by more
+#: than this is at rest there (numerically: the step is rounding noise, a nanometre at
+#: the hand) and holds its command, as an arm that has reached its target does
+#: (``sweep(..., settle=True)``).
+SETTLE_STEP = 1e-9
 #: Clearances are evaluated every this many control ticks (and at every step boundary).
 CLEARANCE_STRIDE = 4
 #: Seed of a transit's path planner (plus the transit's id): the same plan, the same path.
@@ -171,7 +176,8 @@ class Sweep:
     joint_moves: dict[int, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
     #: joint_step id -> (position, orientation) error of the move's goal
     joint_move_errors: dict[int, tuple[float, float]] = field(default_factory=dict)
-    #: arm -> (n,) whether the arm had reached its target after each tick
+    #: arm -> (n,) whether the arm had reached its target after each tick (or, with
+    #: ``settle``, come to rest short of it): it holds its command while the target stays
     reached: dict[str, np.ndarray] = field(default_factory=dict)
     #: True when the sweep stopped at its first predicted collision (``stop_at_collision``):
     #: its arrays cover the ticks up to it only, and it must not be executed
@@ -280,6 +286,7 @@ def sweep(
     resume: tuple[Sweep, int] | None = None,
     scan: CollisionModel | None = None,
     stop_at_collision: bool = False,
+    settle: bool = False,
 ) -> Sweep:
     """The executor's joint commands, tick by tick (see the module docstring).
 
@@ -292,7 +299,10 @@ def sweep(
     whose clearances are looked at while sweeping (what :func:`evaluate_sweep` would
     look at, so it need not look again); with ``stop_at_collision`` the sweep stops at the
     first predicted collision (a penetration or an infeasible IK step), since the check
-    will refuse the plan whatever comes after it (:attr:`Sweep.stopped`).
+    will refuse the plan whatever comes after it (:attr:`Sweep.stopped`). ``settle``: an
+    arm at rest on an unchanged target (its last IK step under :data:`SETTLE_STEP` in every
+    joint) holds its command until its target changes, as an arm that has reached it does
+    (the IK is not solved for it meanwhile).
     """
     if stop_at_collision and scan is None:
         raise ValidationError("stop_at_collision needs a collision model to scan with")
@@ -397,6 +407,7 @@ def sweep(
                 if k > 0:
                     perr[arm][k], rerr[arm][k] = perr[arm][k - 1], rerr[arm][k - 1]
                 continue
+            solved = True
             try:
                 q_new[arm] = ik.track_arrays(pos, quat, q_cmd[arm], sched.dt, iterations)
             except IKInfeasible:
@@ -407,11 +418,14 @@ def sweep(
                     infeasible.append((tp - sched.t0, arm))
                 q_new[arm] = q_cmd[arm]
                 ik.fk_arrays(q_cmd[arm])
+                solved = False
             cur_p, cur_m = ik.site_arrays()
             dp = float(np.linalg.norm(cur_p - pos))
             da = _rotation_angle(cur_m, sched.target_mats[arm][k])
             perr[arm][k], rerr[arm][k] = dp, da
             reached[arm] = dp < 1e-4 and da < 1e-3
+            if settle and unchanged and solved and not reached[arm]:
+                reached[arm] = float(np.max(np.abs(q_new[arm] - q_cmd[arm]))) <= SETTLE_STEP
         for arm in ARMS:
             out[arm][k] = q_new[arm]
             q_cmd[arm] = q_new[arm]
@@ -675,6 +689,7 @@ __all__ = [
     "ARRIVALS",
     "CLEARANCE_STRIDE",
     "FINGER_ZONE",
+    "SETTLE_STEP",
     "TRACK_ORIENTATION_TOLERANCE",
     "TRACK_POSITION_TOLERANCE",
     "PlanCheck",
