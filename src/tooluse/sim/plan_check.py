@@ -358,15 +358,7 @@ def sweep(
         for arm in ARMS:
             ik = iks[arm]
             pos, quat = sched.targets[arm][0][k], sched.targets[arm][1][k]
-            if collision:
-                other = other_arm(arm)
-                ik.set_world({other: q_new.get(other, q_cmd[other])}, grips)
-                if last_inter[arm] != inter[k]:
-                    ik.set_interaction(inter[k])
-                    last_inter[arm] = inter[k]
-                if posture:
-                    ref = sched.reference[arm]
-                    ik.set_posture(None if ref is None else ref[k])
+
             js = int(sched.joint_step[arm][k])
             if js >= 0:
                 if js < n_steps:
@@ -384,6 +376,9 @@ def sweep(
                         joint_errors[js] = tr.goal_error
                     else:
                         end_pose = _pose_at(plan, arm, t_to)
+                        if collision:
+                            _pose_world(ik, arm, k, q_new, q_cmd, grips, inter, last_inter,
+                                        posture, sched.reference[arm])
                         end = ik.solve_robust(end_pose, q_cmd[arm])
                         joint_segments[js] = (q_cmd[arm].copy(), end.q)
                         # a joint-space move is judged by where it ends: its IK error
@@ -408,6 +403,9 @@ def sweep(
                     perr[arm][k], rerr[arm][k] = perr[arm][k - 1], rerr[arm][k - 1]
                 continue
             solved = True
+            if collision:
+                _pose_world(ik, arm, k, q_new, q_cmd, grips, inter, last_inter,
+                            posture, sched.reference[arm])
             try:
                 q_new[arm] = ik.track_arrays(pos, quat, q_cmd[arm], sched.dt, iterations)
             except IKInfeasible:
@@ -441,6 +439,23 @@ def sweep(
         inter = inter[:n]
     return Sweep(out, perr, rerr, inter, infeasible, joint_segments, joint_errors, reached_at,
                  stopped, watch)
+
+
+def _pose_world(
+    ik: ArmIK, arm: str, k: int, q_new: Mapping[str, FloatArray],
+    q_cmd: Mapping[str, FloatArray], grips: Mapping[str, float], inter: list[str],
+    last_inter: dict[str, str | None], posture: bool, reference: FloatArray | None,
+) -> None:
+    """What ``arm``'s collision-aware IK sees at tick ``k`` (set only where it is solved):
+    the other arm at its latest command, the grippers, the interaction phase and (with
+    ``posture``) the posture target from the demonstrated joints ``reference``."""
+    other = other_arm(arm)
+    ik.set_world({other: q_new.get(other, q_cmd[other])}, grips)
+    if last_inter[arm] != inter[k]:
+        ik.set_interaction(inter[k])
+        last_inter[arm] = inter[k]
+    if posture:
+        ik.set_posture(None if reference is None else reference[k])
 
 
 def plan_transit(
