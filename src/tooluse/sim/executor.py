@@ -46,6 +46,8 @@ from tooluse.sim.ik import VELOCITY_LIMITS, ArmIK, shared_solver
 from tooluse.sim.plan_check import (
     ARRIVALS,
     FINGER_ZONE,
+    TRACK_POSITION_TOLERANCE,
+    TRANSIT_GOALS,
     TRANSIT_SEED,
     PlanCheck,
     PlanRejected,
@@ -64,6 +66,11 @@ from tooluse.sim.plan_check import (
 from tooluse.sim.robot import ARM_KP, ARM_KV, NEUTRAL_Q, finger_positions, opening_from_fingers
 from tooluse.sim.scene import TIMESTEP, Scene
 from tooluse.sim.transit import JointPathPlanner, peak_joint_speed
+
+#: Which refused plans the transit replanning takes on (``ExecutorOptions.replan_on``).
+REPLAN_ON: tuple[str, ...] = ("unreachable", "untracked")
+#: How close to a step's end a transit may keep its path (``ExecutorOptions.transit_close``).
+TRANSIT_CLOSE: tuple[str, ...] = ("fingers", "tracking")
 
 
 @dataclass(frozen=True)
@@ -101,6 +108,23 @@ class ExecutorOptions:
     #: joint-space transit in its middle ("joint": the path is kept only near the step's
     #: start and end, :data:`TRANSIT_RADII`) or not ("none"). Applies with ``check_plan``.
     transit: str = "joint"
+    #: plan check, transits: the goals a transit may end at
+    #: (:data:`tooluse.sim.plan_check.TRANSIT_GOALS`): ``"plain"`` also the plain IK's
+    #: solutions projected into the joint range, ``"aware"`` (the rule before) the
+    #: collision-aware IK's only
+    transit_goals: str = "plain"
+    #: plan check, transits: which refusals are replanned (:data:`REPLAN_ON`):
+    #: ``"untracked"`` every plan with a motion step that cannot be tracked, also when the
+    #: check names a collision (usually the consequence: the arm is not where the plan
+    #: has it), ``"unreachable"`` (the rule before) only plans refused as unreachable.
+    #: Either widening is tried only where the rules before leave the plan refused.
+    replan_on: str = "untracked"
+    #: plan check, transits: the closest a transit may keep the plan's path to the step's
+    #: end (:data:`TRANSIT_CLOSE`): ``"tracking"`` after :data:`TRANSIT_RADII` also the check's
+    #: tracking tolerance (:data:`~tooluse.sim.plan_check.TRACK_POSITION_TOLERANCE`), the path
+    #: held to the margins of the phase where it ends; ``"fingers"`` (the rule before) the
+    #: finger zone, the path held to the free margins
+    transit_close: str = "tracking"
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -115,6 +139,21 @@ class ExecutorOptions:
         if self.transit not in ("joint", "none"):
             raise ValidationError(
                 f"ExecutorOptions.transit must be 'joint' or 'none', got {self.transit!r}"
+            )
+        if self.transit_goals not in TRANSIT_GOALS:
+            raise ValidationError(
+                f"ExecutorOptions.transit_goals must be one of {list(TRANSIT_GOALS)}, got "
+                f"{self.transit_goals!r}"
+            )
+        if self.transit_close not in TRANSIT_CLOSE:
+            raise ValidationError(
+                f"ExecutorOptions.transit_close must be one of {list(TRANSIT_CLOSE)}, got "
+                f"{self.transit_close!r}"
+            )
+        if self.replan_on not in REPLAN_ON:
+            raise ValidationError(
+                f"ExecutorOptions.replan_on must be one of {list(REPLAN_ON)}, got "
+                f"{self.replan_on!r}"
             )
 
     @classmethod
@@ -502,8 +541,18 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
         collision = _collision_model(scene, opt)
         check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
         if opt.check_plan and opt.transit == "joint":
-            sched, result, check = _replan_transits(scene, plan, opt, n_max, dt, starts,
-                                                    collision, sched, result, check)
+            first = _replan_transits(scene, plan, opt, n_max, dt, starts, collision, sched,
+                                     result, check)
+            if not first[2].ok and (opt.transit_goals != "aware"
+                                    or opt.replan_on != "unreachable"
+                                    or opt.transit_close != "fingers"):
+                # the wider rules only where the rules before leave the plan refused: a
+                # plan they accept runs exactly as it did
+                wide = _replan_transits(scene, plan, opt, n_max, dt, starts, collision,
+                                        sched, result, check, wide=True)
+                if wide[2].ok:
+                    first = wide
+            sched, result, check = first
     budget += sum(tr.delay for tr in sched.transits)
     return _Prepared(dt, n_sub, budget, sched, result, check)
 
@@ -551,7 +600,7 @@ def transit_delay(transit: Transit, path: FloatArray, dt: float) -> float:
 def _replan_transits(
     scene: Scene, plan: Plan, opt: ExecutorOptions, n_max: int, dt: float,
     starts: Mapping[str, FloatArray], collision: CollisionModel, sched: TickSchedule,
-    result: Sweep, check: PlanCheck,
+    result: Sweep, check: PlanCheck, *, wide: bool = False,
 ) -> tuple[TickSchedule, Sweep, PlanCheck]:
     """A plan whose Cartesian motion step cannot be tracked gets a joint-space transit in
     that step's middle (:func:`~tooluse.sim.plan_check.transit_for`, radii
@@ -560,14 +609,27 @@ def _replan_transits(
     solution of the pose where the path resumes, slowed down by a delay where the plan's
     time is too short for it. The plan is swept again from the transit on and checked;
     the first radius whose plan passes the check, or fails only at a later step, is kept
-    (and that step is replanned in turn). When no radius helps, that step's check stands."""
-    if check.reason != "unreachable":
+    (and that step is replanned in turn). When no radius helps, that step's check stands.
+
+    ``wide``: with ``opt``'s wider rules (``replan_on``, ``transit_goals``) instead of the
+    rules before (``"unreachable"``, ``"aware"``)."""
+    replan_on = opt.replan_on if wide else "unreachable"
+    goals = opt.transit_goals if wide else "aware"
+    close = opt.transit_close if wide else "fingers"
+
+    def replannable(c: PlanCheck) -> bool:
+        return c.untracked is not None and (
+            c.reason == "unreachable" or (replan_on == "untracked" and not c.ok))
+
+    if not replannable(check):
         return sched, result, check
     transits: tuple[Transit, ...] = ()
     posture = opt.posture == "demonstration"
     radii = transit_radii(scene)
-    while check.reason == "unreachable" and check.untracked is not None \
-            and len(transits) < MAX_TRANSITS:
+    if close == "tracking":
+        radii.append(TRACK_POSITION_TOLERANCE)
+    while replannable(check) and len(transits) < MAX_TRANSITS:
+        assert check.untracked is not None
         arm, step = check.untracked
         if any(tr.step == step for tr in transits):
             break
@@ -576,7 +638,8 @@ def _replan_transits(
             tr = transit_for(plan, sched, arm, step, radius)
             if tr is None:
                 continue
-            tr = _with_path(scene, opt, plan, sched, result, tr, len(plan.steps) + len(transits))
+            tr = _with_path(scene, opt, plan, sched, result, tr, len(plan.steps) + len(transits),
+                            goals, close == "tracking")
             if tr is None:
                 continue
             trs = (*transits, tr)
@@ -588,7 +651,7 @@ def _replan_transits(
                          resume=(result, k_start) if k_start > 0 else None)
             cand_check = evaluate_sweep(plan, cand_sched, cand, collision,
                                         arrival=opt.arrival)
-            later = cand_check.reason == "unreachable" and cand_check.untracked is not None \
+            later = replannable(cand_check) and cand_check.untracked is not None \
                 and cand_check.untracked[1] > step
             if cand_check.ok or later:
                 accepted = (tr, cand_sched, cand, cand_check)
@@ -601,10 +664,13 @@ def _replan_transits(
 
 
 def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedule,
-               result: Sweep, tr: Transit, seed_offset: int) -> Transit | None:
+               result: Sweep, tr: Transit, seed_offset: int,
+               goals: str = "aware", end_phase: bool = False) -> Transit | None:
     """``tr`` with its collision-free path and delay, or None when there is none: planned
     from the arm's command in ``result`` just before the transit, with the other arm and
-    the grippers as they are there (one arm moves at a time)."""
+    the grippers as they are there (one arm moves at a time). ``goals``: the goal
+    candidates (:func:`~tooluse.sim.plan_check.plan_transit`); ``end_phase``: the path keeps
+    the margins of the interaction phase where the transit ends (else the free ones)."""
     k_a = int(np.searchsorted(sched.plan_times, tr.t_start))
     k_b = min(int(np.searchsorted(sched.plan_times, tr.t_end)), len(sched.plan_times) - 1)
     if k_a < 1:
@@ -619,11 +685,12 @@ def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedu
     pos, quat, _ = plan.sample(arm, tr.t_end)
     pose = Pose(np.asarray(pos), np.asarray(quat))
     assert ik.collision is not None
-    planner = JointPathPlanner(ik.collision, arm, q_other, grips)
+    planner = JointPathPlanner(ik.collision, arm, q_other, grips,
+                               result.interaction[k_b] if end_phase else "free")
     ref = sched.reference[arm]
     found = plan_transit(ik, planner, pose, q_from, ik.solve_robust(pose, q_from),
                          None if ref is None else ref[k_b],
-                         np.random.default_rng(TRANSIT_SEED + seed_offset))
+                         np.random.default_rng(TRANSIT_SEED + seed_offset), goals=goals)
     if found is None:
         return None
     goal, path = found
@@ -749,6 +816,8 @@ __all__ = [
     "EXECUTIONS",
     "MAX_TRANSITS",
     "MAX_TRANSIT_DELAY",
+    "REPLAN_ON",
+    "TRANSIT_CLOSE",
     "TRANSIT_RADII",
     "TRANSIT_SPEED_FRACTION",
     "ExecutorOptions",

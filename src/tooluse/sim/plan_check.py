@@ -403,7 +403,7 @@ def sweep(
 
 def plan_transit(
     ik: ArmIK, planner: JointPathPlanner, pose: Any, q_from: FloatArray, first: IKResult,
-    reference: FloatArray | None, rng: np.random.Generator,
+    reference: FloatArray | None, rng: np.random.Generator, *, goals: str = "aware",
 ) -> tuple[IKResult, FloatArray] | None:
     """A transit's goal joints and its collision-free path, or None.
 
@@ -413,11 +413,23 @@ def plan_transit(
     restarts, no margins: a query walking from the command may be held back on the way).
     Converged candidates that keep every margin are tried, the best first, until the
     planner finds a path to one.
+
+    ``goals`` (:data:`TRANSIT_GOALS`): ``"aware"`` tries these candidates only;
+    ``"plain"`` also tries the plain IK's own solutions, from the command, from the
+    demonstrated joints and from neutral with restarts (a collision-aware refinement that
+    is held back by a margin on its way may not converge although the plain solution keeps
+    every margin), with every candidate projected into the joint range (the QP keeps the
+    limits only up to its numerical tolerance, and a goal a micro-radian past its stop is
+    refused by the planner).
     """
     candidates = [first]
     if reference is not None and np.all(np.isfinite(reference)):
         candidates.append(ik.solve(pose, reference))
     candidates.append(ik.solve(pose, shared_solver(ik.arm).solve_robust(pose, None).q))
+    if goals == "plain":
+        candidates = _plain_goals(ik, pose, q_from, reference, candidates)
+    elif goals != "aware":
+        raise ValidationError(f"goals must be one of {list(TRANSIT_GOALS)}, got {goals!r}")
     tried: list[FloatArray] = []
     for goal in sorted(candidates, key=_score):
         if not goal.converged or any(np.allclose(goal.q, q, atol=1e-6) for q in tried):
@@ -429,6 +441,35 @@ def plan_transit(
         if path is not None:
             return goal, path
     return None
+
+
+#: Which goals a transit may end at (:func:`plan_transit`): the collision-aware IK's
+#: solutions only (``"aware"``), or also the plain IK's, all projected into the joint range
+#: (``"plain"``).
+TRANSIT_GOALS = ("aware", "plain")
+
+
+def _plain_goals(ik: ArmIK, pose: Any, q_from: FloatArray, reference: FloatArray | None,
+                 candidates: list[IKResult]) -> list[IKResult]:
+    """``candidates`` and the plain IK's solutions of ``pose`` (from ``q_from``, from
+    ``reference`` and from neutral with restarts), each projected into ``ik``'s joint
+    range, with its pose error recomputed there."""
+    plain = shared_solver(ik.arm)
+    found = list(candidates)
+    found.append(plain.solve(pose, q_from))
+    if reference is not None and np.all(np.isfinite(reference)):
+        found.append(plain.solve(pose, reference))
+    found.append(plain.solve_robust(pose, None))
+    lo, hi = ik._joint_range()
+    out = []
+    for res in found:
+        q = np.clip(res.q, lo, hi)
+        if not np.array_equal(q, res.q):
+            plain.fk_arrays(q)
+            dp, da = plain.current_error(pose)
+            res = IKResult(q, dp, da, res.iterations)
+        out.append(res)
+    return out
 
 
 def _pose_at(plan: Plan, arm: str, t: float) -> Any:
@@ -452,7 +493,8 @@ class PlanCheck:
     max_position_error: Mapping[str, float]  #: at step ends and in holds, per arm (m)
     max_orientation_error: Mapping[str, float]  #: rad
     infeasible: tuple[tuple[float, str], ...] = ()
-    #: the (arm, step index) that cannot be tracked ("unreachable"), else None
+    #: the first (arm, step index) that cannot be tracked (the reason "unreachable", or
+    #: behind a predicted collision), else None
     untracked: tuple[str, int] | None = None
     transits: tuple[Transit, ...] = ()  #: joint-space transits the plan was executed with
 
@@ -566,17 +608,18 @@ def evaluate_sweep(
         message = (f"{c.body_a} and {c.body_b} would collide ({c.distance * 1000:.1f} mm, "
                    f"{c.pair_class} pair) at {_step_name(plan, idx, t)}; move the action "
                    "point or re-teach this primitive")
-    else:
-        for arm in ARMS:
-            bad = np.flatnonzero(checks[arm] & (
-                (result.position_error[arm] > TRACK_POSITION_TOLERANCE)
-                | (result.orientation_error[arm] > TRACK_ORIENTATION_TOLERANCE)
-            ))
-            if len(bad):
-                k = int(bad[0])
-                t = float(sched.tick_times[k] - sched.t0)
+    # the untracked step is named also behind a collision (replanning may start there)
+    for arm in ARMS:
+        bad = np.flatnonzero(checks[arm] & (
+            (result.position_error[arm] > TRACK_POSITION_TOLERANCE)
+            | (result.orientation_error[arm] > TRACK_ORIENTATION_TOLERANCE)
+        ))
+        if len(bad):
+            k = int(bad[0])
+            t = float(sched.tick_times[k] - sched.t0)
+            untracked = (arm, int(checked_step[arm][k]))
+            if reason is None:
                 reason = "unreachable"
-                untracked = (arm, int(checked_step[arm][k]))
                 message = (
                     f"the {arm} arm cannot track {_step_name(plan, int(checked_step[arm][k]), t)}"
                     f": its grip site would stay {result.position_error[arm][k] * 1000:.1f} mm "
@@ -585,7 +628,7 @@ def evaluate_sweep(
                     f"{np.rad2deg(TRACK_ORIENTATION_TOLERANCE):.0f} deg), held back by its "
                     "joint limits or clearance margins; move the action point towards the robot"
                 )
-                break
+            break
     return PlanCheck(reason is None, reason, message, best, when, max_p, max_r,
                      tuple(result.infeasible), untracked, sched.transits)
 
@@ -625,6 +668,7 @@ __all__ = [
     "FINGER_ZONE",
     "TRACK_ORIENTATION_TOLERANCE",
     "TRACK_POSITION_TOLERANCE",
+    "TRANSIT_GOALS",
     "PlanCheck",
     "PlanRejected",
     "Sweep",

@@ -42,7 +42,8 @@ class JointPathPlanner:
     """RRT-Connect for one arm in a :class:`~tooluse.sim.collision.CollisionModel`.
 
     ``q_other`` poses the other arm and ``openings`` the grippers (0 closed .. 1 open);
-    both stay fixed while this arm moves.
+    both stay fixed while this arm moves. ``phase``: the interaction phase whose margins
+    are kept (``"free"``, or ``"approach"`` for a transit that ends next to the button).
     """
 
     def __init__(
@@ -51,9 +52,13 @@ class JointPathPlanner:
         arm: str,
         q_other: FloatArray,
         openings: Mapping[str, float] | None = None,
+        phase: str = "free",
     ) -> None:
         self.collision = collision
         self.arm = check_arm("arm", arm)
+        #: the interaction phase whose pair sets and margins every configuration keeps
+        #: (:meth:`~tooluse.sim.collision.CollisionModel.pair_sets`)
+        self.phase = phase
         self._other = {other_arm(arm): np.asarray(q_other, dtype=np.float64)}
         self._openings = dict(openings) if openings is not None else None
         model = collision.model
@@ -70,7 +75,8 @@ class JointPathPlanner:
         """pair class -> (distance, margin) of the closest pair in configuration ``q``."""
         cm = self.collision
         cm.set_state({self.arm: q, **self._other}, self._openings)
-        return {c.pair_class: (c.distance, c.margin) for c in cm.clearances(self.arm, "free")}
+        return {c.pair_class: (c.distance, c.margin)
+                for c in cm.clearances(self.arm, self.phase)}
 
     def valid(self, q: FloatArray) -> bool:
         """Within the joint limits and every class at least at its margin (or its floor)."""
