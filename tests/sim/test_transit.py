@@ -267,3 +267,95 @@ def test_transit_delay_keeps_the_joints_within_the_speed_fraction() -> None:
     peak = peak_joint_speed(path, slow.t_end - slow.t_start)
     assert np.all(peak <= ex.TRANSIT_SPEED_FRACTION * ex.VELOCITY_LIMITS + 1e-9)
     assert ex.transit_delay(tr, np.stack([np.zeros(7), np.full(7, 1e-3)]), 0.01) == 0.0
+
+
+# ------------------------------------------------------------------ the wider rules
+def test_executor_options_name_the_wider_replanning() -> None:
+    opt = ex.ExecutorOptions()
+    assert (opt.replan_on, opt.transit_goals, opt.transit_close) == \
+        ("untracked", "plain", "tracking")
+    before = ex.ExecutorOptions(replan_on="unreachable", transit_goals="aware",
+                                transit_close="fingers")
+    assert before.transit == "joint" and before.arrival == "before-next-step"
+    assert set(ex.REPLAN_ON) == {"unreachable", "untracked"}
+    assert set(ex.TRANSIT_CLOSE) == {"fingers", "tracking"}
+    for field, bad in (("replan_on", "always"), ("transit_goals", "any"),
+                       ("transit_close", "touch")):
+        with pytest.raises(ValidationError, match=field):
+            ex.ExecutorOptions(**{field: bad})  # type: ignore[arg-type]
+
+
+def test_the_untracked_step_is_named_behind_a_collision(scene, plan, swept) -> None:
+    import dataclasses
+
+    sched, result, _q0 = swept
+    cm = build_collision_model(scene)
+    arm = scene.button_arm
+    step = next(i for i, s in enumerate(plan.steps) if s.arm == arm and s.kind != "hold")
+    ks = np.flatnonzero(sched.arm_step[arm] == step)
+    lagging = _with_error(result, arm, range(int(ks[-1]), int(ks[-1]) + 1), 0.02)
+    # a configuration of the button arm inside the tool arm's body, some ticks later
+    planner = JointPathPlanner(cm, arm, result.commands[scene.tool_arm][int(ks[-1]) + 8])
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        q = np.clip(NEUTRAL_Q[arm] + rng.normal(0.0, 1.0, 7), planner.lower, planner.upper)
+        if min(d for d, _m in planner.clearance_by_class(q).values()) < -0.005:
+            break
+    else:
+        raise AssertionError("no colliding configuration found")
+    cmds = {a: v.copy() for a, v in lagging.commands.items()}
+    cmds[arm][int(ks[-1]) + 1: int(ks[-1]) + 12] = q
+    both = dataclasses.replace(lagging, commands=cmds)
+    check = evaluate_sweep(plan, sched, both, cm, arrival="step-end")
+    assert check.reason == "predicted_collision"  # the collision is still what is reported
+    assert check.untracked == (arm, step)  # and the step that cannot be tracked is named
+    assert evaluate_sweep(plan, sched, result, cm, arrival="step-end").untracked is None
+
+
+def test_a_planner_for_the_approach_keeps_the_approach_margins(scene) -> None:
+    from tooluse.sim.collision import FINGER_TOOL_MARGIN
+
+    cm = build_collision_model(scene)
+    arm = scene.button_arm
+    free = JointPathPlanner(cm, arm, NEUTRAL_Q[scene.tool_arm])
+    near = JointPathPlanner(cm, arm, NEUTRAL_Q[scene.tool_arm], phase="approach")
+    assert (free.phase, near.phase) == ("free", "approach")
+    q = NEUTRAL_Q[arm]
+    cm.set_state({arm: q, scene.tool_arm: NEUTRAL_Q[scene.tool_arm]}, None)
+    expect = {c.pair_class: (c.distance, c.margin) for c in cm.clearances(arm, "approach")}
+    assert near.clearance_by_class(q) == expect
+    # the approach margins: the fingers' to the tool's body, which the free ones do not have
+    assert FINGER_TOOL_MARGIN in {ps.margin for ps in cm.pair_sets(arm, "approach")}
+    assert FINGER_TOOL_MARGIN not in {ps.margin for ps in cm.pair_sets(arm, "free")}
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.floats(-1e-4, 1e-4), min_size=7, max_size=7),
+       st.integers(0, 6), st.sampled_from([-1, 1]))
+def test_plain_goals_are_projected_into_the_joint_range(offsets, joint, side) -> None:
+    from tooluse.frames import Pose
+    from tooluse.sim.ik import IKResult, shared_solver
+    from tooluse.sim.plan_check import _plain_goals
+
+    scene_ = _SCENE.get("s") or _SCENE.setdefault("s", build_scene(TOOL, "right"))
+    ik = ex._aware_solver(scene_, ex.ExecutorOptions(), scene_.button_arm)
+    lo, hi = ik._joint_range()
+    # a candidate just past one joint stop (the QP's numerical tolerance), others inside
+    q = np.clip(NEUTRAL_Q[ik.arm] + np.asarray(offsets), lo, hi)
+    q[joint] = (hi if side > 0 else lo)[joint] + side * 1e-6
+    plain = shared_solver(ik.arm)
+    p, m = plain.fk_arrays(q)
+    from scipy.spatial.transform import Rotation
+
+    pose = Pose(p.copy(), Rotation.from_matrix(m).as_quat())
+    inside = IKResult(np.clip(q, lo, hi), 0.0, 0.0, 1)
+    out = _plain_goals(ik, pose, q, None, [IKResult(q.copy(), 0.0, 0.0, 1), inside])
+    assert len(out) == 2 + 2  # the candidates, plain IK from the command and from neutral
+    for res in out:
+        assert np.all(res.q >= lo) and np.all(res.q <= hi)
+    np.testing.assert_array_equal(out[0].q, inside.q)  # projected onto the stop
+    assert out[0].position_error < 1e-5 and out[0].converged
+    assert out[1] is inside  # a candidate inside the range is kept as it is
+
+
+_SCENE: dict[str, object] = {}
