@@ -51,6 +51,7 @@ from tooluse.sim.plan_check import (
     TRANSIT_SEED,
     PlanCheck,
     PlanRejected,
+    Slowdown,
     Sweep,
     TickSchedule,
     Transit,
@@ -59,6 +60,7 @@ from tooluse.sim.plan_check import (
     evaluate_sweep,
     interaction_phase,
     plan_transit,
+    saturated_ticks,
     schedule,
     sweep,
     transit_for,
@@ -71,6 +73,8 @@ from tooluse.sim.transit import JointPathPlanner, peak_joint_speed
 REPLAN_ON: tuple[str, ...] = ("unreachable", "untracked")
 #: How close to a step's end a transit may keep its path (``ExecutorOptions.transit_close``).
 TRANSIT_CLOSE: tuple[str, ...] = ("fingers", "tracking")
+#: Time scaling of accepted plans (``ExecutorOptions.time_scaling``).
+TIME_SCALINGS: tuple[str, ...] = ("none", "saturation")
 
 
 @dataclass(frozen=True)
@@ -125,6 +129,11 @@ class ExecutorOptions:
     #: held to the margins of the phase where it ends; ``"fingers"`` (the rule before) the
     #: finger zone, the path held to the free margins
     transit_close: str = "tracking"
+    #: plan check: time scaling of an accepted plan (:data:`TIME_SCALINGS`): ``"saturation"``
+    #: runs each stretch where the IK commands a joint at its velocity limit slower, so
+    #: that its commands stay within :data:`TRANSIT_SPEED_FRACTION` of the limits
+    #: (kept if the slowed plan passes the check too); ``"none"`` (the rule before)
+    time_scaling: str = "none"
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -149,6 +158,11 @@ class ExecutorOptions:
             raise ValidationError(
                 f"ExecutorOptions.transit_close must be one of {list(TRANSIT_CLOSE)}, got "
                 f"{self.transit_close!r}"
+            )
+        if self.time_scaling not in TIME_SCALINGS:
+            raise ValidationError(
+                f"ExecutorOptions.time_scaling must be one of {list(TIME_SCALINGS)}, got "
+                f"{self.time_scaling!r}"
             )
         if self.replan_on not in REPLAN_ON:
             raise ValidationError(
@@ -553,7 +567,10 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
                 if wide[2].ok:
                     first = wide
             sched, result, check = first
-    budget += sum(tr.delay for tr in sched.transits)
+        if opt.check_plan and opt.time_scaling == "saturation" and check.ok:
+            sched, result, check = _slow_saturated(scene, plan, opt, starts, collision,
+                                                   sched, result, check)
+    budget += sum(tr.delay for tr in sched.transits) + sum(sd.delay for sd in sched.slowdowns)
     return _Prepared(dt, n_sub, budget, sched, result, check)
 
 
@@ -661,6 +678,47 @@ def _replan_transits(
         tr, sched, result, check = accepted
         transits = (*transits, tr)
     return sched, result, check
+
+
+def _slow_saturated(
+    scene: Scene, plan: Plan, opt: ExecutorOptions, starts: Mapping[str, FloatArray],
+    collision: CollisionModel, sched: TickSchedule, result: Sweep, check: PlanCheck,
+) -> tuple[TickSchedule, Sweep, PlanCheck]:
+    """Time scaling of an accepted plan where its commands saturate the velocity limits
+    (:func:`~tooluse.sim.plan_check.saturated_ticks`): each run of saturated ticks (outside
+    the transits) becomes a :class:`~tooluse.sim.plan_check.Slowdown` of the plan's clock
+    that gives the run ``1 / TRANSIT_SPEED_FRACTION`` times the executor time it had, so
+    the joint motion the saturated IK made there at its limits fits within that fraction
+    of them. The plan is swept again from the first slowdown on and kept if it passes the
+    check; otherwise the plan stands as it was. A plan that never saturates is unchanged."""
+    sat = saturated_ticks(sched, result, VELOCITY_LIMITS)
+    if not sat.any():
+        return sched, result, check
+    dt = sched.dt
+    idx = np.flatnonzero(sat)
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts_i = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends_i = np.concatenate([idx[breaks], [idx[-1]]])
+    slow: list[Slowdown] = []
+    for a, b in zip(starts_i.tolist(), ends_i.tolist(), strict=True):
+        t_a, t_b = float(sched.plan_times[a - 1]), float(sched.plan_times[b])
+        if t_b <= t_a or any(tr.t_start < t_b and t_a < tr.t_end for tr in sched.transits):
+            continue
+        ticks = b - a + 1  # executor ticks the run had
+        delay = float(np.ceil(ticks * (1.0 / TRANSIT_SPEED_FRACTION - 1.0) - 1e-9) * dt)
+        slow.append(Slowdown(t_a, t_b, delay))
+    if not slow:
+        return sched, result, check
+    n = len(sched.tick_times) + int(np.ceil(sum(sd.delay for sd in slow) / dt - 1e-9))
+    cand_sched = schedule(plan, n, dt, sched.transits, tuple(slow))
+    k_start = int(np.searchsorted(sched.plan_times, slow[0].t_start, side="right"))
+    cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
+                 iterations=opt.ik_iterations, posture=opt.posture == "demonstration",
+                 resume=(result, k_start) if k_start > 0 else None)
+    cand_check = evaluate_sweep(plan, cand_sched, cand, collision, arrival=opt.arrival)
+    if not cand_check.ok:
+        return sched, result, check
+    return cand_sched, cand, cand_check
 
 
 def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedule,
@@ -817,6 +875,7 @@ __all__ = [
     "MAX_TRANSITS",
     "MAX_TRANSIT_DELAY",
     "REPLAN_ON",
+    "TIME_SCALINGS",
     "TRANSIT_CLOSE",
     "TRANSIT_RADII",
     "TRANSIT_SPEED_FRACTION",

@@ -158,6 +158,19 @@ class Transit:
                 "waypoints": None if self.path is None else np.asarray(self.path).tolist()}
 
 
+@dataclass(frozen=True)
+class Slowdown:
+    """A stretch of the plan the executor runs slower: the plan's ``[t_start, t_end]`` is
+    spread over ``t_end - t_start + delay`` executor seconds (:func:`plan_clock`)."""
+
+    t_start: float  #: plan time (s)
+    t_end: float  #: plan time (s)
+    delay: float  #: s
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"t_start": self.t_start, "t_end": self.t_end, "delay": self.delay}
+
+
 @dataclass
 class Sweep:
     """The executor's joint commands for every control tick, and what the IK saw."""
@@ -194,6 +207,7 @@ class TickSchedule:
     joint_step: Mapping[str, np.ndarray]
     reference: Mapping[str, FloatArray | None]  #: arm -> (n, 7) posture reference
     transits: tuple[Transit, ...] = ()  #: joint-space transits inside Cartesian steps
+    slowdowns: tuple[Slowdown, ...] = ()  #: stretches run slower (time scaling)
 
 
 def _quat_to_mat(q: FloatArray) -> FloatArray:
@@ -212,12 +226,15 @@ def _step_at(steps: tuple[PlanStep, ...], t: float, arm: str | None = None) -> i
     return -1
 
 
-def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = ()) -> TickSchedule:
+def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = (),
+             slowdowns: tuple[Slowdown, ...] = ()) -> TickSchedule:
     """The plan sampled on ``n`` control ticks of ``dt`` seconds from its first time, with
-    ``transits`` (joint-space moves inside Cartesian steps) marked in ``joint_step``."""
+    ``transits`` (joint-space moves inside Cartesian steps) marked in ``joint_step`` and
+    the plan's clock slowed by their delays and by ``slowdowns`` (which must not overlap
+    them)."""
     t0 = float(plan.times[0])
     tick_times: FloatArray = t0 + dt * np.arange(n, dtype=np.float64)
-    plan_times = plan_clock(tick_times, transits)
+    plan_times = plan_clock(tick_times, (*transits, *slowdowns))
     targets = {}
     for arm in ARMS:
         pos, quat, grip = plan.sample(arm, plan_times)
@@ -240,13 +257,14 @@ def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = ()) 
         for arm in ARMS
     }
     return TickSchedule(t0, dt, tick_times, plan_times, targets, mats, step_index, arm_step,
-                        joint_step, reference, tuple(transits))
+                        joint_step, reference, tuple(transits), tuple(slowdowns))
 
 
-def plan_clock(tick_times: FloatArray, transits: tuple[Transit, ...] = ()) -> FloatArray:
-    """The plan's time at each executor tick: the same, except that each transit's plan
-    time ``[t_start, t_end]`` is spread over ``t_end - t_start + delay`` executor seconds
-    (and everything after it comes ``delay`` later)."""
+def plan_clock(tick_times: FloatArray,
+               transits: tuple[Transit | Slowdown, ...] = ()) -> FloatArray:
+    """The plan's time at each executor tick: the same, except that each transit's (or
+    slowdown's) plan time ``[t_start, t_end]`` is spread over ``t_end - t_start + delay``
+    executor seconds (and everything after it comes ``delay`` later)."""
     delayed = sorted((tr for tr in transits if tr.delay > 0), key=lambda tr: tr.t_start)
     if not delayed:
         return tick_times
@@ -401,6 +419,24 @@ def sweep(
     return Sweep(out, perr, rerr, inter, infeasible, joint_segments, joint_errors, reached_at)
 
 
+def saturated_ticks(sched: TickSchedule, result: Sweep, limits: FloatArray,
+                    tolerance: float = 1e-3) -> np.ndarray:
+    """(n,) whether at that tick an arm tracking the plan's Cartesian path (not in a
+    joint-space move) commands some joint at its velocity limit (``limits``, rad/s, within
+    ``tolerance`` of it): the IK cannot follow the plan's speed there, and the position
+    servos lag such commands."""
+    n = len(sched.tick_times)
+    out = np.zeros(n, dtype=bool)
+    if n < 2:
+        return out
+    cap = (1.0 - tolerance) * np.asarray(limits) * sched.dt
+    for arm in ARMS:
+        step = np.abs(np.diff(result.commands[arm], axis=0))
+        fast = np.any(step >= cap, axis=1)
+        out[1:] |= fast & (sched.joint_step[arm][1:] < 0)
+    return out
+
+
 def plan_transit(
     ik: ArmIK, planner: JointPathPlanner, pose: Any, q_from: FloatArray, first: IKResult,
     reference: FloatArray | None, rng: np.random.Generator, *, goals: str = "aware",
@@ -497,6 +533,7 @@ class PlanCheck:
     #: behind a predicted collision), else None
     untracked: tuple[str, int] | None = None
     transits: tuple[Transit, ...] = ()  #: joint-space transits the plan was executed with
+    slowdowns: tuple[Slowdown, ...] = ()  #: stretches the plan was run slower
 
     def raise_if_rejected(self) -> None:
         if not self.ok:
@@ -514,6 +551,8 @@ class PlanCheck:
             "ik_infeasible": [{"time": t, "arm": a} for t, a in self.infeasible],
             # only when there are some: plans checked without transits keep their records
             **({"transits": [tr.to_dict() for tr in self.transits]} if self.transits else {}),
+            **({"slowdowns": [sd.to_dict() for sd in self.slowdowns]}
+               if self.slowdowns else {}),
         }
 
 
@@ -630,7 +669,7 @@ def evaluate_sweep(
                 )
             break
     return PlanCheck(reason is None, reason, message, best, when, max_p, max_r,
-                     tuple(result.infeasible), untracked, sched.transits)
+                     tuple(result.infeasible), untracked, sched.transits, sched.slowdowns)
 
 
 def transit_for(plan: Plan, sched: TickSchedule, arm: str, step: int,
@@ -671,6 +710,7 @@ __all__ = [
     "TRANSIT_GOALS",
     "PlanCheck",
     "PlanRejected",
+    "Slowdown",
     "Sweep",
     "TickSchedule",
     "Transit",
@@ -679,6 +719,7 @@ __all__ = [
     "interaction_phases",
     "plan_clock",
     "plan_transit",
+    "saturated_ticks",
     "schedule",
     "sweep",
     "transit_for",
