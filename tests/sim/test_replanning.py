@@ -17,6 +17,11 @@ master seed 2, refused also by those rules, turned into tool use by the wider on
 * drill p034 (x = 0.514 m): the approach cannot be tracked either, and the check first
   names the consequence, a finger in the drill's body at the retreat; replanning starts at
   the untracked approach, to a goal on the shoulder's joint stop.
+
+Table I (paper protocol, master seed 0), drill c02: a plan accepted by the check whose
+button arm leaves neutral with its shoulder and elbow at their velocity limits; the servos
+lag those commands and a finger touches the drill's body. Time scaling
+(``ExecutorOptions.time_scaling="saturation"``) runs those stretches slower.
 """
 
 from __future__ import annotations
@@ -109,3 +114,19 @@ def test_wider_replanning_turns_a_plan_refused_before_into_a_tool_use(key) -> No
     assert any(tr["step"] == approach and tr["arm"] == scene.button_arm for tr in transits)
     for tr in transits:
         assert tr["waypoints"] is not None and len(tr["waypoints"]) >= 2
+
+
+def test_time_scaling_lets_the_servos_follow_a_saturated_approach() -> None:
+    point = Pose(np.array([0.55, 0.02, -0.15]), np.array([0.0, 0.0, 0.0, 1.0]))  # c02
+    scene, plan = _case("drill", point, master_seed=0)
+    plain = execute(scene, plan, options=ExecutorOptions())
+    outcome = evaluate(plain, scene.tool_spec)
+    assert plain.metadata["execution"]["plan_check"]["ok"]  # the commands keep the margins
+    assert not outcome.success and outcome.failure_reason == "collision"  # the arm does not
+    assert "slowdowns" not in plain.metadata["execution"]["plan_check"]
+    slowed = execute(scene, plan, options=ExecutorOptions(time_scaling="saturation"))
+    outcome = evaluate(slowed, scene.tool_spec)
+    assert outcome.success, outcome.message
+    slowdowns = slowed.metadata["execution"]["plan_check"]["slowdowns"]
+    assert slowdowns and all(sd["delay"] > 0 for sd in slowdowns)
+    assert slowed.times[-1] > plain.times[-1]

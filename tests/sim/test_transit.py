@@ -359,3 +359,61 @@ def test_plain_goals_are_projected_into_the_joint_range(offsets, joint, side) ->
 
 
 _SCENE: dict[str, object] = {}
+
+
+# ------------------------------------------------------------------ time scaling
+def test_saturated_ticks_are_those_at_a_velocity_limit(plan, swept) -> None:
+    import dataclasses
+
+    from tooluse.sim.ik import VELOCITY_LIMITS
+    from tooluse.sim.plan_check import saturated_ticks
+
+    sched, result, _q0 = swept
+    base = saturated_ticks(sched, result, VELOCITY_LIMITS)
+    arm = "right"  # the tool arm: its commands stay below the limits in this plan
+    cart = np.flatnonzero((sched.joint_step[arm] < 0) & ~base)
+    k = int(cart[len(cart) // 2])
+    assert not base[k:k + 5].any()
+    cmds = {a: v.copy() for a, v in result.commands.items()}
+    step = VELOCITY_LIMITS * sched.dt
+    cmds[arm][k:, 4] += step[4]  # one tick at w0's limit
+    cmds[arm][k + 3:, 0] += 0.9 * step[0]  # one below s0's
+    sat = saturated_ticks(sched, dataclasses.replace(result, commands=cmds), VELOCITY_LIMITS)
+    assert np.flatnonzero(sat & ~base).tolist() == [k]
+    assert np.all(sat[base])
+
+
+def test_time_scaling_leaves_a_plan_that_never_saturates_as_it_is(scene, plan, swept) -> None:
+    import dataclasses
+
+    sched, result, q0 = swept
+    cm = build_collision_model(scene)
+    check = evaluate_sweep(plan, sched, result, cm, arrival="before-next-step")
+    opt = ex.ExecutorOptions(time_scaling="saturation")
+    # the commands held still from the first tick: nothing saturates
+    still = {a: np.repeat(v[:1], len(v), axis=0) for a, v in result.commands.items()}
+    calm = dataclasses.replace(result, commands=still)
+    out = ex._slow_saturated(scene, plan, opt, q0, cm, sched, calm, check)
+    assert out[0] is sched and out[1] is calm and out[2] is check
+    with pytest.raises(ValidationError, match="time_scaling"):
+        ex.ExecutorOptions(time_scaling="fast")
+    assert ex.ExecutorOptions().time_scaling == "none"
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.5, 5.0), st.floats(0.05, 2.0), st.floats(0.0, 2.0))
+def test_a_slowdown_spreads_its_stretch_and_shifts_what_follows(t0, span, delay) -> None:
+    from tooluse.sim.plan_check import Slowdown
+
+    ticks = np.arange(0.0, t0 + span + delay + 3.0, 0.01)
+    sd = Slowdown(t0, t0 + span, delay)
+    clock = plan_clock(ticks, (sd,))
+    assert np.all(np.diff(clock) >= -1e-12)  # the plan's clock never runs back
+    before = ticks <= t0
+    np.testing.assert_allclose(clock[before], ticks[before], atol=1e-9)
+    after = ticks >= t0 + span + delay
+    np.testing.assert_allclose(clock[after], ticks[after] - delay, atol=1e-9)
+    inside = (ticks > t0) & (ticks < t0 + span + delay)
+    if inside.sum() > 2:  # inside it runs at span / (span + delay) of the executor's rate
+        rate = np.diff(clock[inside]) / 0.01
+        np.testing.assert_allclose(rate, span / (span + delay), rtol=1e-6, atol=1e-6)
