@@ -114,6 +114,12 @@ def test_replanned_counts_runs_with_transits_per_tool_and_method() -> None:
         row("drill", "dmp", True, "{}"),
         row("tacker", "dmp", True, "not json"),
         row("drill", "sequential-joint", False, None),
+        row("tacker", "dmp", True, {"transits": 1, "refused_before": "predicted_collision"}),
+        row("tacker", "dmp", False, {"transits": 1, "refused_before": "unreachable"}),
+        row("tacker", "dmp", True, {"transits": 1}),
     ]
-    assert replanned(rows) == {"drill/dmp": {"runs": 2, "successes": 1}}
-    assert replanned(rows[2:]) == {}
+    assert replanned(rows) == {
+        "drill/dmp": {"runs": 2, "successes": 1, "wider": 0, "wider_successes": 0},
+        "tacker/dmp": {"runs": 3, "successes": 2, "wider": 2, "wider_successes": 1},
+    }
+    assert replanned(rows[2:5]) == {}

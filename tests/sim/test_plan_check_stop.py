@@ -80,3 +80,29 @@ def test_a_sweep_cannot_stop_without_a_model_to_scan_with(refused) -> None:
     prep = _prepare(scene, plan, ExecutorOptions(stop_at_collision=False), None)
     with pytest.raises(ValidationError, match="stop_at_collision"):
         sweep(plan, prep.schedule, {}, {}, stop_at_collision=True)
+
+
+def test_a_stopped_sweep_resumed_from_where_it_stopped_is_the_whole_sweep(refused) -> None:
+    # the wider replanning (replan_on="untracked") looks behind the first collision: it
+    # completes the stopped sweep, which must be the sweep that never stopped, bit for bit
+    from tooluse.sim.executor import make_solvers
+
+    scene, plan = refused
+    opt = ExecutorOptions()
+    prep = _prepare(scene, plan, ExecutorOptions(transit="none"), None)
+    assert prep.sweep.stopped
+    whole = _prepare(scene, plan, ExecutorOptions(transit="none", stop_at_collision=False), None)
+    starts = {arm: np.asarray(scene.neutral_q[arm], dtype=np.float64) for arm in ("left", "right")}
+    collision = _collision_model(scene, opt)
+    resumed = sweep(plan, prep.schedule, make_solvers(scene, opt), starts,
+                    iterations=opt.ik_iterations, posture=True,
+                    resume=(prep.sweep, len(prep.sweep.interaction)), scan=collision,
+                    settle=opt.hold_settled)
+    assert not resumed.stopped
+    for arm in ("left", "right"):
+        np.testing.assert_array_equal(resumed.commands[arm], whole.sweep.commands[arm])
+        np.testing.assert_array_equal(resumed.position_error[arm], whole.sweep.position_error[arm])
+    assert resumed.infeasible == whole.sweep.infeasible
+    a = evaluate_sweep(plan, prep.schedule, resumed, collision, arrival=opt.arrival)
+    b = evaluate_sweep(plan, whole.schedule, whole.sweep, collision, arrival=opt.arrival)
+    assert (a.reason, a.message, a.untracked) == (b.reason, b.message, b.untracked)

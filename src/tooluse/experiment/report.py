@@ -132,7 +132,9 @@ def table_i_rich(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> Any:
 
 def replanned(rows: Sequence[Row]) -> dict[str, dict[str, int]]:
     """Per ``tool/method``: runs the executor replanned with joint-space transits, and how
-    many of them succeeded (only cells that have some)."""
+    many of them succeeded (only cells that have some); ``wider``/``wider_successes``: those
+    of them that only the wider replanning rules made pass (``ExecutorOptions.replan_on``
+    etc.), which the rules before would have refused (``details["refused_before"]``)."""
     out: dict[str, dict[str, int]] = {}
     for r in rows:
         details = r.get("details") or {}
@@ -143,9 +145,13 @@ def replanned(rows: Sequence[Row]) -> dict[str, dict[str, int]]:
                 details = {}
         if not isinstance(details, dict) or not details.get("transits"):
             continue
-        cell_ = out.setdefault(f"{r['tool']}/{r['method']}", {"runs": 0, "successes": 0})
+        cell_ = out.setdefault(f"{r['tool']}/{r['method']}",
+                               {"runs": 0, "successes": 0, "wider": 0, "wider_successes": 0})
         cell_["runs"] += 1
         cell_["successes"] += int(bool(r.get("success")))
+        if details.get("refused_before"):
+            cell_["wider"] += 1
+            cell_["wider_successes"] += int(bool(r.get("success")))
     return out
 
 
@@ -265,8 +271,10 @@ def extended_markdown(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> st
         lines.append(f"- {tool} / {method}: {items}")
     again = replanned(rows)
     if again:
-        lines += ["", "Replanned with joint-space transits (runs, of them successes):", ""]
-        lines += [f"- {k}: {v['runs']}, {v['successes']}" for k, v in again.items()]
+        lines += ["", "Replanned with joint-space transits (runs, of them successes; of those, "
+                  "made to pass only by the wider rules that the rules before refuse):", ""]
+        lines += [f"- {k}: {v['runs']}, {v['successes']}; wider rules {v['wider']}, "
+                  f"{v['wider_successes']}" for k, v in again.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -357,6 +357,8 @@ def run_sim(
     if check.get("transits"):  # replanned (rows of runs without transits stay as they were)
         extra["transits"] = len(check["transits"])
         extra["transit_delay"] = float(sum(tr["delay"] for tr in check["transits"]))
+    if check.get("refused_before"):  # accepted only by the wider replanning rules
+        extra["refused_before"] = check["refused_before"]
     outcome = monitor.evaluate(episode, scene.tool_spec)
     duration = float(episode.times[-1] - episode.times[0]) if len(episode.times) else 0.0
     result = _from_outcome(outcome, duration, extra)

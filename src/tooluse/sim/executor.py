@@ -46,9 +46,12 @@ from tooluse.sim.ik import VELOCITY_LIMITS, ArmIK, shared_solver
 from tooluse.sim.plan_check import (
     ARRIVALS,
     FINGER_ZONE,
+    TRACK_POSITION_TOLERANCE,
+    TRANSIT_GOALS,
     TRANSIT_SEED,
     PlanCheck,
     PlanRejected,
+    Slowdown,
     Sweep,
     TickSchedule,
     Transit,
@@ -57,6 +60,7 @@ from tooluse.sim.plan_check import (
     evaluate_sweep,
     interaction_phase,
     plan_transit,
+    saturated_ticks,
     schedule,
     sweep,
     transit_for,
@@ -64,6 +68,13 @@ from tooluse.sim.plan_check import (
 from tooluse.sim.robot import ARM_KP, ARM_KV, NEUTRAL_Q, finger_positions, opening_from_fingers
 from tooluse.sim.scene import TIMESTEP, Scene
 from tooluse.sim.transit import JointPathPlanner, peak_joint_speed
+
+#: Which refused plans the transit replanning takes on (``ExecutorOptions.replan_on``).
+REPLAN_ON: tuple[str, ...] = ("unreachable", "untracked")
+#: How close to a step's end a transit may keep its path (``ExecutorOptions.transit_close``).
+TRANSIT_CLOSE: tuple[str, ...] = ("fingers", "tracking")
+#: Time scaling of accepted plans (``ExecutorOptions.time_scaling``).
+TIME_SCALINGS: tuple[str, ...] = ("none", "saturation")
 
 
 @dataclass(frozen=True)
@@ -112,6 +123,28 @@ class ExecutorOptions:
     #: posture task) holds its command until its target changes, as an arm that reached
     #: its target does; False keeps solving its IK every tick (the step stays rounding noise)
     hold_settled: bool = True
+    #: plan check, transits: the goals a transit may end at
+    #: (:data:`tooluse.sim.plan_check.TRANSIT_GOALS`): ``"plain"`` also the plain IK's
+    #: solutions projected into the joint range, ``"aware"`` (the rule before) the
+    #: collision-aware IK's only
+    transit_goals: str = "plain"
+    #: plan check, transits: which refusals are replanned (:data:`REPLAN_ON`):
+    #: ``"untracked"`` every plan with a motion step that cannot be tracked, also when the
+    #: check names a collision (usually the consequence: the arm is not where the plan
+    #: has it), ``"unreachable"`` (the rule before) only plans refused as unreachable.
+    #: Either widening is tried only where the rules before leave the plan refused.
+    replan_on: str = "untracked"
+    #: plan check, transits: the closest a transit may keep the plan's path to the step's
+    #: end (:data:`TRANSIT_CLOSE`): ``"tracking"`` after :data:`TRANSIT_RADII` also the check's
+    #: tracking tolerance (:data:`~tooluse.sim.plan_check.TRACK_POSITION_TOLERANCE`), the path
+    #: held to the margins of the phase where it ends; ``"fingers"`` (the rule before) the
+    #: finger zone, the path held to the free margins
+    transit_close: str = "tracking"
+    #: plan check: time scaling of an accepted plan (:data:`TIME_SCALINGS`): ``"saturation"``
+    #: runs each stretch where the IK commands a joint at its velocity limit slower, so
+    #: that its commands stay within :data:`TRANSIT_SPEED_FRACTION` of the limits
+    #: (kept if the slowed plan passes the check too); ``"none"`` (the rule before)
+    time_scaling: str = "none"
 
     def __post_init__(self) -> None:
         if self.posture not in ("demonstration", "neutral"):
@@ -126,6 +159,26 @@ class ExecutorOptions:
         if self.transit not in ("joint", "none"):
             raise ValidationError(
                 f"ExecutorOptions.transit must be 'joint' or 'none', got {self.transit!r}"
+            )
+        if self.transit_goals not in TRANSIT_GOALS:
+            raise ValidationError(
+                f"ExecutorOptions.transit_goals must be one of {list(TRANSIT_GOALS)}, got "
+                f"{self.transit_goals!r}"
+            )
+        if self.transit_close not in TRANSIT_CLOSE:
+            raise ValidationError(
+                f"ExecutorOptions.transit_close must be one of {list(TRANSIT_CLOSE)}, got "
+                f"{self.transit_close!r}"
+            )
+        if self.time_scaling not in TIME_SCALINGS:
+            raise ValidationError(
+                f"ExecutorOptions.time_scaling must be one of {list(TIME_SCALINGS)}, got "
+                f"{self.time_scaling!r}"
+            )
+        if self.replan_on not in REPLAN_ON:
+            raise ValidationError(
+                f"ExecutorOptions.replan_on must be one of {list(REPLAN_ON)}, got "
+                f"{self.replan_on!r}"
             )
 
     @classmethod
@@ -517,9 +570,31 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     if collision is not None:
         check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
         if opt.check_plan and opt.transit == "joint":
-            sched, result, check = _replan_transits(scene, plan, opt, n_max, dt, starts,
-                                                    collision, sched, result, check)
-    budget += sum(tr.delay for tr in sched.transits)
+            first = _replan_transits(scene, plan, opt, n_max, dt, starts, collision, sched,
+                                     result, check)
+            if not first[2].ok and (opt.transit_goals != "aware"
+                                    or opt.replan_on != "unreachable"
+                                    or opt.transit_close != "fingers"):
+                # the wider rules only where the rules before leave the plan refused: a
+                # plan they accept runs exactly as it did
+                if result.stopped and opt.replan_on == "untracked" and any(
+                        st.kind != "hold" and st.interpolation == "cartesian"
+                        for st in plan.steps):
+                    # they look for an untracked step also behind the first collision
+                    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations,
+                                   posture=posture, resume=(result, len(result.interaction)),
+                                   scan=collision, settle=opt.hold_settled)
+                    check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
+                wide = _replan_transits(scene, plan, opt, n_max, dt, starts, collision,
+                                        sched, result, check, wide=True)
+                if wide[2].ok:
+                    first = (wide[0], wide[1],
+                             dataclasses.replace(wide[2], refused_before=first[2].reason))
+            sched, result, check = first
+        if opt.check_plan and opt.time_scaling == "saturation" and check.ok:
+            sched, result, check = _slow_saturated(scene, plan, opt, starts, collision,
+                                                   sched, result, check)
+    budget += sum(tr.delay for tr in sched.transits) + sum(sd.delay for sd in sched.slowdowns)
     return _Prepared(dt, n_sub, budget, sched, result, check)
 
 
@@ -566,7 +641,7 @@ def transit_delay(transit: Transit, path: FloatArray, dt: float) -> float:
 def _replan_transits(
     scene: Scene, plan: Plan, opt: ExecutorOptions, n_max: int, dt: float,
     starts: Mapping[str, FloatArray], collision: CollisionModel, sched: TickSchedule,
-    result: Sweep, check: PlanCheck,
+    result: Sweep, check: PlanCheck, *, wide: bool = False,
 ) -> tuple[TickSchedule, Sweep, PlanCheck]:
     """A plan whose Cartesian motion step cannot be tracked gets a joint-space transit in
     that step's middle (:func:`~tooluse.sim.plan_check.transit_for`, radii
@@ -575,14 +650,29 @@ def _replan_transits(
     solution of the pose where the path resumes, slowed down by a delay where the plan's
     time is too short for it. The plan is swept again from the transit on and checked;
     the first radius whose plan passes the check, or fails only at a later step, is kept
-    (and that step is replanned in turn). When no radius helps, that step's check stands."""
-    if check.reason != "unreachable":
+    (and that step is replanned in turn). When no radius helps, that step's check stands.
+
+    ``wide``: with ``opt``'s wider rules (``replan_on``, ``transit_goals``) instead of the
+    rules before (``"unreachable"``, ``"aware"``)."""
+    replan_on = opt.replan_on if wide else "unreachable"
+    goals = opt.transit_goals if wide else "aware"
+    close = opt.transit_close if wide else "fingers"
+
+    def replannable(c: PlanCheck) -> bool:
+        return c.untracked is not None and (
+            c.reason == "unreachable" or (replan_on == "untracked" and not c.ok))
+
+    if not replannable(check):
         return sched, result, check
     transits: tuple[Transit, ...] = ()
     posture = opt.posture == "demonstration"
+    # a candidate refused for a collision may still be replanned at a later untracked step
+    stop = opt.stop_at_collision and replan_on != "untracked"
     radii = transit_radii(scene)
-    while check.reason == "unreachable" and check.untracked is not None \
-            and len(transits) < MAX_TRANSITS:
+    if close == "tracking":
+        radii.append(TRACK_POSITION_TOLERANCE)
+    while replannable(check) and len(transits) < MAX_TRANSITS:
+        assert check.untracked is not None
         arm, step = check.untracked
         if any(tr.step == step for tr in transits):
             break
@@ -591,7 +681,8 @@ def _replan_transits(
             tr = transit_for(plan, sched, arm, step, radius)
             if tr is None:
                 continue
-            tr = _with_path(scene, opt, plan, sched, result, tr, len(plan.steps) + len(transits))
+            tr = _with_path(scene, opt, plan, sched, result, tr, len(plan.steps) + len(transits),
+                            goals, close == "tracking")
             if tr is None:
                 continue
             trs = (*transits, tr)
@@ -601,11 +692,10 @@ def _replan_transits(
             cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
                          iterations=opt.ik_iterations, posture=posture,
                          resume=(result, k_start) if k_start > 0 else None,
-                         scan=collision, stop_at_collision=opt.stop_at_collision,
-                         settle=opt.hold_settled)
+                         scan=collision, stop_at_collision=stop, settle=opt.hold_settled)
             cand_check = evaluate_sweep(plan, cand_sched, cand, collision,
                                         arrival=opt.arrival)
-            later = cand_check.reason == "unreachable" and cand_check.untracked is not None \
+            later = replannable(cand_check) and cand_check.untracked is not None \
                 and cand_check.untracked[1] > step
             if cand_check.ok or later:
                 accepted = (tr, cand_sched, cand, cand_check)
@@ -617,11 +707,56 @@ def _replan_transits(
     return sched, result, check
 
 
+def _slow_saturated(
+    scene: Scene, plan: Plan, opt: ExecutorOptions, starts: Mapping[str, FloatArray],
+    collision: CollisionModel, sched: TickSchedule, result: Sweep, check: PlanCheck,
+) -> tuple[TickSchedule, Sweep, PlanCheck]:
+    """Time scaling of an accepted plan where its commands saturate the velocity limits
+    (:func:`~tooluse.sim.plan_check.saturated_ticks`): each run of saturated ticks (outside
+    the transits) becomes a :class:`~tooluse.sim.plan_check.Slowdown` of the plan's clock
+    that gives the run ``1 / TRANSIT_SPEED_FRACTION`` times the executor time it had, so
+    the joint motion the saturated IK made there at its limits fits within that fraction
+    of them. The plan is swept again from the first slowdown on and kept if it passes the
+    check; otherwise the plan stands as it was. A plan that never saturates is unchanged."""
+    sat = saturated_ticks(sched, result, VELOCITY_LIMITS)
+    if not sat.any():
+        return sched, result, check
+    dt = sched.dt
+    idx = np.flatnonzero(sat)
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts_i = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends_i = np.concatenate([idx[breaks], [idx[-1]]])
+    slow: list[Slowdown] = []
+    for a, b in zip(starts_i.tolist(), ends_i.tolist(), strict=True):
+        t_a, t_b = float(sched.plan_times[a - 1]), float(sched.plan_times[b])
+        if t_b <= t_a or any(tr.t_start < t_b and t_a < tr.t_end for tr in sched.transits):
+            continue
+        ticks = b - a + 1  # executor ticks the run had
+        delay = float(np.ceil(ticks * (1.0 / TRANSIT_SPEED_FRACTION - 1.0) - 1e-9) * dt)
+        slow.append(Slowdown(t_a, t_b, delay))
+    if not slow:
+        return sched, result, check
+    n = len(sched.tick_times) + int(np.ceil(sum(sd.delay for sd in slow) / dt - 1e-9))
+    cand_sched = schedule(plan, n, dt, sched.transits, tuple(slow))
+    k_start = int(np.searchsorted(sched.plan_times, slow[0].t_start, side="right"))
+    cand = sweep(plan, cand_sched, make_solvers(scene, opt), starts,
+                 iterations=opt.ik_iterations, posture=opt.posture == "demonstration",
+                 resume=(result, k_start) if k_start > 0 else None, scan=collision,
+                 stop_at_collision=opt.stop_at_collision, settle=opt.hold_settled)
+    cand_check = evaluate_sweep(plan, cand_sched, cand, collision, arrival=opt.arrival)
+    if not cand_check.ok:
+        return sched, result, check
+    return cand_sched, cand, dataclasses.replace(cand_check, refused_before=check.refused_before)
+
+
 def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedule,
-               result: Sweep, tr: Transit, seed_offset: int) -> Transit | None:
+               result: Sweep, tr: Transit, seed_offset: int,
+               goals: str = "aware", end_phase: bool = False) -> Transit | None:
     """``tr`` with its collision-free path and delay, or None when there is none: planned
     from the arm's command in ``result`` just before the transit, with the other arm and
-    the grippers as they are there (one arm moves at a time)."""
+    the grippers as they are there (one arm moves at a time). ``goals``: the goal
+    candidates (:func:`~tooluse.sim.plan_check.plan_transit`); ``end_phase``: the path keeps
+    the margins of the interaction phase where the transit ends (else the free ones)."""
     k_a = int(np.searchsorted(sched.plan_times, tr.t_start))
     k_b = min(int(np.searchsorted(sched.plan_times, tr.t_end)), len(sched.plan_times) - 1)
     if k_a < 1:
@@ -636,11 +771,12 @@ def _with_path(scene: Scene, opt: ExecutorOptions, plan: Plan, sched: TickSchedu
     pos, quat, _ = plan.sample(arm, tr.t_end)
     pose = Pose(np.asarray(pos), np.asarray(quat))
     assert ik.collision is not None
-    planner = JointPathPlanner(ik.collision, arm, q_other, grips)
+    planner = JointPathPlanner(ik.collision, arm, q_other, grips,
+                               result.interaction[k_b] if end_phase else "free")
     ref = sched.reference[arm]
     found = plan_transit(ik, planner, pose, q_from, ik.solve_robust(pose, q_from),
                          None if ref is None else ref[k_b],
-                         np.random.default_rng(TRANSIT_SEED + seed_offset))
+                         np.random.default_rng(TRANSIT_SEED + seed_offset), goals=goals)
     if found is None:
         return None
     goal, path = found
@@ -767,6 +903,9 @@ __all__ = [
     "EXECUTIONS",
     "MAX_TRANSITS",
     "MAX_TRANSIT_DELAY",
+    "REPLAN_ON",
+    "TIME_SCALINGS",
+    "TRANSIT_CLOSE",
     "TRANSIT_RADII",
     "TRANSIT_SPEED_FRACTION",
     "ExecutorOptions",

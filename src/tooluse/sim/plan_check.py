@@ -163,6 +163,19 @@ class Transit:
                 "waypoints": None if self.path is None else np.asarray(self.path).tolist()}
 
 
+@dataclass(frozen=True)
+class Slowdown:
+    """A stretch of the plan the executor runs slower: the plan's ``[t_start, t_end]`` is
+    spread over ``t_end - t_start + delay`` executor seconds (:func:`plan_clock`)."""
+
+    t_start: float  #: plan time (s)
+    t_end: float  #: plan time (s)
+    delay: float  #: s
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"t_start": self.t_start, "t_end": self.t_end, "delay": self.delay}
+
+
 @dataclass
 class Sweep:
     """The executor's joint commands for every control tick, and what the IK saw."""
@@ -205,6 +218,7 @@ class TickSchedule:
     joint_step: Mapping[str, np.ndarray]
     reference: Mapping[str, FloatArray | None]  #: arm -> (n, 7) posture reference
     transits: tuple[Transit, ...] = ()  #: joint-space transits inside Cartesian steps
+    slowdowns: tuple[Slowdown, ...] = ()  #: stretches run slower (time scaling)
 
 
 def _quat_to_mat(q: FloatArray) -> FloatArray:
@@ -223,12 +237,15 @@ def _step_at(steps: tuple[PlanStep, ...], t: float, arm: str | None = None) -> i
     return -1
 
 
-def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = ()) -> TickSchedule:
+def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = (),
+             slowdowns: tuple[Slowdown, ...] = ()) -> TickSchedule:
     """The plan sampled on ``n`` control ticks of ``dt`` seconds from its first time, with
-    ``transits`` (joint-space moves inside Cartesian steps) marked in ``joint_step``."""
+    ``transits`` (joint-space moves inside Cartesian steps) marked in ``joint_step`` and
+    the plan's clock slowed by their delays and by ``slowdowns`` (which must not overlap
+    them)."""
     t0 = float(plan.times[0])
     tick_times: FloatArray = t0 + dt * np.arange(n, dtype=np.float64)
-    plan_times = plan_clock(tick_times, transits)
+    plan_times = plan_clock(tick_times, (*transits, *slowdowns))
     targets = {}
     for arm in ARMS:
         pos, quat, grip = plan.sample(arm, plan_times)
@@ -251,13 +268,14 @@ def schedule(plan: Plan, n: int, dt: float, transits: tuple[Transit, ...] = ()) 
         for arm in ARMS
     }
     return TickSchedule(t0, dt, tick_times, plan_times, targets, mats, step_index, arm_step,
-                        joint_step, reference, tuple(transits))
+                        joint_step, reference, tuple(transits), tuple(slowdowns))
 
 
-def plan_clock(tick_times: FloatArray, transits: tuple[Transit, ...] = ()) -> FloatArray:
-    """The plan's time at each executor tick: the same, except that each transit's plan
-    time ``[t_start, t_end]`` is spread over ``t_end - t_start + delay`` executor seconds
-    (and everything after it comes ``delay`` later)."""
+def plan_clock(tick_times: FloatArray,
+               transits: tuple[Transit | Slowdown, ...] = ()) -> FloatArray:
+    """The plan's time at each executor tick: the same, except that each transit's (or
+    slowdown's) plan time ``[t_start, t_end]`` is spread over ``t_end - t_start + delay``
+    executor seconds (and everything after it comes ``delay`` later)."""
     delayed = sorted((tr for tr in transits if tr.delay > 0), key=lambda tr: tr.t_start)
     if not delayed:
         return tick_times
@@ -458,9 +476,27 @@ def _pose_world(
         ik.set_posture(None if reference is None else reference[k])
 
 
+def saturated_ticks(sched: TickSchedule, result: Sweep, limits: FloatArray,
+                    tolerance: float = 1e-3) -> np.ndarray:
+    """(n,) whether at that tick an arm tracking the plan's Cartesian path (not in a
+    joint-space move) commands some joint at its velocity limit (``limits``, rad/s, within
+    ``tolerance`` of it): the IK cannot follow the plan's speed there, and the position
+    servos lag such commands."""
+    n = len(sched.tick_times)
+    out = np.zeros(n, dtype=bool)
+    if n < 2:
+        return out
+    cap = (1.0 - tolerance) * np.asarray(limits) * sched.dt
+    for arm in ARMS:
+        step = np.abs(np.diff(result.commands[arm], axis=0))
+        fast = np.any(step >= cap, axis=1)
+        out[1:] |= fast & (sched.joint_step[arm][1:] < 0)
+    return out
+
+
 def plan_transit(
     ik: ArmIK, planner: JointPathPlanner, pose: Any, q_from: FloatArray, first: IKResult,
-    reference: FloatArray | None, rng: np.random.Generator,
+    reference: FloatArray | None, rng: np.random.Generator, *, goals: str = "aware",
 ) -> tuple[IKResult, FloatArray] | None:
     """A transit's goal joints and its collision-free path, or None.
 
@@ -470,11 +506,23 @@ def plan_transit(
     restarts, no margins: a query walking from the command may be held back on the way).
     Converged candidates that keep every margin are tried, the best first, until the
     planner finds a path to one.
+
+    ``goals`` (:data:`TRANSIT_GOALS`): ``"aware"`` tries these candidates only;
+    ``"plain"`` also tries the plain IK's own solutions, from the command, from the
+    demonstrated joints and from neutral with restarts (a collision-aware refinement that
+    is held back by a margin on its way may not converge although the plain solution keeps
+    every margin), with every candidate projected into the joint range (the QP keeps the
+    limits only up to its numerical tolerance, and a goal a micro-radian past its stop is
+    refused by the planner).
     """
     candidates = [first]
     if reference is not None and np.all(np.isfinite(reference)):
         candidates.append(ik.solve(pose, reference))
     candidates.append(ik.solve(pose, shared_solver(ik.arm).solve_robust(pose, None).q))
+    if goals == "plain":
+        candidates = _plain_goals(ik, pose, q_from, reference, candidates)
+    elif goals != "aware":
+        raise ValidationError(f"goals must be one of {list(TRANSIT_GOALS)}, got {goals!r}")
     tried: list[FloatArray] = []
     for goal in sorted(candidates, key=_score):
         if not goal.converged or any(np.allclose(goal.q, q, atol=1e-6) for q in tried):
@@ -486,6 +534,35 @@ def plan_transit(
         if path is not None:
             return goal, path
     return None
+
+
+#: Which goals a transit may end at (:func:`plan_transit`): the collision-aware IK's
+#: solutions only (``"aware"``), or also the plain IK's, all projected into the joint range
+#: (``"plain"``).
+TRANSIT_GOALS = ("aware", "plain")
+
+
+def _plain_goals(ik: ArmIK, pose: Any, q_from: FloatArray, reference: FloatArray | None,
+                 candidates: list[IKResult]) -> list[IKResult]:
+    """``candidates`` and the plain IK's solutions of ``pose`` (from ``q_from``, from
+    ``reference`` and from neutral with restarts), each projected into ``ik``'s joint
+    range, with its pose error recomputed there."""
+    plain = shared_solver(ik.arm)
+    found = list(candidates)
+    found.append(plain.solve(pose, q_from))
+    if reference is not None and np.all(np.isfinite(reference)):
+        found.append(plain.solve(pose, reference))
+    found.append(plain.solve_robust(pose, None))
+    lo, hi = ik._joint_range()
+    out = []
+    for res in found:
+        q = np.clip(res.q, lo, hi)
+        if not np.array_equal(q, res.q):
+            plain.fk_arrays(q)
+            dp, da = plain.current_error(pose)
+            res = IKResult(q, dp, da, res.iterations)
+        out.append(res)
+    return out
 
 
 def _pose_at(plan: Plan, arm: str, t: float) -> Any:
@@ -509,9 +586,14 @@ class PlanCheck:
     max_position_error: Mapping[str, float]  #: at step ends and in holds, per arm (m)
     max_orientation_error: Mapping[str, float]  #: rad
     infeasible: tuple[tuple[float, str], ...] = ()
-    #: the (arm, step index) that cannot be tracked ("unreachable"), else None
+    #: the first (arm, step index) that cannot be tracked (the reason "unreachable", or
+    #: behind a predicted collision), else None
     untracked: tuple[str, int] | None = None
     transits: tuple[Transit, ...] = ()  #: joint-space transits the plan was executed with
+    slowdowns: tuple[Slowdown, ...] = ()  #: stretches the plan was run slower
+    #: the refusal the plan had under the replanning rules before the wider ones
+    #: (``ExecutorOptions.replan_on`` etc.) when those made it pass, else None
+    refused_before: str | None = None
 
     def raise_if_rejected(self) -> None:
         if not self.ok:
@@ -529,6 +611,9 @@ class PlanCheck:
             "ik_infeasible": [{"time": t, "arm": a} for t, a in self.infeasible],
             # only when there are some: plans checked without transits keep their records
             **({"transits": [tr.to_dict() for tr in self.transits]} if self.transits else {}),
+            **({"slowdowns": [sd.to_dict() for sd in self.slowdowns]}
+               if self.slowdowns else {}),
+            **({"refused_before": self.refused_before} if self.refused_before else {}),
         }
 
 
@@ -647,17 +732,18 @@ def evaluate_sweep(
         message = (f"{c.body_a} and {c.body_b} would collide ({c.distance * 1000:.1f} mm, "
                    f"{c.pair_class} pair) at {_step_name(plan, idx, t)}; move the action "
                    "point or re-teach this primitive")
-    else:
-        for arm in ARMS:
-            bad = np.flatnonzero(checks[arm] & (
-                (result.position_error[arm] > TRACK_POSITION_TOLERANCE)
-                | (result.orientation_error[arm] > TRACK_ORIENTATION_TOLERANCE)
-            ))
-            if len(bad):
-                k = int(bad[0])
-                t = float(sched.tick_times[k] - sched.t0)
+    # the untracked step is named also behind a collision (replanning may start there)
+    for arm in ARMS:
+        bad = np.flatnonzero(checks[arm] & (
+            (result.position_error[arm] > TRACK_POSITION_TOLERANCE)
+            | (result.orientation_error[arm] > TRACK_ORIENTATION_TOLERANCE)
+        ))
+        if len(bad):
+            k = int(bad[0])
+            t = float(sched.tick_times[k] - sched.t0)
+            untracked = (arm, int(checked_step[arm][k]))
+            if reason is None:
                 reason = "unreachable"
-                untracked = (arm, int(checked_step[arm][k]))
                 message = (
                     f"the {arm} arm cannot track {_step_name(plan, int(checked_step[arm][k]), t)}"
                     f": its grip site would stay {result.position_error[arm][k] * 1000:.1f} mm "
@@ -666,9 +752,9 @@ def evaluate_sweep(
                     f"{np.rad2deg(TRACK_ORIENTATION_TOLERANCE):.0f} deg), held back by its "
                     "joint limits or clearance margins; move the action point towards the robot"
                 )
-                break
+            break
     return PlanCheck(reason is None, reason, message, best, when, max_p, max_r,
-                     tuple(result.infeasible), untracked, sched.transits)
+                     tuple(result.infeasible), untracked, sched.transits, sched.slowdowns)
 
 
 def transit_for(plan: Plan, sched: TickSchedule, arm: str, step: int,
@@ -707,8 +793,10 @@ __all__ = [
     "SETTLE_STEP",
     "TRACK_ORIENTATION_TOLERANCE",
     "TRACK_POSITION_TOLERANCE",
+    "TRANSIT_GOALS",
     "PlanCheck",
     "PlanRejected",
+    "Slowdown",
     "Sweep",
     "TickSchedule",
     "Transit",
@@ -717,6 +805,7 @@ __all__ = [
     "interaction_phases",
     "plan_clock",
     "plan_transit",
+    "saturated_ticks",
     "schedule",
     "sweep",
     "transit_for",
