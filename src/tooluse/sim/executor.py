@@ -147,39 +147,21 @@ class ExecutorOptions:
     time_scaling: str = "none"
 
     def __post_init__(self) -> None:
-        if self.posture not in ("demonstration", "neutral"):
-            raise ValidationError(
-                f"ExecutorOptions.posture must be 'demonstration' or 'neutral', got "
-                f"{self.posture!r}"
-            )
-        if self.arrival not in ARRIVALS:
-            raise ValidationError(
-                f"ExecutorOptions.arrival must be one of {list(ARRIVALS)}, got {self.arrival!r}"
-            )
-        if self.transit not in ("joint", "none"):
-            raise ValidationError(
-                f"ExecutorOptions.transit must be 'joint' or 'none', got {self.transit!r}"
-            )
-        if self.transit_goals not in TRANSIT_GOALS:
-            raise ValidationError(
-                f"ExecutorOptions.transit_goals must be one of {list(TRANSIT_GOALS)}, got "
-                f"{self.transit_goals!r}"
-            )
-        if self.transit_close not in TRANSIT_CLOSE:
-            raise ValidationError(
-                f"ExecutorOptions.transit_close must be one of {list(TRANSIT_CLOSE)}, got "
-                f"{self.transit_close!r}"
-            )
-        if self.time_scaling not in TIME_SCALINGS:
-            raise ValidationError(
-                f"ExecutorOptions.time_scaling must be one of {list(TIME_SCALINGS)}, got "
-                f"{self.time_scaling!r}"
-            )
-        if self.replan_on not in REPLAN_ON:
-            raise ValidationError(
-                f"ExecutorOptions.replan_on must be one of {list(REPLAN_ON)}, got "
-                f"{self.replan_on!r}"
-            )
+        choices: tuple[tuple[str, tuple[str, ...]], ...] = (
+            ("posture", ("demonstration", "neutral")),
+            ("arrival", ARRIVALS),
+            ("transit", ("joint", "none")),
+            ("transit_goals", TRANSIT_GOALS),
+            ("transit_close", TRANSIT_CLOSE),
+            ("time_scaling", TIME_SCALINGS),
+            ("replan_on", REPLAN_ON),
+        )
+        for name, allowed in choices:
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValidationError(
+                    f"ExecutorOptions.{name} must be one of {list(allowed)}, got {value!r}"
+                )
 
     @classmethod
     def paper(cls, **overrides: object) -> ExecutorOptions:
