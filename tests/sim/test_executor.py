@@ -230,3 +230,40 @@ def test_records_a_contact_inside_the_margin_that_pushes(scene) -> None:
     assert {hits[0].body_a, hits[0].body_b} == {"collision_head_link_1", "right_upper_elbow"}
     assert hits[0].depth == 0.0  # geometric penetration: none yet
     scene.reset()
+
+
+def test_executor_option_overrides_are_parsed_by_the_fields_types() -> None:
+    from tooluse.sim.executor import parse_overrides
+
+    got = parse_overrides(["time_scaling=saturation", "hold_settled=False",
+                           "ik_iterations=2", " settle_time = 2.5 "])
+    assert got == {"time_scaling": "saturation", "hold_settled": False, "ik_iterations": 2,
+                   "settle_time": 2.5}
+    assert isinstance(got["settle_time"], float) and isinstance(got["ik_iterations"], int)
+    opt = ExecutorOptions.for_execution("aware-noreplan", **got)
+    assert (opt.time_scaling, opt.hold_settled, opt.transit) == ("saturation", False, "none")
+    assert parse_overrides([]) == {}
+
+
+@pytest.mark.parametrize(("items", "match"), [
+    (["time_scaling"], "NAME=VALUE"),
+    (["=saturation"], "NAME=VALUE"),
+    (["bogus=1"], "not an ExecutorOptions field"),
+    (["hold_settled=yes"], "must be a bool"),
+    (["ik_iterations=1.5"], "must be a int"),
+    (["settle_time=nan"], "must be a float"),
+    (["margins=0.01"], "set it from Python"),
+    (["transit=none", "transit=joint"], "given twice"),
+])
+def test_bad_executor_option_overrides_are_refused(items: list[str], match: str) -> None:
+    from tooluse.sim.executor import parse_overrides
+
+    with pytest.raises(ValidationError, match=match):
+        parse_overrides(items)
+
+
+def test_an_unknown_override_of_a_named_execution_is_refused() -> None:
+    with pytest.raises(ValidationError, match="not ExecutorOptions fields"):
+        ExecutorOptions.for_execution("aware", time_scale="saturation")
+    with pytest.raises(ValidationError, match="time_scaling"):
+        ExecutorOptions.for_execution("paper", time_scaling="fast")

@@ -92,6 +92,15 @@ def experiment(
             "more: frames chosen by the data; results go to <results>/<protocol>-demos-N/)."
         ),
     ] = 1,
+    executor_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="NAME=VALUE",
+            help="NAME=VALUE: override a field of the execution's ExecutorOptions for the "
+            "runs (not the teacher), e.g. time_scaling=saturation or replan_on=unreachable; "
+            "repeat for several. Results go to <results>/<protocol>...-<name>-<value>/."
+        ),
+    ] = None,
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -107,6 +116,7 @@ def experiment(
             f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
         )
     console = Console()
+    from tooluse.sim.executor import parse_overrides
     from tooluse.sim.toolspec import load_tool_spec
 
     specs = [load_tool_spec(p) for p in tool_spec or ()]
@@ -137,6 +147,7 @@ def experiment(
         execution=execution,
         rrd=rrd,
         demos=demos,
+        executor_options=parse_overrides(executor_option or ()),
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

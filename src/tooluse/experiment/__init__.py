@@ -17,7 +17,7 @@ import importlib
 import json
 import os
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -232,6 +232,7 @@ def run_protocol(
     tool_specs: Sequence[Any] = (),
     rrd: bool = True,
     demos: int = 1,
+    executor_options: Mapping[str, Any] | None = None,
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
 
@@ -248,6 +249,11 @@ def run_protocol(
     :meth:`~tooluse.sim.executor.ExecutorOptions.noreplan`) or ``"paper"`` (the
     paper-faithful configuration: plain IK towards neutral, the base-frame return); their
     results go to ``<results_dir>/<protocol>-<execution>-execution/``.
+    ``executor_options`` override fields of that execution's
+    :class:`~tooluse.sim.executor.ExecutorOptions` for the runs (not for the teacher, so the
+    demonstrations and models stay those of the execution); the results directory gets
+    ``-<name>-<value>`` per override (sorted by name), e.g.
+    ``extended-time_scaling-saturation/``.
 
     ``tool_specs`` are :class:`~tooluse.sim.toolspec.ToolSpec` objects of tools that are
     not built in (``load_tool_spec``); ``tools`` may then name them. They travel to the
@@ -286,8 +292,16 @@ def run_protocol(
                                else f"{protocol}-{execution}-execution")
     if demos > 1:
         out = out.with_name(f"{out.name}-demos-{demos}")
+    overrides = tuple(sorted(dict(executor_options or {}).items()))
+    if overrides:
+        from tooluse.sim.executor import ExecutorOptions
+
+        ExecutorOptions.for_execution(execution, **dict(overrides))  # checked here, not per run
+        out = out.with_name(out.name + "".join(f"-{k}-{v}" for k, v in overrides))
     methods = (baseline, "dmp")
     trial_options: dict[str, Any] = {"look": look, "execution": execution}
+    if overrides:
+        trial_options["executor_options"] = overrides
     if given:
         trial_options["tool_specs"] = tuple(given.values())
     if demos > 1:
@@ -347,6 +361,8 @@ def run_protocol(
     rows = [r for r in load_results(out) if r["key"] in wanted]
     files: dict[str, Path] = {"runs": write_combined(out)}
     extra: dict[str, Any] = {"trial": name, "execution": execution}
+    if overrides:
+        extra["executor_options"] = dict(overrides)
     if setup.demo_dir is not None:
         extra["demonstrations"] = demonstration_verdicts(Path(setup.demo_dir), tools)
         for tool, verdict in extra["demonstrations"].items():

@@ -181,6 +181,13 @@ def demo_path(demo_dir: str | os.PathLike[str], tool: str) -> Path:
 EXECUTIONS: tuple[str, ...] = ("aware", "aware-noreplan", "paper")
 
 
+def executor_overrides(setup: TrialSetup) -> dict[str, Any]:
+    """The runs' :class:`~tooluse.sim.executor.ExecutorOptions` overrides
+    (``setup.options["executor_options"]``, (name, value) pairs) on top of the named
+    execution; the teacher is not affected (the same demonstrations for every override)."""
+    return dict(setup.options.get("executor_options", ()))
+
+
 def _execution(setup: TrialSetup) -> str:
     execution = str(setup.options.get("execution", "aware"))
     if execution not in EXECUTIONS:
@@ -343,7 +350,7 @@ def run_sim(
     else:
         plan = model.plan(perceived, starts, spec.tau, **plan_kw)
     artifacts.plan = plan
-    options = executor.ExecutorOptions.for_execution(execution)
+    options = executor.ExecutorOptions.for_execution(execution, **executor_overrides(setup))
     try:  # execute checks reach (and, collision-aware, the whole plan) before moving
         episode = executor.execute(scene, plan, seed=spec.executor_seed(), options=options)
     except UnreachableError as exc:

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -183,7 +183,15 @@ class ExecutorOptions:
 
     @classmethod
     def for_execution(cls, execution: str, **overrides: object) -> ExecutorOptions:
-        """Options of a named execution (:data:`EXECUTIONS`)."""
+        """Options of a named execution (:data:`EXECUTIONS`), with ``overrides`` of its
+        fields (an unknown name is a :class:`~tooluse.errors.ValidationError`)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ValidationError(
+                f"executor options {unknown} are not ExecutorOptions fields; use some of "
+                f"{sorted(names)}"
+            )
         if execution == "paper":
             return cls.paper(**overrides)
         if execution == "aware":
@@ -193,6 +201,55 @@ class ExecutorOptions:
         raise ValidationError(
             f"execution must be one of {list(EXECUTIONS)}, got {execution!r}"
         )
+
+
+def parse_overrides(items: Sequence[str]) -> dict[str, object]:
+    """``NAME=VALUE`` strings (e.g. from the command line) as :class:`ExecutorOptions`
+    overrides, each value converted to the type of the field's default (``true``/``false``
+    for a flag); fields that hold tuples are not settable this way."""
+    defaults = {f.name: f.default for f in dataclasses.fields(ExecutorOptions)}
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            raise ValidationError(
+                f"executor option {item!r} must be NAME=VALUE, e.g. time_scaling=saturation"
+            )
+        if name not in defaults:
+            raise ValidationError(
+                f"executor option {name!r} is not an ExecutorOptions field; use one of "
+                f"{sorted(defaults)}"
+            )
+        default = defaults[name]
+        if not isinstance(default, (bool, int, float, str)):
+            raise ValidationError(
+                f"executor option {name!r} holds a {type(default).__name__}; set it from "
+                "Python (ExecutorOptions) instead"
+            )
+        value: object
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in ("true", "false"):
+                    raise ValueError(text)
+                value = text.lower() == "true"
+            elif isinstance(default, int):
+                value = int(text)
+            elif isinstance(default, float):
+                value = float(text)
+                if not math.isfinite(value):
+                    raise ValueError(text)
+            else:
+                value = text
+        except ValueError:
+            raise ValidationError(
+                f"executor option {name}={text!r} must be a {type(default).__name__} "
+                f"(default {default!r})"
+            ) from None
+        if name in out:
+            raise ValidationError(f"executor option {name!r} is given twice")
+        out[name] = value
+    return out
 
 
 #: The named executions: collision- and demonstration-aware with replanning (default),
@@ -897,6 +954,7 @@ __all__ = [
     "check_reachable",
     "execute",
     "make_solvers",
+    "parse_overrides",
     "transit_delay",
     "transit_radii",
 ]
