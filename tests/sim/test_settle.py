@@ -1,7 +1,8 @@
-"""An arm at rest on an unchanged target holds its command (``hold_settled``): the tool
-arm holding the tool while the button arm works is not solved tick after tick for steps of
-rounding noise; the commands stay those of solving it every tick within a nanoradian's
-drift."""
+"""An arm at rest on an unchanged target holds its command (``hold_settled``, an option,
+off by default): the tool arm holding the tool while the button arm works is not solved
+tick after tick for steps of rounding noise; on a teacher's plan the commands stay those of
+solving it every tick within a nanoradian's drift, but a held arm does not yield to the
+other one."""
 
 from __future__ import annotations
 
@@ -69,8 +70,34 @@ def test_a_settled_arm_holds_and_the_commands_stay_the_same(case, monkeypatch) -
     assert float(np.max(np.abs(b[first] - b[first - 1]))) <= SETTLE_STEP
 
 
-def test_the_executions_before_it_solve_every_tick() -> None:
-    assert ExecutorOptions().hold_settled
-    assert not ExecutorOptions.noreplan().hold_settled
-    assert not ExecutorOptions.paper().hold_settled
-    assert not ExecutorOptions.for_execution("aware-noreplan").hold_settled
+def test_no_execution_holds_settled_arms_by_default() -> None:
+    for execution in ("aware", "aware-noreplan", "paper"):
+        assert not ExecutorOptions.for_execution(execution).hold_settled
+
+
+def test_a_held_arm_does_not_yield_to_the_other_arms_joint_space_return() -> None:
+    """Regression (held-out seed 3, glue pen p003, the baseline): the tool arm comes to rest
+    holding the tool and, held, does not move out of the way when the button arm's
+    joint-space return (the baseline's) passes its gripper; solved every tick, its clearance
+    rows push it aside. So ``hold_settled`` is off by default."""
+    from tooluse.experiment import teach_seed
+    from tooluse.experiment.trial import teach_demonstration
+    from tooluse.frames import Pose
+    from tooluse.model import ToolUseModel
+    from tooluse.sim.executor import PlanRejected, execute
+    from tooluse.sim.monitor import evaluate
+
+    tool = "glue-pen"
+    point = Pose(np.array([0.7174723073296542, 0.1359853271964822, -0.15]),
+                 np.array([0.0, 0.0, -0.02606736938375718, 0.9996601883907406]))
+    demo = teach_demonstration(tool, "right", teach_seed(3, tool))
+    model = ToolUseModel.learn(demo, method="sequential-joint")
+    scene = build_scene(tool, "right", action_point=point)
+    starts = {arm: scene.neutral_pose(arm) for arm in ARMS}
+    plan = model.plan(point, starts, 1.0)
+    outcome = evaluate(execute(scene, plan), scene.tool_spec)
+    assert outcome.success, outcome.message
+    with pytest.raises(PlanRejected) as info:
+        execute(scene, plan, options=ExecutorOptions(hold_settled=True))
+    assert info.value.reason == "predicted_collision"
+    assert "gripper" in str(info.value) and "mp1.after" in str(info.value)

@@ -121,8 +121,11 @@ class ExecutorOptions:
     #: :data:`tooluse.sim.plan_check.SETTLE_STEP` in every joint, e.g. the tool arm holding
     #: the tool while the other arm presses, kept a fraction of a millimetre off by its
     #: posture task) holds its command until its target changes, as an arm that reached
-    #: its target does; False keeps solving its IK every tick (the step stays rounding noise)
-    hold_settled: bool = True
+    #: its target does (40 % fewer IK ticks). Off by default (every arm solved every tick
+    #: until it reaches its target): a held arm no longer yields to the other arm, and on
+    #: held-out points the baseline's joint-space return then runs the button arm's gripper
+    #: into the held tool arm's (docs/simulation.md)
+    hold_settled: bool = False
     #: plan check, transits: the goals a transit may end at
     #: (:data:`tooluse.sim.plan_check.TRANSIT_GOALS`): ``"plain"`` also the plain IK's
     #: solutions projected into the joint range, ``"aware"`` (the rule before) the
@@ -167,7 +170,7 @@ class ExecutorOptions:
     def paper(cls, **overrides: object) -> ExecutorOptions:
         """The paper-faithful execution: plain IK towards neutral, no plan check."""
         base: dict[str, object] = {"collision_avoidance": False, "posture": "neutral",
-                                   "check_plan": False, "hold_settled": False}
+                                   "check_plan": False}
         base.update(overrides)
         return cls(**base)  # type: ignore[arg-type]
 
@@ -176,8 +179,7 @@ class ExecutorOptions:
         """The collision-aware execution as it was before replanning (issue 10's): every
         motion step judged at its end, no joint-space transit, every arm's IK solved every
         tick until it reaches its target."""
-        base: dict[str, object] = {"arrival": "step-end", "transit": "none",
-                                   "hold_settled": False}
+        base: dict[str, object] = {"arrival": "step-end", "transit": "none"}
         base.update(overrides)
         return cls(**base)  # type: ignore[arg-type]
 
