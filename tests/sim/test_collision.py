@@ -276,3 +276,23 @@ def test_pair_prefilter_never_drops_a_pair_within_reach(seed: int) -> None:
     within = np.array([mujoco.mj_geomDistance(cm.model, cm.data, int(a), int(b), 10.0, fromto)
                        for a, b in zip(arrays.g1, arrays.g2, strict=True)]) < arrays.reach
     assert np.all(near[within])
+
+
+def test_the_tool_radius_covers_every_part_shape() -> None:
+    # regression: the transit radii of a spec tool with a sphere part (the stapler's pivot)
+    # raised IndexError (only boxes and cylinders were measured)
+    from pathlib import Path
+
+    from tooluse.sim.collision import tool_radius
+    from tooluse.sim.executor import transit_radii
+    from tooluse.sim.toolspec import load_tool_spec
+
+    spec = load_tool_spec(Path(__file__).parent / "data" / "stapler.toml")
+    assert {p.kind for p in spec.collision_parts} >= {"sphere"}
+    r = tool_radius(spec)
+    assert r == spec.radius_about_button() and 0.05 < r < 0.5
+    scene = build_scene(spec, "right")
+    assert transit_radii(scene)[0] == max(r, 0.06)
+    for tool in TOOLS:
+        built_in = build_scene(tool, "right").tool_spec
+        assert tool_radius(built_in) == built_in.radius_about_button()

@@ -362,26 +362,14 @@ class CollisionModel:
 
 def tool_radius(spec: object) -> float:
     """Radius (m) of the smallest sphere about the button's rest position that holds the
-    whole tool: every corner of every part's bounding box, in the tool frame.
+    whole tool: every corner of every collision part's bounding box, in the tool frame
+    (:meth:`~tooluse.sim.toolspec.ToolSpec.radius_about_button`, for every part shape).
 
     This is the tool's extent as seen from where the button arm presses it; the teacher
     records it as the demonstration's ``release_clearance`` (the return that follows the
     tool follows it while the hand is within this distance of where it pressed).
     """
-    from scipy.spatial.transform import Rotation
-
-    button = np.asarray(spec.button.rest_position, dtype=np.float64)  # type: ignore[attr-defined]
-    far = 0.0
-    for part in spec.parts:  # type: ignore[attr-defined]
-        if part.kind == "box":
-            half = np.asarray(part.size[:3], dtype=np.float64)
-        else:  # cylinder: radius, half length along its z
-            half = np.array([part.size[0], part.size[0], part.size[1]], dtype=np.float64)
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-        w, x, y, z = part.quat_wxyz
-        corners = Rotation.from_quat([x, y, z, w]).apply(signs * half) + np.asarray(part.position)
-        far = max(far, float(np.max(np.linalg.norm(corners - button, axis=1))))
-    return far
+    return float(spec.radius_about_button())  # type: ignore[attr-defined]
 
 
 def _product(model: mujoco.MjModel, a: Sequence[int], b: Sequence[int]) -> list[tuple[int, int]]:
