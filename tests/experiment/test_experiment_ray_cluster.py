@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import shutil
 import signal
 import socket
@@ -69,6 +70,11 @@ def ray_head() -> Iterator[str]:
         pytest.skip("the ray command is not installed beside this Python")
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="ray-")  # short: Ray's socket paths must stay < 108 chars
+    # Ray >= 2.5x starts clusters with token authentication: the head and this driver
+    # share a token made for this test (a real cluster copies one to every node)
+    token = os.environ.get("RAY_AUTH_TOKEN") or secrets.token_hex(32)
+    saved = os.environ.get("RAY_AUTH_TOKEN")
+    os.environ["RAY_AUTH_TOKEN"] = token
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(SRC), *filter(None, [os.environ.get("PYTHONPATH")])]), "RAY_USAGE_STATS_ENABLED": "0"}
     head = subprocess.Popen(
@@ -98,6 +104,10 @@ def ray_head() -> Iterator[str]:
     finally:
         _stop(head)
         shutil.rmtree(temp, ignore_errors=True)
+        if saved is None:
+            os.environ.pop("RAY_AUTH_TOKEN", None)
+        else:
+            os.environ["RAY_AUTH_TOKEN"] = saved
 
 
 @pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
