@@ -49,14 +49,14 @@ def test_executor_options_reach_the_runs_and_name_their_results(tmp_path: Path) 
     result = run_protocol("paper", tmp_path, tools=["drill"], configs=["c00", "c01"],
                           trial=_overrides_trial, workers=1, progress=False,
                           executor_options={"transit_close": "fingers",
-                                            "time_scaling": "saturation"})
-    assert result.out_dir == tmp_path / "paper-time_scaling-saturation-transit_close-fingers"
+                                            "time_scaling": "none"})
+    assert result.out_dir == tmp_path / "paper-time_scaling-none-transit_close-fingers"
     assert len(result.rows) == 4
     for row in result.rows:
-        assert json.loads(_details(row)["overrides"]) == {"time_scaling": "saturation",
+        assert json.loads(_details(row)["overrides"]) == {"time_scaling": "none",
                                                           "transit_close": "fingers"}
     summary = json.loads((result.out_dir / "summary.json").read_text())
-    assert summary["executor_options"] == {"time_scaling": "saturation",
+    assert summary["executor_options"] == {"time_scaling": "none",
                                            "transit_close": "fingers"}
     with pytest.raises(ValidationError, match="time_scaling"):  # checked before any run
         run_protocol("paper", tmp_path / "bad", trial="synthetic", progress=False,

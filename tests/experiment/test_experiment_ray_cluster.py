@@ -119,14 +119,14 @@ def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(ray_head: str,
 
     want = json.loads(FROZEN.read_text())["rows"]
     result = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
-                          execution="aware", backend="ray", ray_address=ray_head,
+                          execution="aware-noreplan", backend="ray", ray_address=ray_head,
                           progress=False, video=False, timelines=False)
     assert len(result.rows) == 4
     for row in result.rows:
         assert {c: row[c] for c in COLUMNS} == want[row["key"]], row["key"]
     # a resume against the cluster finds every run stored and runs nothing
     again = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
-                         execution="aware", backend="ray", ray_address=ray_head,
+                         execution="aware-noreplan", backend="ray", ray_address=ray_head,
                          progress=False, video=False, timelines=False)
     assert [r["key"] for r in again.rows] == [r["key"] for r in result.rows]
     assert [r["wall_time_s"] for r in again.rows] == [r["wall_time_s"] for r in result.rows]

@@ -119,12 +119,12 @@ def test_wider_replanning_turns_a_plan_refused_before_into_a_tool_use(key) -> No
 def test_time_scaling_lets_the_servos_follow_a_saturated_approach() -> None:
     point = Pose(np.array([0.55, 0.02, -0.15]), np.array([0.0, 0.0, 0.0, 1.0]))  # c02
     scene, plan = _case("drill", point, master_seed=0)
-    plain = execute(scene, plan, options=ExecutorOptions())
+    plain = execute(scene, plan, options=ExecutorOptions(time_scaling="none"))
     outcome = evaluate(plain, scene.tool_spec)
     assert plain.metadata["execution"]["plan_check"]["ok"]  # the commands keep the margins
     assert not outcome.success and outcome.failure_reason == "collision"  # the arm does not
     assert "slowdowns" not in plain.metadata["execution"]["plan_check"]
-    slowed = execute(scene, plan, options=ExecutorOptions(time_scaling="saturation"))
+    slowed = execute(scene, plan, options=ExecutorOptions())  # the default
     outcome = evaluate(slowed, scene.tool_spec)
     assert outcome.success, outcome.message
     slowdowns = slowed.metadata["execution"]["plan_check"]["slowdowns"]

@@ -146,8 +146,9 @@ class ExecutorOptions:
     #: plan check: time scaling of an accepted plan (:data:`TIME_SCALINGS`): ``"saturation"``
     #: runs each stretch where the IK commands a joint at its velocity limit slower, so
     #: that its commands stay within :data:`TRANSIT_SPEED_FRACTION` of the limits
-    #: (kept if the slowed plan passes the check too); ``"none"`` (the rule before)
-    time_scaling: str = "none"
+    #: (kept if the slowed plan passes the check too); ``"none"`` (the rule before, and
+    #: ``noreplan()``'s)
+    time_scaling: str = "saturation"
 
     def __post_init__(self) -> None:
         choices: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -177,9 +178,10 @@ class ExecutorOptions:
     @classmethod
     def noreplan(cls, **overrides: object) -> ExecutorOptions:
         """The collision-aware execution as it was before replanning (issue 10's): every
-        motion step judged at its end, no joint-space transit, every arm's IK solved every
-        tick until it reaches its target."""
-        base: dict[str, object] = {"arrival": "step-end", "transit": "none"}
+        motion step judged at its end, no joint-space transit, no time scaling, every arm's
+        IK solved every tick until it reaches its target."""
+        base: dict[str, object] = {"arrival": "step-end", "transit": "none",
+                                   "time_scaling": "none"}
         base.update(overrides)
         return cls(**base)  # type: ignore[arg-type]
 
