@@ -397,7 +397,8 @@ def test_time_scaling_leaves_a_plan_that_never_saturates_as_it_is(scene, plan, s
     assert out[0] is sched and out[1] is calm and out[2] is check
     with pytest.raises(ValidationError, match="time_scaling"):
         ex.ExecutorOptions(time_scaling="fast")
-    assert ex.ExecutorOptions().time_scaling == "none"
+    assert ex.ExecutorOptions().time_scaling == "saturation"  # the default in aware
+    assert ex.ExecutorOptions.noreplan().time_scaling == "none"
 
 
 @settings(max_examples=30, deadline=None)
