@@ -62,21 +62,32 @@ def _stop(head: subprocess.Popen[bytes]) -> None:
     head.wait(timeout=10)
 
 
+#: The driver, in a process of its own: Ray keeps a process's authentication token once it
+#: has read it, so a driver in this process would leave a token behind for the tests after
+#: it (a local ``ray.init`` then fails with ``InvalidAuthToken``).
+DRIVER = """
+import sys
+from tooluse.experiment import run_protocol
+run_protocol("paper", sys.argv[1], tools=["glue-pen"], configs=["c00", "c01"],
+             execution="aware-noreplan", backend="ray", ray_address=sys.argv[2],
+             progress=False, video=False, timelines=False)
+"""
+PROBE = "import ray, sys; ray.init(address=sys.argv[1], log_to_driver=False); ray.shutdown()"
+
+
 @pytest.fixture(scope="module")
-def ray_head() -> Iterator[str]:
+def ray_head() -> Iterator[tuple[str, dict[str, str]]]:
     pytest.importorskip("ray", reason="ray is an optional extra (pip install 'tooluse[ray]')")
     ray_bin = shutil.which("ray", path=str(Path(sys.executable).parent)) or shutil.which("ray")
     if ray_bin is None:
         pytest.skip("the ray command is not installed beside this Python")
     port = _free_port()
     temp = tempfile.mkdtemp(prefix="ray-")  # short: Ray's socket paths must stay < 108 chars
-    # Ray >= 2.5x starts clusters with token authentication: the head and this driver
-    # share a token made for this test (a real cluster copies one to every node)
-    token = os.environ.get("RAY_AUTH_TOKEN") or secrets.token_hex(32)
-    saved = os.environ.get("RAY_AUTH_TOKEN")
-    os.environ["RAY_AUTH_TOKEN"] = token
+    # Ray 2.61 starts clusters with token authentication: the head and the driver share a
+    # token made for this test (a real cluster copies one to every node)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        [str(SRC), *filter(None, [os.environ.get("PYTHONPATH")])]), "RAY_USAGE_STATS_ENABLED": "0"}
+        [str(SRC), *filter(None, [os.environ.get("PYTHONPATH")])]), "RAY_USAGE_STATS_ENABLED": "0",
+        "RAY_AUTH_TOKEN": os.environ.get("RAY_AUTH_TOKEN") or secrets.token_hex(32)}
     head = subprocess.Popen(
         [ray_bin, "start", "--head", f"--port={port}", "--node-ip-address=127.0.0.1",
          "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
@@ -85,51 +96,49 @@ def ray_head() -> Iterator[str]:
     )
     address = f"127.0.0.1:{port}"
     try:
-        import ray
-
         deadline = time.monotonic() + 120
         while True:  # the head is up once a driver can connect
             if head.poll() is not None:
                 err = head.stderr.read().decode(errors="replace") if head.stderr else ""
                 pytest.skip(f"ray start --head failed: {err[-500:]}")
-            try:
-                ray.init(address=address, log_to_driver=False)
-                ray.shutdown()
+            probe = subprocess.run([sys.executable, "-c", PROBE, address], env=env,
+                                   capture_output=True, text=True, timeout=120)
+            if probe.returncode == 0:
                 break
-            except (ConnectionError, RuntimeError):
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(1.0)
-        yield address
+            if time.monotonic() > deadline:
+                raise AssertionError(f"no driver could connect to {address}: "
+                                     f"{probe.stderr[-1000:]}")
+            time.sleep(1.0)
+        yield address, env
     finally:
         _stop(head)
         shutil.rmtree(temp, ignore_errors=True)
-        if saved is None:
-            os.environ.pop("RAY_AUTH_TOKEN", None)
-        else:
-            os.environ["RAY_AUTH_TOKEN"] = saved
+
+
+def _drive(out: Path, address: str, env: dict[str, str]) -> list[dict[str, object]]:
+    from tooluse.experiment.runner import load_results
+
+    done = subprocess.run([sys.executable, "-c", DRIVER, str(out), address], env=env,
+                          capture_output=True, text=True, timeout=1200)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return load_results(out / "paper-aware-noreplan-execution")
 
 
 @pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
-def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(ray_head: str,
-                                                                tmp_path: Path) -> None:
+def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(
+        ray_head: tuple[str, dict[str, str]], tmp_path: Path) -> None:
     from test_experiment_identity import COLUMNS, FROZEN  # this folder is on sys.path
 
-    from tooluse.experiment import run_protocol
-
+    address, env = ray_head
     want = json.loads(FROZEN.read_text())["rows"]
-    result = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
-                          execution="aware-noreplan", backend="ray", ray_address=ray_head,
-                          progress=False, video=False, timelines=False)
-    assert len(result.rows) == 4
-    for row in result.rows:
+    rows = _drive(tmp_path, address, env)
+    assert len(rows) == 4
+    for row in rows:
         assert {c: row[c] for c in COLUMNS} == want[row["key"]], row["key"]
     # a resume against the cluster finds every run stored and runs nothing
-    again = run_protocol("paper", tmp_path, tools=["glue-pen"], configs=["c00", "c01"],
-                         execution="aware-noreplan", backend="ray", ray_address=ray_head,
-                         progress=False, video=False, timelines=False)
-    assert [r["key"] for r in again.rows] == [r["key"] for r in result.rows]
-    assert [r["wall_time_s"] for r in again.rows] == [r["wall_time_s"] for r in result.rows]
+    again = _drive(tmp_path, address, env)
+    assert [r["key"] for r in again] == [r["key"] for r in rows]
+    assert [r["wall_time_s"] for r in again] == [r["wall_time_s"] for r in rows]
 
 
 def test_a_worker_without_the_demonstrations_stops_instead_of_teaching_anew(
