@@ -33,7 +33,7 @@ from tooluse.experiment import teach_seed
 from tooluse.experiment.trial import teach_demonstration
 from tooluse.frames import Pose
 from tooluse.model import ToolUseModel
-from tooluse.sim.executor import ExecutorOptions, execute
+from tooluse.sim.executor import RULES_BEFORE, ExecutorOptions, execute
 from tooluse.sim.monitor import evaluate
 from tooluse.sim.plan_check import PlanRejected
 from tooluse.sim.scene import build_scene
@@ -55,7 +55,7 @@ WIDE_POINTS = {
 }
 
 #: the replanning rules before the wider ones
-BEFORE = {"replan_on": "unreachable", "transit_goals": "aware", "transit_close": "fingers"}
+BEFORE = RULES_BEFORE
 
 
 def _case(tool: str, point: Pose | None = None, master_seed: int = 1):  # type: ignore[no-untyped-def]

@@ -349,7 +349,8 @@ def test_plain_goals_are_projected_into_the_joint_range(offsets, joint, side) ->
 
     pose = Pose(p.copy(), Rotation.from_matrix(m).as_quat())
     inside = IKResult(np.clip(q, lo, hi), 0.0, 0.0, 1)
-    out = _plain_goals(ik, pose, q, None, [IKResult(q.copy(), 0.0, 0.0, 1), inside])
+    out = _plain_goals(ik, pose, q, None, plain.solve_robust(pose, None),
+                       [IKResult(q.copy(), 0.0, 0.0, 1), inside])
     assert len(out) == 2 + 2  # the candidates, plain IK from the command and from neutral
     for res in out:
         assert np.all(res.q >= lo) and np.all(res.q <= hi)

@@ -75,6 +75,10 @@ REPLAN_ON: tuple[str, ...] = ("unreachable", "untracked")
 TRANSIT_CLOSE: tuple[str, ...] = ("fingers", "tracking")
 #: Time scaling of accepted plans (``ExecutorOptions.time_scaling``).
 TIME_SCALINGS: tuple[str, ...] = ("none", "saturation")
+#: The replanning rules before the wider ones: the transit replanning always tries these
+#: first, and the options' own values only where they leave the plan refused.
+RULES_BEFORE: dict[str, str] = {"replan_on": "unreachable", "transit_goals": "aware",
+                                "transit_close": "fingers"}
 
 
 @dataclass(frozen=True)
@@ -613,27 +617,8 @@ def _prepare(scene: Scene, plan: Plan, opt: ExecutorOptions, timeout: float | No
     if collision is not None:
         check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
         if opt.check_plan and opt.transit == "joint":
-            first = _replan_transits(scene, plan, opt, n_max, dt, starts, collision, sched,
-                                     result, check)
-            if not first[2].ok and (opt.transit_goals != "aware"
-                                    or opt.replan_on != "unreachable"
-                                    or opt.transit_close != "fingers"):
-                # the wider rules only where the rules before leave the plan refused: a
-                # plan they accept runs exactly as it did
-                if result.stopped and opt.replan_on == "untracked" and any(
-                        st.kind != "hold" and st.interpolation == "cartesian"
-                        for st in plan.steps):
-                    # they look for an untracked step also behind the first collision
-                    result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations,
-                                   posture=posture, resume=(result, len(result.interaction)),
-                                   scan=collision, settle=opt.hold_settled)
-                    check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
-                wide = _replan_transits(scene, plan, opt, n_max, dt, starts, collision,
-                                        sched, result, check, wide=True)
-                if wide[2].ok:
-                    first = (wide[0], wide[1],
-                             dataclasses.replace(wide[2], refused_before=first[2].reason))
-            sched, result, check = first
+            sched, result, check = _replan(scene, plan, opt, n_max, dt, starts, collision,
+                                           iks, sched, result, check)
         if opt.check_plan and opt.time_scaling == "saturation" and check.ok:
             sched, result, check = _slow_saturated(scene, plan, opt, starts, collision,
                                                    sched, result, check)
@@ -681,6 +666,33 @@ def transit_delay(transit: Transit, path: FloatArray, dt: float) -> float:
     return float(np.ceil(max(need - duration, 0.0) / dt - 1e-9) * dt)
 
 
+def _replan(
+    scene: Scene, plan: Plan, opt: ExecutorOptions, n_max: int, dt: float,
+    starts: Mapping[str, FloatArray], collision: CollisionModel, iks: Mapping[str, ArmIK],
+    sched: TickSchedule, result: Sweep, check: PlanCheck,
+) -> tuple[TickSchedule, Sweep, PlanCheck]:
+    """The transit replanning by the rules before (:data:`RULES_BEFORE`), then, only where
+    those leave the plan refused, by ``opt``'s wider rules: a plan the rules before accept
+    runs exactly as it did, and one that stays refused keeps the refusal it had."""
+    before = _replan_transits(scene, plan, opt, n_max, dt, starts, collision, sched, result,
+                              check)
+    if before[2].ok or all(getattr(opt, k) == v for k, v in RULES_BEFORE.items()):
+        return before
+    if result.stopped and opt.replan_on == "untracked" and any(
+            st.kind != "hold" and st.interpolation == "cartesian" for st in plan.steps):
+        # the wider rules look for an untracked step also behind the first collision
+        result = sweep(plan, sched, iks, starts, iterations=opt.ik_iterations,
+                       posture=opt.posture == "demonstration",
+                       resume=(result, len(result.interaction)), scan=collision,
+                       settle=opt.hold_settled)
+        check = evaluate_sweep(plan, sched, result, collision, arrival=opt.arrival)
+    w_sched, w_result, w_check = _replan_transits(scene, plan, opt, n_max, dt, starts,
+                                                  collision, sched, result, check, wide=True)
+    if not w_check.ok:
+        return before
+    return w_sched, w_result, dataclasses.replace(w_check, refused_before=before[2].reason)
+
+
 def _replan_transits(
     scene: Scene, plan: Plan, opt: ExecutorOptions, n_max: int, dt: float,
     starts: Mapping[str, FloatArray], collision: CollisionModel, sched: TickSchedule,
@@ -695,11 +707,10 @@ def _replan_transits(
     the first radius whose plan passes the check, or fails only at a later step, is kept
     (and that step is replanned in turn). When no radius helps, that step's check stands.
 
-    ``wide``: with ``opt``'s wider rules (``replan_on``, ``transit_goals``) instead of the
-    rules before (``"unreachable"``, ``"aware"``)."""
-    replan_on = opt.replan_on if wide else "unreachable"
-    goals = opt.transit_goals if wide else "aware"
-    close = opt.transit_close if wide else "fingers"
+    ``wide``: with ``opt``'s wider rules (``replan_on``, ``transit_goals``,
+    ``transit_close``) instead of the rules before (:data:`RULES_BEFORE`)."""
+    rules = opt if wide else dataclasses.replace(opt, **RULES_BEFORE)  # type: ignore[arg-type]
+    replan_on, goals, close = rules.replan_on, rules.transit_goals, rules.transit_close
 
     def replannable(c: PlanCheck) -> bool:
         return c.untracked is not None and (
@@ -947,6 +958,7 @@ __all__ = [
     "MAX_TRANSITS",
     "MAX_TRANSIT_DELAY",
     "REPLAN_ON",
+    "RULES_BEFORE",
     "TIME_SCALINGS",
     "TRANSIT_CLOSE",
     "TRANSIT_RADII",

@@ -518,9 +518,10 @@ def plan_transit(
     candidates = [first]
     if reference is not None and np.all(np.isfinite(reference)):
         candidates.append(ik.solve(pose, reference))
-    candidates.append(ik.solve(pose, shared_solver(ik.arm).solve_robust(pose, None).q))
+    robust = shared_solver(ik.arm).solve_robust(pose, None)
+    candidates.append(ik.solve(pose, robust.q))
     if goals == "plain":
-        candidates = _plain_goals(ik, pose, q_from, reference, candidates)
+        candidates = _plain_goals(ik, pose, q_from, reference, robust, candidates)
     elif goals != "aware":
         raise ValidationError(f"goals must be one of {list(TRANSIT_GOALS)}, got {goals!r}")
     tried: list[FloatArray] = []
@@ -543,16 +544,16 @@ TRANSIT_GOALS = ("aware", "plain")
 
 
 def _plain_goals(ik: ArmIK, pose: Any, q_from: FloatArray, reference: FloatArray | None,
-                 candidates: list[IKResult]) -> list[IKResult]:
+                 robust: IKResult, candidates: list[IKResult]) -> list[IKResult]:
     """``candidates`` and the plain IK's solutions of ``pose`` (from ``q_from``, from
-    ``reference`` and from neutral with restarts), each projected into ``ik``'s joint
-    range, with its pose error recomputed there."""
+    ``reference``, and ``robust``: from neutral with restarts), each projected into
+    ``ik``'s joint range, with its pose error recomputed there."""
     plain = shared_solver(ik.arm)
     found = list(candidates)
     found.append(plain.solve(pose, q_from))
     if reference is not None and np.all(np.isfinite(reference)):
         found.append(plain.solve(pose, reference))
-    found.append(plain.solve_robust(pose, None))
+    found.append(robust)
     lo, hi = ik._joint_range()
     out = []
     for res in found:
@@ -660,7 +661,7 @@ class _ClearanceScan:
             return  # nothing moved since the last look: the same clearances
         self._last = state
         self.collision.set_state({arm: commands[arm] for arm in ARMS},
-                                 {arm: float(sched.targets[arm][2][k]) for arm in ARMS})
+                                 dict(zip(ARMS, state[1], strict=True)))
         t = float(sched.tick_times[k] - sched.t0)
         for c in self.collision.clearances(None, phase=phase):
             if c.pair_class not in self.best or c.distance < self.best[c.pair_class].distance:
