@@ -1,6 +1,7 @@
 """``--backend ray`` on a real cluster: a Ray head started with ``ray start`` on the
 loopback address, a small protocol sent to it with ``ray_address``, and the rows compared
-with the local pool's (the frozen rows of test_experiment_identity.py).
+with the local pool's, computed in the same test (the small protocol of
+test_experiment_identity.py).
 
 Skipped when ray (the optional ``ray`` extra) is not installed. The head runs in a session
 of its own and the teardown ends exactly that session's processes.
@@ -8,7 +9,6 @@ of its own and the teardown ends exactly that session's processes.
 
 from __future__ import annotations
 
-import json
 import os
 import secrets
 import shutil
@@ -127,16 +127,16 @@ def _drive(out: Path, address: str, env: dict[str, str]) -> list[dict[str, objec
 @pytest.mark.skipif(not HAVE_SIM, reason=f"the simulator pieces are not all built: {MISSING}")
 def test_a_protocol_on_a_ray_cluster_gives_the_local_pools_rows(
         ray_head: tuple[str, dict[str, str]], tmp_path: Path) -> None:
-    from test_experiment_identity import COLUMNS, FROZEN  # this folder is on sys.path
+    from test_experiment_identity import COLUMNS, small_protocol  # this folder is on sys.path
 
     address, env = ray_head
-    want = json.loads(FROZEN.read_text())["rows"]
-    rows = _drive(tmp_path, address, env)
+    want = small_protocol(tmp_path / "local", workers=2)  # the local pool's rows
+    rows = _drive(tmp_path / "cluster", address, env)
     assert len(rows) == 4
     for row in rows:
         assert {c: row[c] for c in COLUMNS} == want[row["key"]], row["key"]
     # a resume against the cluster finds every run stored and runs nothing
-    again = _drive(tmp_path, address, env)
+    again = _drive(tmp_path / "cluster", address, env)
     assert [r["key"] for r in again] == [r["key"] for r in rows]
     assert [r["wall_time_s"] for r in again] == [r["wall_time_s"] for r in rows]
 

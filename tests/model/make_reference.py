@@ -1,11 +1,14 @@
-"""Write the fixtures of tests/model/test_base_rule.py from the code as it is.
+"""Write the fixtures of tests/model/test_model_files_and_base_rule.py from the code as it is.
 
-Run once with the pre-follow-tool code (commit efac2c8, ``python tests/model/make_reference.py``)
-to freeze today's plans: ``base_reference.json`` holds a SHA-256 digest of every plan array
-(bit for bit) and a few summaries for diagnosing a mismatch; ``model_v1_drill.json`` is a
-schema-version-1 model file and ``plan_v1_drill.parquet`` a plan file without joint columns,
-both written by that code. Re-running it with newer code must not be needed: the test asserts
-that ``return_rule="base"`` still gives these very numbers.
+Run with the pre-follow-tool code (commit efac2c8) to freeze its plans:
+``PYTHONPATH=<efac2c8 checkout>/src python tests/model/make_reference.py --freeze NOTE``
+adds this machine's set to ``base_reference.json`` (a SHA-256 digest of every plan array, bit
+for bit, and a few summaries for diagnosing a mismatch, per machine arithmetic:
+tests/frozen_arithmetic.py); ``--check`` compares with this machine's set; ``--files`` writes
+``model_v1_drill.json`` (a schema-version-1 model file) and ``plan_v1_drill.parquet`` (a plan
+file without joint columns), as that code wrote them on 17 Dec 2026. Re-running it with newer
+code must not be needed: the test asserts that ``return_rule="base"`` still gives these very
+numbers.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from frozen_arithmetic import add_set, frozen_here
 from tooluse.frames import Pose
 from tooluse.model import ToolUseModel
 from tooluse.synthetic import synthetic_demo
@@ -93,15 +98,21 @@ def main() -> None:
             ref[sc["name"] + "-model"] = describe(make_plan(
                 ToolUseModel.learn(demo, method=method), demo.action_point(),
                 {k: v for k, v in sc["plan"].items() if k != "method"}, **extra))
+    sets_file = HERE / "base_reference.json"
     if len(sys.argv) > 1 and sys.argv[1] == "--check":
-        old = json.loads((HERE / "base_reference.json").read_text())
-        print("identical" if old == ref else "DIFFERENT")
-        return
-    (HERE / "base_reference.json").write_text(json.dumps(ref, indent=1))
-    demo = synthetic_demo("drill").demo
-    model = ToolUseModel.learn(demo)
-    model.save(HERE / "model_v1_drill.json")
-    model.plan(demo.action_point(), dt=0.1).to_parquet(HERE / "plan_v1_drill.parquet")
+        here = frozen_here(json.loads(sets_file.read_text())["sets"])
+        print("no set of this machine" if here is None else
+              "identical" if here["ref"] == ref else "DIFFERENT")
+    elif len(sys.argv) > 2 and sys.argv[1] == "--freeze":
+        add_set(sets_file, "ref", ref, sys.argv[2])
+        print(f"stored this machine's set in {sets_file}")
+    elif len(sys.argv) > 1 and sys.argv[1] == "--files":
+        demo = synthetic_demo("drill").demo
+        model = ToolUseModel.learn(demo)
+        model.save(HERE / "model_v1_drill.json")
+        model.plan(demo.action_point(), dt=0.1).to_parquet(HERE / "plan_v1_drill.parquet")
+    else:
+        print(__doc__)
 
 
 if __name__ == "__main__":

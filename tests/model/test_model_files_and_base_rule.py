@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from frozen_arithmetic import check_frozen
 from tooluse.errors import FileFormatError, ModelError, SchemaVersionError
 from tooluse.frames import Pose
 from tooluse.model import MODEL_SCHEMA_VERSION, ToolUseModel
@@ -20,6 +22,11 @@ from tooluse.synthetic import synthetic_demo
 DATA = Path(__file__).parent / "data"
 FIELDS = ("positions", "quaternions", "linear_velocities", "angular_velocities",
           "gripper_command")
+#: what a plan computed here may differ from one in a file written on another machine (m,
+#: rad, m/s, rad/s): the machines' round-off in the fit and the rollout, seen up to 2.1e-9
+#: (numpy's vector kernels and OpenBLAS's differ by CPU); bit-identity on one machine is
+#: what test_base_rule_reproduces_the_plans_before_the_rule_bit_for_bit checks
+CROSS_MACHINE = 1e-7
 
 
 def _reference_module():
@@ -34,22 +41,33 @@ def _reference_module():
 def test_base_rule_reproduces_the_plans_before_the_rule_bit_for_bit() -> None:
     """Digests of every plan array frozen from the code before the return rule (and the
     package split): drill at the seen and a moved P' with moved start poses and
-    duration_scale, two presses, a left tool arm with its own return, both baselines."""
-    ref = json.loads((DATA / "base_reference.json").read_text())
+    duration_scale, two presses, a left tool arm with its own return, both baselines. Bit
+    for bit per machine arithmetic: the digests are stored per machine probe
+    (tests/frozen_arithmetic.py), each set computed by the code before the rule (efac2c8)."""
     mod = _reference_module()
+    got = {}
     for sc in mod.scenarios():
         demo = synthetic_demo(**sc["demo"]).demo
         plan = mod.make_plan(ToolUseModel.learn(demo), demo.action_point(), sc["plan"],
                              return_rule="base")
         assert plan.metadata["return_rule"] == "base"
-        got, want = mod.describe(plan), ref[sc["name"]]
-        assert got["steps"] == want["steps"], sc["name"]
-        assert got["times"] == want["times"], sc["name"]
+        got[sc["name"]] = mod.describe(plan)
+    sets = [{**s, "ref": {name: s["ref"][name] for name in got}}
+            for s in json.loads((DATA / "base_reference.json").read_text())["sets"]]
+    check_frozen(got, sets, "ref", "the base rule's plans", compare=_compare_plans)
+
+
+def _compare_plans(got: dict, want: dict) -> None:
+    """Raise at the first plan array that differs, with its sums and last samples."""
+    for name, g_plan in got.items():
+        w_plan = want[name]
+        assert g_plan["steps"] == w_plan["steps"], name
+        assert g_plan["times"] == w_plan["times"], name
         for arm in ("left", "right"):
             for f in FIELDS:
-                g, w = got["arms"][arm][f], want["arms"][arm][f]
+                g, w = g_plan["arms"][arm][f], w_plan["arms"][arm][f]
                 assert g["sha256"] == w["sha256"], (
-                    f"{sc['name']} {arm} {f}: sum {g['sum']!r} vs {w['sum']!r}, "
+                    f"{name} {arm} {f}: sum {g['sum']!r} vs {w['sum']!r}, "
                     f"last {g['last']} vs {w['last']}"
                 )
 
@@ -67,9 +85,9 @@ def test_a_schema_1_model_loads_and_replays_the_base_rule(tmp_path) -> None:
     assert a.metadata["return_rule"] == "base"
     for arm in ("left", "right"):
         assert a.arms[arm].joint_reference is None
-        for f in FIELDS:  # a loaded model computes its forced responses afresh: round-off
+        for f in FIELDS:  # the file's weights were fitted on another machine: its round-off
             np.testing.assert_allclose(getattr(a.arms[arm], f), getattr(b.arms[arm], f),
-                                       rtol=0, atol=1e-12)
+                                       rtol=0, atol=CROSS_MACHINE)
     with pytest.raises(ModelError, match="re-learn"):
         old.plan(p2, return_rule="follow-tool")
     old.plan(p2, method="sequential-joint", return_rule="follow-tool")  # baselines: no rule
@@ -144,8 +162,9 @@ def test_old_plan_files_load_without_a_joint_reference() -> None:
     np.testing.assert_array_equal(old.times, new.times)
     for arm in ("left", "right"):
         assert old.arms[arm].joint_reference is None
-        for f in FIELDS:
-            np.testing.assert_array_equal(getattr(old.arms[arm], f), getattr(new.arms[arm], f))
+        for f in FIELDS:  # the file was planned on another machine: its round-off
+            np.testing.assert_allclose(getattr(old.arms[arm], f), getattr(new.arms[arm], f),
+                                       rtol=0, atol=CROSS_MACHINE)
 
 
 def test_every_name_importable_before_the_split_still_is() -> None:

@@ -2,9 +2,12 @@
 every recorded sample of one episode per execution, frozen from the code before the
 optimisations (commit 339ae6d), must come out bit for bit.
 
-A digest changes when a scene, tool, teacher or margin changes on purpose; then refreeze
-it (``python tests/sim/test_execution_identity.py`` prints the new values) in the same
-commit, and say why.
+Bit for bit holds per machine arithmetic (``tests/frozen_arithmetic.py``): the digests are
+stored per machine probe in ``data/execution_digests.json``, each set computed by the
+frozen code (339ae6d, with the test of a995b5b) on its machine. A digest changes when a
+scene, tool, teacher or margin changes on purpose; then refreeze every set from the new
+code (``python tests/sim/test_execution_identity.py --freeze NOTE`` replaces this
+machine's set, printing the digests) in the same commit, and say why.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,15 +23,18 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("mink")
 
-#: (tool, tool arm, execution) -> sha256 of the episode's samples, collisions and metadata.
-FROZEN = {
-    ("drill", "right", "aware-noreplan"):
-        "3bfb1bd0a7f24dfeb84d8739ede4040a7695be7a9515fc48010378cc5f8bca2c",
-    ("drill", "right", "paper"):
-        "3466fdc6f5528d198d490394f8b2e6e657c9aa9f1ae688134b54e937d2335a84",
-    ("glue-pen", "left", "aware-noreplan"):
-        "5e4b54234fd853831f75923d235975eb34392c00e2f6e1e9bcdf3dfbd3439fc6",
-}
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from frozen_arithmetic import add_set, check_frozen
+
+#: the digest sets: [{"probe", "machine", "frozen_from", "digests": {case: sha256}}]
+DIGESTS = Path(__file__).parent / "data" / "execution_digests.json"
+#: (tool, tool arm, execution): the episodes whose digests are frozen
+CASES = (("drill", "right", "aware-noreplan"), ("drill", "right", "paper"),
+         ("glue-pen", "left", "aware-noreplan"))
+
+
+def case_key(case: tuple[str, str, str]) -> str:
+    return "/".join(case)
 
 
 def episode_digest(episode) -> str:  # type: ignore[no-untyped-def]
@@ -64,12 +71,19 @@ def _episode(tool: str, tool_arm: str, execution: str):  # type: ignore[no-untyp
     return execute(scene, plan, seed=3, options=ExecutorOptions.for_execution(execution))
 
 
-@pytest.mark.parametrize("case", sorted(FROZEN))
+@pytest.mark.parametrize("case", CASES)
 def test_an_episode_is_bit_identical_to_the_frozen_one(case: tuple[str, str, str]) -> None:
-    assert episode_digest(_episode(*case)) == FROZEN[case]
+    sets = json.loads(DIGESTS.read_text())["sets"]
+    for s in sets:
+        s["digest"] = s["digests"][case_key(case)]
+    check_frozen(episode_digest(_episode(*case)), sets, "digest", f"episode {case}")
 
 
-if __name__ == "__main__":  # print the digests of the code as it is
-    for case in sorted(FROZEN):
-        print(case, episode_digest(_episode(*case)))
+if __name__ == "__main__":  # print (with --freeze NOTE: store) this machine's digests
+    digests = {case_key(case): episode_digest(_episode(*case)) for case in CASES}
+    for key, value in digests.items():
+        print(key, value)
+    if len(sys.argv) > 2 and sys.argv[1] == "--freeze":
+        add_set(DIGESTS, "digests", digests, sys.argv[2])
+        print(f"stored in {DIGESTS}")
     sys.exit(0)

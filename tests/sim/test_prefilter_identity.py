@@ -1,0 +1,29 @@
+"""The pair pre-filters (bounding spheres, the floor's height) only skip work:
+an episode whose IK rows and clearances ask MuJoCo's exact distance of *every* pair comes
+out bit for bit as the pre-filtered one, on whatever machine the test runs (the frozen
+digests of test_execution_identity.py hold per machine arithmetic only)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("mink")
+
+from tooluse.sim import collision
+
+from .test_execution_identity import _episode, episode_digest
+
+
+def _all_pairs(self: collision.PairArrays, data: object) -> np.ndarray:
+    return np.ones(len(self), dtype=bool)
+
+
+@pytest.mark.parametrize("case", [("drill", "right", "aware"), ("tacker", "left", "aware")])
+def test_the_prefilters_change_no_sample(case: tuple[str, str, str],
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    fast = episode_digest(_episode(*case))
+    monkeypatch.setattr(collision.PairArrays, "candidates", _all_pairs)
+    exhaustive = episode_digest(_episode(*case))
+    assert fast == exhaustive
