@@ -274,7 +274,8 @@ def test_candidates_are_the_plain_pre_filter(scene, seed, phase, arm) -> None:
 
 def test_rows_of_touching_pairs_are_the_one_pair_at_a_time_ones(scene, monkeypatch) -> None:
     """Pairs whose closest points coincide (no normal: the centres' line is used) give
-    the same rows as the code one pair at a time."""
+    the same rows as the code one pair at a time (the Python rows; the compiled ones:
+    tests/sim/test_native_rows.py)."""
     real = mujoco.mj_geomDistance
     touched = []
 
@@ -293,7 +294,7 @@ def test_rows_of_touching_pairs_are_the_one_pair_at_a_time_ones(scene, monkeypat
     compared = 0
     for _ in range(20):
         _random_pose(ik, rng)
-        got, got_h = limit.rows(ik.configuration.data, 0.01)
+        got, got_h = limit.python_rows(ik.configuration.data, 0.01)
         want, want_h = _reference_rows(limit, ik.configuration.data, 0.01)
         if want is None:
             assert got is None

@@ -1,7 +1,8 @@
-"""The pair pre-filters (bounding spheres, the floor's height) only skip work:
-an episode whose IK rows and clearances ask MuJoCo's exact distance of *every* pair comes
-out bit for bit as the pre-filtered one, on whatever machine the test runs (the frozen
-digests of test_execution_identity.py hold per machine arithmetic only)."""
+"""The pair pre-filters (bounding spheres, the floor's height, and the compiled rows' boxes)
+only skip work: an episode whose IK rows and clearances ask MuJoCo's exact distance of
+*every* pair, in Python, comes out bit for bit as the pre-filtered one (compiled rows where
+they build), on whatever machine the test runs (the frozen digests of
+test_execution_identity.py hold per machine arithmetic only)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("mink")
 
-from tooluse.sim import collision
+from tooluse.sim import collision, ik
 
 from .test_execution_identity import _episode, episode_digest
 
@@ -25,5 +26,6 @@ def test_the_prefilters_change_no_sample(case: tuple[str, str, str],
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     fast = episode_digest(_episode(*case))
     monkeypatch.setattr(collision.PairArrays, "candidates", _all_pairs)
+    monkeypatch.setattr(ik._PairLimit, "rows", ik._PairLimit.python_rows)
     exhaustive = episode_digest(_episode(*case))
     assert fast == exhaustive

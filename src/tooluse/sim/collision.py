@@ -29,6 +29,7 @@ import numpy as np
 from tooluse._schema import ARMS, check_arm, other_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
+from tooluse.sim import native
 from tooluse.sim.robot import ARM_JOINTS, FINGER_JOINTS, GRIP_BODY, build_robot_spec
 
 #: m, an arm (links, gripper and a held tool) and Baxter's head, torso and pedestal.
@@ -66,6 +67,33 @@ MARGINS: Mapping[str, float] = {
     "table": TABLE_MARGIN,
     "tool_table": TOOL_TABLE_MARGIN,
 }
+
+
+#: m, how far beyond its reach a pair's box bound (:func:`half_extents`) must be for the
+#: compiled rows' pre-filter to drop it: far above the error of MuJoCo's convex distances,
+#: so a dropped pair's ``mj_geomDistance`` would have returned its reach and dropping it
+#: changes nothing (tests/sim/test_prefilter_identity.py).
+BOX_SLACK = 1e-4
+
+
+def half_extents(model: mujoco.MjModel) -> FloatArray:
+    """(ngeom, 3) half sizes of a box about each geom's frame that holds the geom: exact for
+    boxes, cylinders, capsules, spheres and ellipsoids, the bounding sphere's cube for any
+    other type (planes, unbounded, are never given to a box bound)."""
+    half = np.repeat(model.geom_rbound[:, None], 3, axis=1).astype(float)
+    g = mujoco.mjtGeom
+    box, ellipsoid, cylinder = int(g.mjGEOM_BOX), int(g.mjGEOM_ELLIPSOID), int(g.mjGEOM_CYLINDER)
+    capsule, sphere = int(g.mjGEOM_CAPSULE), int(g.mjGEOM_SPHERE)
+    for i, (kind, size) in enumerate(zip(model.geom_type.tolist(), model.geom_size, strict=True)):
+        if kind in (box, ellipsoid):
+            half[i] = size
+        elif kind == cylinder:
+            half[i] = (size[0], size[0], size[1])
+        elif kind == capsule:
+            half[i] = (size[0], size[0], size[1] + size[0])
+        elif kind == sphere:
+            half[i] = size[0]
+    return half
 
 
 @dataclass(frozen=True)
@@ -108,6 +136,7 @@ class PairArrays:
         self._x1 = np.empty((len(self.g1), 3))
         self._x2 = np.empty((len(self.g1), 3))
         self._lists: tuple[list[int], list[int], list[float], list[str], list[int]] | None = None
+        self._native: native.NativePairs | bool | None = False  # False: not built yet
 
     def __len__(self) -> int:
         return len(self.g1)
@@ -122,6 +151,45 @@ class PairArrays:
             self._lists = (self.g1.tolist(), self.g2.tolist(), self.reach.tolist(),
                            list(self.pair_class), sorted(first.values()))
         return self._lists
+
+    def native_pairs(self, model: mujoco.MjModel) -> native.NativePairs | None:
+        """The compiled closest-pair query of these pairs (None where the compiled code is
+        not available: :func:`tooluse.sim.native.status`)."""
+        if self._native is False:
+            self._native = None
+            if native.available() and len(self.g1):
+                order = list(dict.fromkeys(self.pair_class))
+                index = np.array([order.index(c) for c in self.pair_class], dtype=np.int32)
+                moves = np.zeros(model.nbody, dtype=bool)
+                self._native = native.NativePairs(model, self.native_arrays(model, moves),
+                                                  index)
+        return self._native if isinstance(self._native, native.NativePairs) else None
+
+    def native_arrays(self, model: mujoco.MjModel, moves: np.ndarray) -> dict[str, np.ndarray]:
+        """The pairs' constant arrays for the compiled rows (:mod:`tooluse.sim.native`):
+        geoms, bodies, whether each body moves (``moves``, per body), the pre-filter's kind
+        (0 bounded, 1 unbounded, 2 above a plane) and bounds, reaches and margins."""
+        n = len(self.g1)
+        kind = np.where(self._bounded, 0, 1).astype(np.uint8)
+        kind[self._plane_k] = 2
+        plane_reach = np.zeros(n)
+        plane_reach[self._plane_k] = self._plane_reach
+        half = half_extents(model)
+        rbound = model.geom_rbound
+        b1, b2 = model.geom_bodyid[self.g1], model.geom_bodyid[self.g2]
+        out = {
+            "g1": self.g1, "g2": self.g2, "b1": b1, "b2": b2,
+            "mv1": moves[b1], "mv2": moves[b2], "kind": kind,
+            "reach": self.reach, "cut": np.array([r - 1e-12 for r in self.reach.tolist()]),
+            "margin": self.margin, "rsum2": self._rsum2, "plane_reach": plane_reach,
+            "far": self.reach + BOX_SLACK, "h1": half[self.g1], "h2": half[self.g2],
+            "rb1": rbound[self.g1], "rb2": rbound[self.g2],
+        }
+        ints = {"g1", "g2", "b1", "b2"}
+        flags = {"mv1", "mv2", "kind"}
+        return {k: np.ascontiguousarray(v, dtype=np.int32 if k in ints else
+                                        np.uint8 if k in flags else np.float64)
+                for k, v in out.items()}
 
     def candidates(self, data: mujoco.MjData) -> np.ndarray:
         """Boolean mask of the pairs that may be within their ``reach`` in ``data``'s pose."""
@@ -327,6 +395,22 @@ class CollisionModel:
                     if fresh:
                         sets.append(PairSet(ps.pair_class, ps.margin, fresh))
             arrays = self._arrays[key] = PairArrays(self.model, sets)
+        g1, g2, _reach, classes, _first = arrays.lists()
+        compiled = arrays.native_pairs(self.model)
+        if compiled is not None:  # the same loop in C (tests/sim/test_native_rows.py)
+            best = {classes[k]: (dist, k) for _c, dist, k in
+                    compiled.closest(self.data, arrays.candidates(self.data))}
+        else:
+            best = self._closest_python(arrays)
+        out = {}
+        for cls, (dist, k) in best.items():
+            out[cls] = Clearance(cls, dist, self._body_name(g1[k]), self._body_name(g2[k]),
+                                 float(arrays.margin[k]))
+        return [out[c] for c in PAIR_CLASSES if c in out]
+
+    def _closest_python(self, arrays: PairArrays) -> dict[str, tuple[float, int]]:
+        """:meth:`clearances`' query in Python: per class the smallest distance and its
+        pair."""
         # only the pairs the pre-filter keeps need the exact distance; in a loop over every
         # pair in order, a class's first pair enters (at its bound when it is not near),
         # later pairs that are not near are skipped and only strictly closer ones replace
@@ -350,11 +434,7 @@ class CollisionModel:
             c = best.get(cls)
             if c is None or dist < c[0]:
                 best[cls] = (dist, k)
-        out = {}
-        for cls, (dist, k) in best.items():
-            out[cls] = Clearance(cls, dist, self._body_name(g1[k]), self._body_name(g2[k]),
-                                 float(arrays.margin[k]))
-        return [out[c] for c in PAIR_CLASSES if c in out]
+        return best
 
     def _body_name(self, geom: int) -> str:
         return str(self.model.body(int(self.model.geom_bodyid[geom])).name)

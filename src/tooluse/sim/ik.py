@@ -45,6 +45,7 @@ from mink.solve_ik import _compute_qp_objective as _mink_objective
 from tooluse._schema import ARMS, check_arm
 from tooluse.errors import SimulationError, ValidationError
 from tooluse.frames import FloatArray, Pose
+from tooluse.sim import native
 from tooluse.sim.collision import CollisionModel, PairArrays, PairSet
 from tooluse.sim.robot import (
     ARM_JOINTS,
@@ -645,6 +646,9 @@ class _PairLimit(mink.Limit):
         self._fromto_buf = np.empty((n, 6))
         self._jac1_buf = np.zeros((n, 3, model.nv))
         self._jac2_buf = np.zeros((n, 3, model.nv))
+        # the compiled rows (bit for bit these; tooluse.sim.native), where they build
+        self.native = (native.NativePairs(model, pairs.native_arrays(model, moves))
+                       if native.available() and len(pairs) else None)
 
     def compute_qp_inequalities(self, configuration: mink.Configuration,
                                 dt: float) -> mink.Constraint:
@@ -655,7 +659,17 @@ class _PairLimit(mink.Limit):
         return mink.Constraint(G=rows, h=bounds)
 
     def rows(self, data: mujoco.MjData, dt: float) -> tuple[FloatArray | None, FloatArray]:
-        """``G`` and ``h`` of the damper rows in ``data``'s pose (None: no pair in reach).
+        """``G`` and ``h`` of the damper rows in ``data``'s pose (None: no pair in reach):
+        compiled where :mod:`tooluse.sim.native` builds, else :meth:`python_rows`, bit for
+        bit the same (tests/sim/test_native_rows.py)."""
+        if self.native is not None:
+            return self.native.rows(data, min(1.0, dt / COLLISION_TIME_CONSTANT),
+                                    COLLISION_PUSH)
+        return self.python_rows(data, dt)
+
+    def python_rows(self, data: mujoco.MjData,
+                    dt: float) -> tuple[FloatArray | None, FloatArray]:
+        """:meth:`rows` in Python.
 
         One ``mj_geomDistance`` per pre-filtered pair and one ``mj_jac`` per moving body
         of a pair in reach; the normals, signs and bounds per pair in plain floats, the
