@@ -28,6 +28,7 @@ import glob
 import hashlib
 import logging
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -87,7 +88,8 @@ def _build() -> tuple[ctypes.CDLL, int, int]:
     cc = _compiler()
     if cc is None:
         raise OSError("no C compiler found (set CC, or install cc/gcc/clang)")
-    tag = hashlib.sha256(source + " ".join((cc, *CFLAGS, sys.platform)).encode()).hexdigest()
+    machine = (sys.platform, platform.machine(), sys.implementation.cache_tag)
+    tag = hashlib.sha256(source + " ".join((cc, *CFLAGS, *machine)).encode()).hexdigest()
     folder = _cache_dir()
     target = folder / f"pair_rows-{tag[:16]}.so"
     if not target.exists():
