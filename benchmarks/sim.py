@@ -99,6 +99,8 @@ def main() -> None:
         ],
     )
 
+    phys_rt = phys * scene.model.opt.timestep  # simulated seconds per CPU second, physics
+
     # 2. full episodes (physics + control + IK + recording), both executions
     cm = build_collision_model(scene)
     aware_ik = ArmIK("right", collision=cm)
@@ -107,8 +109,17 @@ def main() -> None:
         lambda: aware_ik.track_arrays(target.position, target.quaternion, q, 0.01, 1))
     print(f"IK tick, one arm, collision-aware: {fmt_time(aware_med)} median "
           f"({aware_best / ours_best:.1f}x the plain tick)")
-    for name in ("aware", "paper"):
-        options = ExecutorOptions.for_execution(name, check_plan=False)
+    # the default execution checks (sweeps) the whole plan before moving, replanning and
+    # time scaling where it must: the episode a user runs; without the check, the IK runs
+    # inside the control loop (what the figures before 23 Dec 2026 measured)
+    for name, label, options in (
+        ("aware", "aware execution, default (pre-motion check)",
+         ExecutorOptions.for_execution("aware")),
+        ("aware", "aware execution, no pre-motion check",
+         ExecutorOptions.for_execution("aware", check_plan=False)),
+        ("paper", "paper execution, no pre-motion check",
+         ExecutorOptions.for_execution("paper", check_plan=False)),
+    ):
         walls, cpus = [], []
         episode = None
         for _ in range(3):
@@ -120,8 +131,9 @@ def main() -> None:
         sim_time = episode.duration
         best_cpu, med_wall = min(cpus), statistics.median(walls)
         target_rt = ">= 20x" if name == "aware" else ">= 5x"
+        bound = sim_time / phys_rt
         print_table(
-            f"full {tool} episode from the teacher's plan, {name} execution ({sim_time:.1f} s "
+            f"full {tool} episode from the teacher's plan, {label} ({sim_time:.1f} s "
             f"simulated, {len(episode)} ticks)",
             ["measure", "value", "target"],
             [
@@ -129,12 +141,14 @@ def main() -> None:
                 ["CPU time (best of 3)", fmt_time(best_cpu), ""],
                 ["real-time factor (CPU)", f"{sim_time / best_cpu:.1f}x", target_rt],
                 ["real-time factor (wall, median)", f"{sim_time / med_wall:.1f}x", ""],
+                ["CPU / physics-only bound", f"{best_cpu / bound:.1f}x", ""],
                 ["timed out", str(episode.timed_out), ""],
             ],
         )
-        print(f"episode ({name}): {sim_time:.1f} s simulated in {med_wall:.2f} s wall "
+        print(f"episode ({label}): {sim_time:.1f} s simulated in {med_wall:.2f} s wall "
               f"({sim_time / med_wall:.1f}x real time), CPU {best_cpu:.2f} s "
-              f"({sim_time / best_cpu:.1f}x)")
+              f"({sim_time / best_cpu:.1f}x; {best_cpu / bound:.1f}x its physics-only bound "
+              f"of {fmt_time(bound)})")
 
     # 3. video views (what a kept run's video costs per frame and camera)
     _views(scene)
