@@ -25,7 +25,10 @@ def _all_pairs(self: collision.PairArrays, data: object) -> np.ndarray:
 def test_the_prefilters_change_no_sample(case: tuple[str, str, str],
                                          monkeypatch: pytest.MonkeyPatch) -> None:
     fast = episode_digest(_episode(*case))
-    monkeypatch.setattr(collision.PairArrays, "candidates", _all_pairs)
+    # the Python queries (what runs without a C compiler), pre-filtered as they are
     monkeypatch.setattr(ik._PairLimit, "rows", ik._PairLimit.python_rows)
-    exhaustive = episode_digest(_episode(*case))
-    assert fast == exhaustive
+    monkeypatch.setattr(collision.PairArrays, "native_pairs", lambda self, model: None)
+    assert episode_digest(_episode(*case)) == fast
+    # and every pair asked
+    monkeypatch.setattr(collision.PairArrays, "candidates", _all_pairs)
+    assert episode_digest(_episode(*case)) == fast

@@ -84,6 +84,8 @@ def _libmujoco() -> ctypes.CDLL:
 
 def _build() -> tuple[ctypes.CDLL, int, int]:
     """The compiled library and the addresses of mj_geomDistance and mj_jac."""
+    if not hasattr(mujoco.MjModel, "_address") or not hasattr(mujoco.MjData, "_address"):
+        raise OSError(f"mujoco {mujoco.__version__} does not expose its structs' addresses")
     source = SOURCE.read_bytes()
     cc = _compiler()
     if cc is None:
