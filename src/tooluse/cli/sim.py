@@ -1,4 +1,5 @@
-"""``tooluse sim run | teach | render | tool check``: the simulated Baxter from the command line.
+"""``tooluse sim run | teach | render | info | tool check``: the simulated Baxter, from the
+command line.
 
 Thin commands over :mod:`tooluse.sim`; user errors are
 :class:`~tooluse.errors.ToolUseError` and end in one line (exit 2).
@@ -283,6 +284,39 @@ def render(
     scene = build_scene(spec, tool_arm, p)
     save_frame(scene, output, camera, width, height)
     _console().print(f"{camera} view written to {output}", highlight=False, markup=False)
+
+
+@sim_app.command("info")
+def info() -> None:
+    """What the simulator runs on here: versions, the renderer, the compiled pair queries
+    (tooluse.sim.native) and the machine (for bug reports and comparing machines)."""
+    import os
+    import platform
+    import sys
+    from importlib import metadata
+
+    from rich.table import Table
+
+    from tooluse.sim import native
+
+    def version(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    table = Table(title="tooluse sim info")
+    table.add_column("what")
+    table.add_column("value")
+    table.add_row("python", f"{platform.python_version()} ({sys.executable})")
+    for name in ("tooluse", "mujoco", "mink", "daqp", "numpy", "scipy"):
+        table.add_row(name, version(name))
+    table.add_row("machine", f"{platform.machine()}, {os.cpu_count()} cores, "
+                  f"{platform.processor() or platform.platform()}")
+    table.add_row("renderer (MUJOCO_GL)", os.environ.get("MUJOCO_GL", "(unset: MuJoCo's default)"))
+    table.add_row("compiled pair queries", native.status())
+    table.add_row("their cache", str(native.cache_dir()))
+    _console().print(table)
 
 
 @tool_app.command("check")

@@ -59,7 +59,8 @@ class PairSetup(ctypes.Structure):
     ]
 
 
-def _cache_dir() -> Path:
+def cache_dir() -> Path:
+    """Where the compiled library is kept (see the module docstring)."""
     if os.environ.get("TOOLUSE_CACHE"):
         return Path(os.environ["TOOLUSE_CACHE"])
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
@@ -92,7 +93,7 @@ def _build() -> tuple[ctypes.CDLL, int, int]:
         raise OSError("no C compiler found (set CC, or install cc/gcc/clang)")
     machine = (sys.platform, platform.machine(), sys.implementation.cache_tag)
     tag = hashlib.sha256(source + " ".join((cc, *CFLAGS, *machine)).encode()).hexdigest()
-    folder = _cache_dir()
+    folder = cache_dir()
     target = folder / f"pair_rows-{tag[:16]}.so"
     if not target.exists():
         folder.mkdir(parents=True, exist_ok=True)
