@@ -121,6 +121,8 @@ class PairArrays:
         self.margin = np.array([ps.margin for ps in pair_sets for _ in ps.pairs], dtype=float)
         self.pair_class = [ps.pair_class for ps in pair_sets for _ in ps.pairs]
         self.reach = self.margin + DETECTION_DISTANCE
+        #: a pair is in reach when its distance is below this (its reach, less round-off)
+        self.cut = self.reach - 1e-12
         rbound = model.geom_rbound
         self._bounded = (rbound[self.g1] > 0) & (rbound[self.g2] > 0)
         self._rsum = rbound[self.g1] + rbound[self.g2] + self.reach
@@ -180,7 +182,7 @@ class PairArrays:
         out = {
             "g1": self.g1, "g2": self.g2, "b1": b1, "b2": b2,
             "mv1": moves[b1], "mv2": moves[b2], "kind": kind,
-            "reach": self.reach, "cut": np.array([r - 1e-12 for r in self.reach.tolist()]),
+            "reach": self.reach, "cut": self.cut,
             "margin": self.margin, "rsum2": self._rsum2, "plane_reach": plane_reach,
             "far": self.reach + BOX_SLACK, "h1": half[self.g1], "h2": half[self.g2],
             "rb1": rbound[self.g1], "rb2": rbound[self.g2],

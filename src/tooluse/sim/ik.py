@@ -636,7 +636,7 @@ class _PairLimit(mink.Limit):
         body = model.geom_bodyid
         self._g1, self._g2 = pairs.g1.tolist(), pairs.g2.tolist()
         self._reach = pairs.reach.tolist()
-        self._cut = [r - 1e-12 for r in self._reach]
+        self._cut = pairs.cut.tolist()
         self._b1 = [int(body[g]) for g in self._g1]
         self._b2 = [int(body[g]) for g in self._g2]
         self._mv1 = moves[np.asarray(self._b1, dtype=np.int64)].tolist()

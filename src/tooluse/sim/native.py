@@ -197,7 +197,8 @@ class NativePairs:
         pairs ``near`` (bool, per pair: the caller's pre-filter) asked (the loop of
         :meth:`tooluse.sim.collision.CollisionModel.clearances`)."""
         d = self._pointers(data)[0]
-        mask = np.ascontiguousarray(near, dtype=np.uint8)
+        # a bool array is one byte per pair already: its bytes as the uint8 mask, no copy
+        mask = np.ascontiguousarray(near, dtype=np.bool_).view(np.uint8)
         self._closest(ctypes.byref(self._setup), self._m, d,
                       geom_distance or self.geom_distance, mask.ctypes.data,
                       self._class.ctypes.data, self.nclass, self._best_dist.ctypes.data,
