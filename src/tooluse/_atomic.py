@@ -40,11 +40,7 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     try:
         yield tmp
         if tmp.is_dir():
-            if target.exists():
-                import shutil
-
-                shutil.rmtree(target)
-            tmp.rename(target)
+            swap_in_folder(tmp, target)
         else:
             os.replace(tmp, target)
     except BaseException:
@@ -55,6 +51,35 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         else:
             tmp.unlink(missing_ok=True)
         raise
+
+
+def swap_in_folder(new: Path, target: Path) -> None:
+    """Move the finished folder ``new`` to ``target`` (both in one folder).
+
+    An existing ``target`` is first moved aside (renamed, not copied) and removed only once
+    ``new`` is in place; if moving ``new`` in fails, the old ``target`` is put back, so at
+    every moment ``target`` is either the old folder or the whole new one.
+    """
+    import shutil
+
+    if not target.exists() and not target.is_symlink():
+        new.rename(target)
+        return
+    holder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old",
+                                   dir=target.parent))
+    backup = holder / "old"
+    try:
+        target.rename(backup)
+    except BaseException:
+        holder.rmdir()
+        raise
+    try:
+        new.rename(target)
+    except BaseException:
+        backup.rename(target)  # should this fail too, the old folder stays in ``holder``
+        holder.rmdir()
+        raise
+    shutil.rmtree(holder, ignore_errors=True)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:

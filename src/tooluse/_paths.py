@@ -18,7 +18,7 @@ naming the path and the fix; nothing is created or changed. The rules (docs/erro
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from tooluse.errors import OutputPathError
@@ -168,11 +168,14 @@ def _check_existing(
             "pass a path in a folder you can write to"
         )
     for source in inputs:
-        if source is not None and same_file(p, source):
+        if source is None:
+            continue
+        if same_file(p, source):
             raise OutputPathError(
                 f"{what} {text!r} is the input {os.fspath(source)!r} (the same file); writing "
                 "it would replace your input: pass another output path"
             )
+        _check_apart(p, source, text, what, folder)
     if suffixes is not None:
         allowed = sorted({s.lower() for s in suffixes})
         if p.suffix.lower() not in allowed:
@@ -184,6 +187,149 @@ def _check_existing(
                 f"of {listed}{none}"
             )
     return p
+
+
+#: Entries an output folder may hold and still be replaced without asking (the scan stops
+#: beyond this many: a folder that large is not one of our outputs).
+FOLDER_SCAN_LIMIT = 100_000
+
+
+def _check_apart(p: Path, source: str | os.PathLike[str], text: str, what: str,
+                 folder: bool) -> None:
+    """Refuse an output inside an input folder (a dataset, a ROS 2 bag), and an output
+    folder that holds an input."""
+    try:
+        src = Path(os.path.realpath(source))
+        out = Path(os.path.realpath(p))
+    except (OSError, ValueError):
+        return
+    shown = _short(os.fspath(source))
+    if src.is_dir() and src in out.parents:
+        raise OutputPathError(
+            f"{what} {_short(text)!r} lies inside the input folder {shown!r}; writing it "
+            "would change your input: pass an output path outside it"
+        )
+    if folder and out in src.parents:
+        raise OutputPathError(
+            f"{what} {_short(text)!r} contains the input {shown!r}; writing it would change "
+            "your input: pass an output path outside the inputs"
+        )
+
+
+def _inside(child: Path, parent: Path) -> bool:
+    """Whether resolved ``child`` is ``parent`` or lies below it."""
+    return child == parent or parent in child.parents
+
+
+def check_output_folder(
+    path: str | os.PathLike[str],
+    *,
+    what: str = "-o",
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+    replaceable: Callable[[Path], str | None] | None = None,
+    kind: str = "output folder",
+) -> Path:
+    """Return ``path`` as a Path if a writer may create (or replace) a whole folder there.
+
+    The rules of :func:`check_output_path` (``folder=True``), and, because the folder is
+    replaced as a whole:
+
+    - not the current folder or a folder above it (``.``, ``..``, ``''``, its absolute path);
+    - not a symbolic link, not an existing file;
+    - not one of the ``inputs``, not inside one (an input folder), and no input inside it;
+    - an existing folder must be empty, or one that ``replaceable`` accepts: it returns
+      ``None`` for a folder this writer wrote before and may replace, else the reason why
+      not (e.g. the first stray file it holds).
+
+    Raises :class:`~tooluse.errors.OutputPathError`; nothing is created or changed.
+    """
+    raw = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    if isinstance(raw, bytes):
+        raw = os.fsdecode(raw)
+    if raw is not None and (raw.strip() in ("", ".") or Path(raw).name in ("", ".", "..")):
+        raise OutputPathError(
+            f"{what} {raw!r} is the current folder or a folder above it; the {kind} is "
+            "replaced as a whole: pass a new folder name, e.g. -o dataset"
+        )
+    p = check_output_path(path, what=what, folder=True)
+    text = os.fspath(p)
+    try:
+        if p.is_symlink():
+            raise OutputPathError(
+                f"{what} {_short(text)!r} is a symbolic link; the {kind} is replaced as a "
+                "whole, so pass the folder itself or a new path"
+            )
+        if p.exists() and not p.is_dir():
+            raise OutputPathError(
+                f"{what} {_short(text)!r} is an existing file, not a folder; the {kind} would "
+                "replace it: pass a new folder name"
+            )
+        target = Path(os.path.realpath(p))
+        here = Path(os.path.realpath(os.getcwd()))
+        if _inside(here, target):
+            raise OutputPathError(
+                f"{what} {_short(text)!r} is the current folder or a folder above it; the "
+                f"{kind} is replaced as a whole: pass a new folder name, e.g. -o dataset"
+            )
+        for source in inputs:
+            if source is None:
+                continue
+            src = Path(os.path.realpath(source))
+            shown = os.fspath(source)
+            if _inside(target, src):
+                how = "is" if target == src else "lies inside"
+                raise OutputPathError(
+                    f"{what} {_short(text)!r} {how} the input {_short(shown)!r}; writing it "
+                    "would change your input: pass an output folder outside the inputs"
+                )
+            if _inside(src, target):
+                raise OutputPathError(
+                    f"{what} {_short(text)!r} contains the input {_short(shown)!r}; replacing "
+                    "it would delete your input: pass an output folder outside the inputs"
+                )
+        if p.is_dir():
+            entries = _first_entry(p)
+            if entries is not None:
+                why = (replaceable(p) if replaceable is not None
+                       else f"it holds {entries!r}")
+                if why is not None:
+                    raise OutputPathError(
+                        f"{what} {_short(text)!r} is an existing folder that is not empty and "
+                        f"not an earlier {kind} ({why}); nothing was changed: pass a new or "
+                        "empty folder, or remove it yourself"
+                    )
+    except OSError as exc:
+        raise OutputPathError(
+            f"{what} {_short(text)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
+    return p
+
+
+def _first_entry(folder: Path) -> str | None:
+    with os.scandir(folder) as it:
+        for entry in it:
+            return entry.name
+    return None
+
+
+def folder_entries(folder: Path, limit: int = FOLDER_SCAN_LIMIT) -> list[str] | None:
+    """Every file below ``folder`` as a relative POSIX path (folders end in ``/``), sorted;
+    ``None`` if there are more than ``limit`` entries or a link among them."""
+    out: list[str] = []
+    stack = [folder]
+    while stack:
+        current = stack.pop()
+        with os.scandir(current) as it:
+            for entry in it:
+                if len(out) >= limit or entry.is_symlink():
+                    return None
+                rel = Path(entry.path).relative_to(folder).as_posix()
+                if entry.is_dir(follow_symlinks=False):
+                    out.append(rel + "/")
+                    stack.append(Path(entry.path))
+                else:
+                    out.append(rel)
+    return sorted(out)
 
 
 def input_path(path: object, what: str = "input") -> Path:
@@ -227,8 +373,11 @@ def os_error_message(exc: OSError) -> str:
 
 
 __all__ = [
+    "FOLDER_SCAN_LIMIT",
     "TEMP_NAME_RESERVE",
+    "check_output_folder",
     "check_output_path",
+    "folder_entries",
     "input_path",
     "os_error_message",
     "same_file",

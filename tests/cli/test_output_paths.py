@@ -165,3 +165,25 @@ def test_paths_with_brackets_are_printed_as_they_are(
         assert exc.value.code == 0, out.err
         if args[0] == "learn":
             assert f"to {model}" in out.out.replace("\n", "")
+
+
+def test_ros2_bag_folder_with_a_users_file_is_not_replaced(
+        root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An earlier ROS 2 bag is replaced as a whole; one holding a file of the user's is not
+    (the export removed it with the old bag)."""
+    out = tmp_path / "plan_bag"
+    args = ["export", str(root / "plan.parquet"), "-o", str(out), "--ros2", "--poses-only",
+            "--no-progress"]
+    main_ok(args)
+    main_ok(args)  # an earlier bag: replaced
+    (out / "notes.txt").write_text("mine")
+    _fails(capsys, args, "notes.txt")
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "metadata.yaml").is_file()
+
+
+def main_ok(args: list[str]) -> None:
+    try:
+        main(args)
+    except SystemExit as exc:
+        assert exc.code in (0, None), exc.code

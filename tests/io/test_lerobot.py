@@ -399,8 +399,10 @@ def test_reader_errors(sim: dict[str, Path], tmp_path: Path) -> None:
 def test_export_errors(sim: dict[str, Path], tmp_path: Path) -> None:
     with pytest.raises(FileFormatError, match="plan"):
         export_dataset([sim["plan"]], tmp_path / "x")
+    empty = tmp_path / "empty"
+    empty.mkdir()
     with pytest.raises(FileFormatError, match="no demonstration or episode"):
-        export_dataset([tmp_path], tmp_path / "x")
+        export_dataset([empty], tmp_path / "x")
     with pytest.raises(ValidationError, match="no head-camera images"):
         export_dataset([sim["demo"]], tmp_path / "x", video=True)
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from tooluse._paths import check_output_path
 from tooluse.errors import ValidationError
 
 if TYPE_CHECKING:
@@ -69,6 +70,7 @@ def import_dataset(
 
     from tooluse.io.lerobot import DatasetMapping, read_episode
 
+    check_output_path(output, what="-o", inputs=[dataset, mapping])
     m = DatasetMapping.from_file(mapping) if mapping is not None else None
     demo = read_episode(dataset, episode, m)
     demo.to_parquet(output)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import time as _time
@@ -34,8 +35,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tooluse._atomic import atomic_path
-from tooluse._paths import check_output_path, os_error_message
+from tooluse._atomic import atomic_path, swap_in_folder
+from tooluse._paths import (
+    check_output_folder,
+    check_output_path,
+    folder_entries,
+    os_error_message,
+)
 from tooluse._schema import ARMS
 from tooluse._validate import as_float, seen
 from tooluse.demo import Demonstration
@@ -275,12 +281,8 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
         with atomic_path(path) as tmp:
             yield tmp
         return
-    check_output_path(path, what="bag folder", folder=True)
-    if path.is_dir() and not (path / "metadata.yaml").is_file():
-        raise OutputPathError(
-            f"bag folder {str(path)!r} exists and is not a ROS 2 bag (no metadata.yaml); "
-            "refusing to replace it: pass a new folder name"
-        )
+    check_output_folder(path, what="bag folder", replaceable=earlier_ros2_bag,
+                        kind="ROS 2 bag")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         holder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
@@ -291,13 +293,24 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
     try:
         inner = holder / path.name
         yield inner
-        if path.is_dir():
-            shutil.rmtree(path)
-        elif path.exists():
-            path.unlink()
-        inner.rename(path)
+        check_output_folder(path, what="bag folder", replaceable=earlier_ros2_bag,
+                            kind="ROS 2 bag")
+        swap_in_folder(inner, path)
     finally:
         shutil.rmtree(holder, ignore_errors=True)
+
+
+def earlier_ros2_bag(folder: Path) -> str | None:
+    """``None`` if ``folder`` holds a ROS 2 bag and nothing else (``metadata.yaml`` and its
+    storage files, named after the folder), which an export may replace; else why not."""
+    if not (folder / "metadata.yaml").is_file():
+        return "no metadata.yaml: it is not a ROS 2 bag"
+    entries = folder_entries(folder)
+    if entries is None:
+        return "it holds a symbolic link or too many files"
+    storage = re.compile(re.escape(folder.name) + r"(_\d+)?\.(db3|mcap)(-shm|-wal|-journal)?")
+    stray = [e for e in entries if e != "metadata.yaml" and not storage.fullmatch(e)]
+    return f"it holds {stray[0]!r} besides the bag" if stray else None
 
 
 def _start_ns(start_time: float | None) -> int:

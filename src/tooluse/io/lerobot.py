@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
 import tomllib
@@ -46,9 +47,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
+from tooluse._atomic import swap_in_folder
+from tooluse._paths import check_output_folder, folder_entries, input_path, os_error_message
 from tooluse._schema import ARMS, TOOLS, check_arm, check_tool
 from tooluse.demo import ArmRecording, Demonstration
-from tooluse.errors import FileFormatError, ValidationError
+from tooluse.errors import FileFormatError, OutputPathError, ValidationError
 from tooluse.frames import FloatArray
 from tooluse.plan import JOINT_SUFFIXES, Plan
 
@@ -63,6 +66,12 @@ VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.m
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 TOOLUSE_META = "meta/tooluse.json"
 TOOLUSE_META_SCHEMA_VERSION = 1
+FPS_RANGE = (1, 1000)  #: Hz, the frame rates export_dataset writes
+VIDEO_FPS_MAX = 120  #: Hz, with --video (every frame is rendered)
+#: pixels (width, height): the head camera renders at most the scene's offscreen buffer
+VIDEO_SIZE_RANGE = ((16, 1280), (16, 960))
+VIDEO_BLOCK = 8  #: width and height are multiples of this (the encoder's macro block)
+MAX_EPISODE_FRAMES = 1_000_000  #: frames of one episode on the fps grid
 
 #: The task string of each tool (``meta/tasks.parquet``).
 TASKS: Mapping[str, str] = {
@@ -131,6 +140,10 @@ def _on_grid(times: FloatArray, fps: int) -> bool:
 def _grid(times: FloatArray, fps: int) -> FloatArray:
     duration = float(times[-1] - times[0])
     n = math.floor(duration * fps + 1e-9) + 1
+    if not 0 < n <= MAX_EPISODE_FRAMES:
+        raise ValidationError(
+            f"an episode of {duration:.6g} s at {fps} Hz would have {n} frames; at most "
+            f"{MAX_EPISODE_FRAMES} fit in one episode: pass a lower --fps")
     return np.arange(n) / fps
 
 
@@ -527,13 +540,17 @@ def write_dataset(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    if (isinstance(episodes, (str, bytes)) or not isinstance(episodes, Sequence)
+            or not all(isinstance(e, EpisodeData) for e in episodes)):
+        raise ValidationError(
+            f"episodes must be a list of EpisodeData (episode_from_demonstration, "
+            f"episode_from_run), got {type(episodes).__name__}")
     if not episodes:
         raise ValidationError("write_dataset needs at least one episode")
     if dtype not in ("float32", "float64"):
         raise ValidationError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
-    if not (isinstance(fps, int) and fps > 0):
-        raise ValidationError(f"fps must be a positive integer (LeRobot's frame rate), got "
-                              f"{fps!r}")
+    with_video = any(e.render is not None for e in episodes)
+    fps = _check_fps(fps, with_video)
     with_joints = all(e.joints is not None for e in episodes)
     if state == "auto":
         state = "joints" if with_joints else "pose"
@@ -546,7 +563,6 @@ def write_dataset(
         )
     elif state not in ("joints", "pose"):
         raise ValidationError(f"state must be 'auto', 'joints' or 'pose', got {state!r}")
-    with_video = any(e.render is not None for e in episodes)
     if with_video and not all(e.render is not None for e in episodes):
         raise ValidationError("either every episode has a head-camera video or none does; "
                               "demonstrations carry no images: export them without --video")
@@ -571,9 +587,15 @@ def write_dataset(
     tasks = sorted({e.tool for e in episodes}, key=_tool_order)
     task_index = {t: i for i, t in enumerate(tasks)}
 
-    root = Path(out_dir)
-    root.parent.mkdir(parents=True, exist_ok=True)
-    holder = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))
+    root = check_output_folder(out_dir, what="dataset folder", replaceable=earlier_export,
+                               kind="export of tooluse export-dataset")
+    try:
+        root.parent.mkdir(parents=True, exist_ok=True)
+        holder = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))
+    except OSError as exc:
+        raise OutputPathError(
+            f"dataset folder {str(root)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
     try:
         tmp = holder / root.name
         rows: list[dict[str, Any]] = []
@@ -655,14 +677,43 @@ def write_dataset(
         }
         (tmp / TOOLUSE_META).write_text(json.dumps(tooluse_meta, indent=2, default=_json),
                                         encoding="utf-8")
-        if root.is_dir():
-            shutil.rmtree(root)
-        elif root.exists():
-            root.unlink()
-        tmp.rename(root)
+        # checked again just before the swap: the folder may have changed while we wrote
+        check_output_folder(root, what="dataset folder", replaceable=earlier_export,
+                            kind="export of tooluse export-dataset")
+        swap_in_folder(tmp, root)
     finally:
         shutil.rmtree(holder, ignore_errors=True)
     return root
+
+
+#: The files an export writes (relative to the dataset folder), as patterns.
+_EXPORT_LAYOUT = re.compile(
+    r"(meta/|meta/(info|stats|tooluse)\.json|meta/tasks\.parquet|meta/episodes/"
+    r"|meta/episodes/chunk-\d{3,}/(file-\d{3,}\.parquet)?"
+    r"|data/|data/chunk-\d{3,}/(file-\d{3,}\.parquet)?"
+    r"|videos/|videos/[\w.]+/|videos/[\w.]+/chunk-\d{3,}/(file-\d{3,}\.mp4)?)")
+
+
+def earlier_export(folder: Path) -> str | None:
+    """``None`` if ``folder`` is a dataset that :func:`export_dataset` wrote (its
+    ``meta/tooluse.json`` says so and it holds only the files an export writes), else why
+    not: an export replaces such a folder, and refuses any other non-empty folder."""
+    entries = folder_entries(folder)
+    if entries is None:
+        return "it holds a symbolic link or too many files"
+    stray = [e for e in entries if not _EXPORT_LAYOUT.fullmatch(e)]
+    if stray:
+        return f"it holds {stray[0]!r}"
+    meta = folder / TOOLUSE_META
+    try:
+        if meta.stat().st_size > 64 * 1024 * 1024:
+            return f"{TOOLUSE_META} is too large"
+        kind = json.loads(meta.read_bytes()).get("kind")
+    except (OSError, ValueError, RecursionError, AttributeError):
+        return f"it has no readable {TOOLUSE_META}"
+    if kind != "lerobot-dataset":
+        return f"{TOOLUSE_META} does not describe a tooluse dataset"
+    return None
 
 
 def _json(value: Any) -> Any:
@@ -715,23 +766,71 @@ def export_dataset(
     ``video``: render the head camera of every simulated episode (``video_size`` = width,
     height); demonstrations have no images, so a dataset with video holds episodes only.
     """
-    found = find_sources(sources)
+    if isinstance(sources, (str, bytes, os.PathLike)) or not isinstance(sources, Sequence):
+        raise ValidationError(
+            f"sources must be a list of paths, got {type(sources).__name__}; pass e.g. "
+            "['demo.parquet']")
+    paths = [input_path(s, "source") for s in sources]
+    if state not in ("auto", "joints", "pose"):
+        raise ValidationError(f"state must be 'auto', 'joints' or 'pose', got {state!r}")
+    if dtype not in ("float32", "float64"):
+        raise ValidationError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
+    if progress is not None and not callable(progress):
+        raise ValidationError(f"progress must be a function (done, total), got "
+                              f"{type(progress).__name__}")
+    if fps is not None:
+        _check_fps(fps, video)
+    if not isinstance(video, bool):
+        raise ValidationError(f"video must be True or False, got {video!r}")
+    if video:
+        _check_video_size(video_size)
+    inputs = [p for p in paths if p.exists()]
+    check_output_folder(out_dir, what="dataset folder", inputs=inputs,
+                        replaceable=earlier_export, kind="export of tooluse export-dataset")
+    found = find_sources(paths)
     if fps is None:
         rate = source_fps(*found[0])
-        fps = round(rate)
-        if fps < 1:
-            raise ValidationError(f"{str(found[0][0])!r} is sampled at {rate:.3g} Hz; pass fps")
-    if not (isinstance(fps, int) and fps > 0):
-        raise ValidationError(f"fps must be a positive integer, got {fps!r}")
+        if not (math.isfinite(rate) and FPS_RANGE[0] - 0.5 <= rate < FPS_RANGE[1] + 0.5):
+            raise ValidationError(
+                f"{str(found[0][0])!r} is sampled at {rate:.3g} Hz, outside "
+                f"{FPS_RANGE[0]}..{FPS_RANGE[1]} Hz; pass fps (--fps)")
+        fps = _check_fps(round(rate), video)
     if video and any(k == "demonstration" for _, k in found):
         first = next(p for p, k in found if k == "demonstration")
         raise ValidationError(
             f"{str(first)!r} is a demonstration, which has no head-camera images; export "
             "demonstrations without --video, or pass only simulated episodes"
         )
-    width, height = video_size
+    width, height = video_size if video else (320, 240)
     eps = [load_source(p, k, fps, video=video, width=width, height=height) for p, k in found]
     return write_dataset(eps, out_dir, fps=fps, state=state, dtype=dtype, progress=progress)
+
+
+def _check_fps(fps: object, video: bool) -> int:
+    top = VIDEO_FPS_MAX if video else FPS_RANGE[1]
+    if isinstance(fps, bool) or not isinstance(fps, (int, np.integer)) or not (
+            FPS_RANGE[0] <= fps <= top):
+        with_video = " with video" if video else ""
+        raise ValidationError(
+            f"fps must be a whole number of frames per second in {FPS_RANGE[0]}..{top}"
+            f"{with_video}, got {fps!r}")
+    return int(fps)
+
+
+def _check_video_size(size: object) -> tuple[int, int]:
+    (w_lo, w_hi), (h_lo, h_hi) = VIDEO_SIZE_RANGE
+    ok = (isinstance(size, (tuple, list)) and len(size) == 2
+          and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in size))
+    if ok:
+        w, h = int(size[0]), int(size[1])  # type: ignore[index]
+        ok = (w_lo <= w <= w_hi and h_lo <= h <= h_hi and w % VIDEO_BLOCK == 0
+              and h % VIDEO_BLOCK == 0)
+    if not ok:
+        raise ValidationError(
+            f"video size must be (width, height) in pixels, multiples of {VIDEO_BLOCK}, width "
+            f"{w_lo}..{w_hi} and height {h_lo}..{h_hi} (the head camera's largest image), got "
+            f"{size!r}; e.g. 320x240")
+    return w, h
 
 
 # ---------------------------------------------------------------------- reading
