@@ -170,6 +170,19 @@ def as_int(
     return v
 
 
+#: Seeds are integers in [0, SEED_MAX] (numpy's SeedSequence takes any non-negative int;
+#: a bound keeps a typo of a thousand digits from being one).
+SEED_MAX = 2**64 - 1
+
+
+def check_seed(name: str, value: object) -> int | np.random.Generator:
+    """A seed: an integer in [0, 2**64 - 1], or a ``numpy.random.Generator`` as it is."""
+    if isinstance(value, np.random.Generator):
+        return value
+    return as_int(name, value, low=0, high=SEED_MAX,
+                  fix="pass a whole number >= 0 (or a numpy Generator)")
+
+
 def as_array(
     name: str,
     value: object,

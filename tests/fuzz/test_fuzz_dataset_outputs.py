@@ -64,7 +64,7 @@ def argv(draw: Any) -> tuple[str, list[str]]:
     cwd = draw(st.sampled_from(CWDS))
     if draw(st.integers(0, 3)) == 0:
         args = ["import-dataset", draw(st.sampled_from(["ds", "../ds", "ds_dirty", "empty"])),
-                "-o", draw(st.sampled_from(OUTPUTS + ["out.parquet", "../out.parquet"]))]
+                "-o", draw(st.sampled_from([*OUTPUTS, "out.parquet", "../out.parquet"]))]
         if draw(st.booleans()):
             args += ["--mapping", draw(st.sampled_from(["map.toml", "../map.toml", "afile"]))]
         if draw(st.booleans()):

@@ -37,6 +37,7 @@ import mujoco
 import numpy as np
 
 from tooluse._schema import ARMS, other_arm
+from tooluse._validate import check_seed
 from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.plan import Plan
@@ -857,9 +858,9 @@ def execute(
     (s); default: plan duration + settle time.
     """
     opt = options or ExecutorOptions()
+    rng = np.random.default_rng(check_seed("seed", seed))
     scene.reset()
     model, data, names = scene.model, scene.data, scene.names
-    rng = np.random.default_rng(seed)
     q0 = {arm: data.qpos[names.arm_qpos[arm]].copy() for arm in ARMS}
     if opt.initial_joint_noise > 0:
         for arm in ARMS:

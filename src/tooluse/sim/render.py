@@ -28,6 +28,7 @@ from tooluse.sim.robot import finger_positions
 from tooluse.sim.scene import Scene
 
 CAMERAS = ("head_camera", "side_camera")
+MIN_IMAGE_SIDE = 16  #: px, the smallest image side rendered
 
 
 def _check_camera(scene: Scene, camera: str) -> None:
@@ -43,6 +44,11 @@ def _renderer(scene: Scene, width: int, height: int, antialias: bool = True) -> 
     (the model's ``vis.quality.offsamples`` is 0 while the context is made, then restored:
     the renderer keeps the buffer it was made with)."""
     gl = scene.model.vis.global_
+    for name, v in (("width", width), ("height", height)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < MIN_IMAGE_SIDE:
+            raise ValidationError(
+                f"image {name} must be a whole number of pixels >= {MIN_IMAGE_SIDE}, got "
+                f"{v!r}")
     if width > gl.offwidth or height > gl.offheight:
         raise ValidationError(
             f"image size {width}x{height} exceeds the offscreen buffer "
