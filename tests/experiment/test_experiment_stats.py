@@ -117,3 +117,25 @@ def test_paired_counts_and_cells() -> None:
     tax = failure_taxonomy(rows, "method")
     assert tax[("sequential-joint",)] == {
         "positioned:unreachable": 1, "pressed:button_missed": 1, "success": 2}
+
+
+def test_paired_between_matches_one_method_across_two_studies() -> None:
+    from tooluse.experiment.stats import paired_between
+
+    def rows(outcomes: dict[str, bool]) -> list[dict[str, object]]:
+        out: list[dict[str, object]] = []
+        for k, ok in outcomes.items():
+            out.append({"pair_key": k, "method": "dmp", "success": ok})
+            out.append({"pair_key": k, "method": "sequential-joint", "success": not ok})
+        return out
+
+    a = rows({"p1": True, "p2": True, "p3": False, "p4": True, "only_a": True})
+    b = rows({"p1": True, "p2": False, "p3": True, "p4": False, "only_b": False})
+    pc = paired_between(a, b, "dmp", "scripted", "human")
+    assert (pc.both, pc.a_only, pc.b_only, pc.neither, pc.unmatched) == (1, 2, 1, 0, 2)
+    assert pc.method_a == "dmp (scripted)" and pc.method_b == "dmp (human)"
+    assert pc.p_value == 1.0
+    base = paired_between(a, b, "sequential-joint")
+    assert (base.both, base.a_only, base.b_only, base.neither) == (0, 1, 2, 1)
+    with pytest.raises(ValidationError, match="two runs"):
+        paired_between(a + a, b, "dmp")

@@ -123,6 +123,34 @@ def paired_counts(rows: Iterable[Row], method_a: str, method_b: str) -> PairedCo
     )
 
 
+def paired_between(
+    rows_a: Iterable[Row], rows_b: Iterable[Row], method: str,
+    label_a: str = "a", label_b: str = "b",
+) -> PairedCounts:
+    """One method's runs in two studies of the same design (e.g. two teachers, two learning
+    configurations) matched by ``pair_key`` (the same action point, condition and seeds) and
+    counted as a 2 x 2 table: A is ``rows_a``, B is ``rows_b``."""
+    def outcomes(rows: Iterable[Row]) -> dict[str, bool]:
+        out: dict[str, bool] = {}
+        for row in rows:
+            if row["method"] == method:
+                if row["pair_key"] in out:
+                    raise ValidationError(
+                        f"pair {row['pair_key']!r} has two runs of {method!r} in one study; "
+                        "pass the rows of one results folder")
+                out[row["pair_key"]] = bool(row["success"])
+        return out
+
+    a, b = outcomes(rows_a), outcomes(rows_b)
+    counts: Counter[tuple[bool, bool]] = Counter((a[k], b[k]) for k in a.keys() & b.keys())
+    return PairedCounts(
+        f"{method} ({label_a})", f"{method} ({label_b})",
+        both=counts[(True, True)], a_only=counts[(True, False)],
+        b_only=counts[(False, True)], neither=counts[(False, False)],
+        unmatched=len(a.keys() ^ b.keys()),
+    )
+
+
 @dataclass(frozen=True)
 class Cell:
     """Success of one method in one group of runs, with its Wilson interval."""
@@ -199,6 +227,7 @@ __all__ = [
     "failure_taxonomy",
     "group",
     "mcnemar_exact",
+    "paired_between",
     "paired_counts",
     "wilson_interval",
 ]
