@@ -82,3 +82,25 @@ def read_columns(
         raise FileFormatError(f"{str(p)!r} metadata lacks {missing}; write the file again")
     columns = {name: table.column(name).to_numpy() for name in table.column_names}
     return header, columns
+
+
+def float_column(path: Path, kind: str, name: str, values: object, *,
+                 finite: bool = False) -> NDArray[np.float64]:
+    """A column of a ``kind`` file as float64, else a FileFormatError naming the column and
+    what it holds; ``finite``: a NaN or inf is an error too (else the caller checks)."""
+    arr = np.asarray(values)
+    if arr.ndim != 1 or arr.dtype.kind not in "iuf":
+        kinds = sorted({type(v).__name__ for v in arr.ravel()[:100]}) if arr.dtype.kind == "O" \
+            else [str(arr.dtype)]
+        raise FileFormatError(
+            f"{str(path)!r}: {kind} column {name!r} holds {', '.join(kinds)} values (shape "
+            f"{arr.shape}); it must hold one number per sample: write the {kind} again"
+        )
+    out = np.asarray(arr, dtype=np.float64)
+    if finite and not np.all(np.isfinite(out)):
+        row = int(np.argmax(~np.isfinite(out)))
+        raise FileFormatError(
+            f"{str(path)!r}: {kind} column {name!r} holds {out[row]} at row {row}; a {kind} "
+            f"file holds finite numbers: write the {kind} again"
+        )
+    return out

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from tooluse._parquet import read_columns, write_columns
+from tooluse._parquet import float_column, read_columns, write_columns
 from tooluse._schema import ARMS, check_arm, check_tool
 from tooluse._validate import seen
 from tooluse.errors import FileFormatError, ValidationError
@@ -352,10 +352,11 @@ class Plan:
         method = f.string("method", header.get("method", "dmp"))
         metadata = f.mapping("metadata", header.get("metadata", {}))
         try:
-            times = _float_column(p, "time", table["time"])
+            times = float_column(p, "plan", "time", table["time"])
             arms = {}
             for arm in ARMS:
-                c = {k: _float_column(p, f"{arm}_{k}", table[f"{arm}_{k}"]) for k in _COLS}
+                c = {k: float_column(p, "plan", f"{arm}_{k}", table[f"{arm}_{k}"])
+                     for k in _COLS}
                 arms[arm] = ArmPlan(
                     positions=np.column_stack([c["x"], c["y"], c["z"]]),
                     quaternions=np.column_stack([c["qx"], c["qy"], c["qz"], c["qw"]]),
@@ -392,21 +393,7 @@ def _read_joint_reference(
             f"{str(path)!r} has part of the joint reference of the {arm} arm: {missing} are "
             "missing; write the plan again"
         )
-    return np.column_stack([_float_column(path, n, table[n]) for n in names])
-
-
-def _float_column(path: Path, name: str, values: object) -> FloatArray:
-    """A plan column as float64 (NaN kept: the caller checks finiteness), else a
-    FileFormatError naming the column and what it holds."""
-    arr = np.asarray(values)
-    if arr.ndim != 1 or arr.dtype.kind not in "iuf":
-        kinds = sorted({type(v).__name__ for v in arr.ravel()[:100]}) if arr.dtype.kind == "O" \
-            else [str(arr.dtype)]
-        raise FileFormatError(
-            f"{str(path)!r}: plan column {name!r} holds {', '.join(kinds)} values (shape "
-            f"{arr.shape}); it must hold one number per sample: write the plan again"
-        )
-    return np.asarray(arr, dtype=np.float64)
+    return np.column_stack([float_column(path, "plan", n, table[n]) for n in names])
 
 
 __all__ = ["JOINT_SUFFIXES", "PLAN_SCHEMA_VERSION", "ArmPlan", "Plan", "PlanStep"]

@@ -112,12 +112,20 @@ def load_results(results_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
     folder = Path(results_dir) / RUNS_DIR
     rows: list[dict[str, Any]] = []
     for path in sorted(folder.glob("*.parquet")) if folder.is_dir() else []:
+        fix = "delete it and resume to rerun it"
         try:
-            rows.extend(pq.read_table(path).to_pylist())
-        except (pa.ArrowInvalid, OSError) as exc:
+            if not path.is_file():
+                raise FileFormatError(f"{path} is not a run file (a folder?); {fix}")
+            found = pq.read_table(path).to_pylist()
+        except (pa.ArrowException, OSError, ValueError) as exc:  # ValueError: bad UTF-8
+            reason = " ".join(str(exc).split())[:300]  # pyarrow's messages span lines
             raise FileFormatError(
-                f"{path} is not a readable run file ({exc}); delete it and resume to rerun it"
-            ) from exc
+                f"{path} is not a readable run file ({reason}); {fix}") from exc
+        for row in found:
+            if not isinstance(row.get("key"), str) or not isinstance(row.get("pair_key"), str):
+                raise FileFormatError(f"{path} holds a row without a run key; it is not a "
+                                      f"run file of tooluse experiment: {fix}")
+        rows.extend(found)
     rows.sort(key=lambda r: r["key"])
     return rows
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from tooluse._parquet import read_columns, write_columns
+from tooluse._parquet import float_column, read_columns, write_columns
 from tooluse._schema import ARMS
 from tooluse.errors import FileFormatError
 from tooluse.frames import FloatArray, Pose
@@ -163,49 +163,102 @@ class Episode:
 
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> Episode:
-        p = Path(path)
-        header, table = read_columns(p, "episode", EPISODE_SCHEMA_VERSION)
+        """Read an episode file; a file that is not one, or whose columns or header are
+        not what an episode holds, is a :class:`FileFormatError` naming what is wrong."""
+        from tooluse._fields import Fields
+        from tooluse._paths import input_path
+
+        p = input_path(path, "episode file")
+        header, table = read_columns(
+            p, "episode", EPISODE_SCHEMA_VERSION,
+            required=("tool", "tool_arm", "plan_method", "timed_out", "action_point",
+                      "neutral", "collisions"))
+        f = Fields(repr(str(p)), "write the episode again (tooluse sim run --episode)")
+        neutral_raw = f.mapping("neutral", header["neutral"])
+        collisions = [
+            _collision(f, f"collisions[{i}]", c)
+            for i, c in enumerate(f.sequence("collisions", header["collisions"],
+                                             max_len=MAX_COLLISIONS))]
+        timed_out = header["timed_out"]
+        if not isinstance(timed_out, bool):
+            f.fail("timed_out", f"must be true or false, got {timed_out!r}")
+        fields: dict[str, Any] = {
+            "tool": f.tool("tool", header["tool"]),
+            "tool_arm": f.string("tool_arm", header["tool_arm"], ARMS),
+            "plan_method": f.string("plan_method", header["plan_method"]),
+            "timed_out": timed_out,
+            "action_point": f.pose("action_point", header["action_point"]),
+            "neutral": {a: f.pose(f"neutral.{a}", f.get("neutral", neutral_raw, a))
+                        for a in ARMS},
+            "collisions": collisions,
+            "metadata": dict(f.mapping("metadata", header.get("metadata", {}))),
+        }
         names = set(table)
 
-        def col(name: str) -> np.ndarray:
-            return table[name]
+        def col(name: str) -> FloatArray:
+            if name not in names:
+                raise FileFormatError(f"{str(p)!r} lacks episode column {name!r}; write the "
+                                      "episode again")
+            return float_column(p, "episode", name, table[name], finite=True)
 
-        def stack(names_: list[str]) -> np.ndarray:
-            return np.column_stack([col(n) for n in names_])
+        def stack(names_: list[str], unit: bool = False) -> FloatArray:
+            values = np.column_stack([col(n) for n in names_])
+            if unit and np.any(np.abs(np.linalg.norm(values, axis=1) - 1.0) > 1e-3):
+                k = int(np.argmax(np.abs(np.linalg.norm(values, axis=1) - 1.0) > 1e-3))
+                raise FileFormatError(f"{str(p)!r}: {names_[0][:-2]}q* at row {k} is not a "
+                                      "unit quaternion; write the episode again")
+            return values
 
-        try:
-            q_names = ("qx", "qy", "qz", "qw")
-            targets_p = {}
-            targets_q = {}
-            for arm in ARMS:
-                if f"{arm}_target_x" in names:
-                    targets_p[arm] = stack([f"{arm}_target_{c}" for c in "xyz"])
-                    targets_q[arm] = stack([f"{arm}_target_{c}" for c in q_names])
-            return cls(
-                times=col("time"),
-                ee_positions={a: stack([f"{a}_{c}" for c in "xyz"]) for a in ARMS},
-                ee_quaternions={a: stack([f"{a}_{c}" for c in q_names]) for a in ARMS},
-                joint_positions={a: stack([f"{a}_joint{k}" for k in range(7)]) for a in ARMS},
-                gripper_opening={a: col(f"{a}_gripper_opening") for a in ARMS},
-                gripper_command={a: col(f"{a}_gripper_command") for a in ARMS},
-                button_travel=col("button_travel"),
-                tip_positions=stack([f"tip_{c}" for c in "xyz"]),
-                tip_quaternions=stack([f"tip_{c}" for c in q_names]),
-                tool_slip=col("tool_slip"),
-                collisions=[Collision.from_dict(c) for c in header["collisions"]],
-                step_index=col("step_index").astype(np.int64),
-                action_point=Pose.from_dict(header["action_point"]),
-                neutral={a: Pose.from_dict(v) for a, v in header["neutral"].items()},
-                tool=header["tool"],
-                tool_arm=header["tool_arm"],
-                timed_out=bool(header["timed_out"]),
-                plan_method=header["plan_method"],
-                target_positions=targets_p,
-                target_quaternions=targets_q,
-                metadata=header.get("metadata", {}),
-            )
-        except KeyError as exc:
-            raise FileFormatError(f"{str(p)!r} lacks episode column or key {exc}") from exc
+        q_names = ("qx", "qy", "qz", "qw")
+        times = col("time")
+        if len(times) < 1 or np.any(np.diff(times) <= 0):
+            raise FileFormatError(f"{str(p)!r}: the time column must hold at least one sample "
+                                  "and increase strictly; write the episode again")
+        targets_p = {}
+        targets_q = {}
+        for arm in ARMS:
+            if f"{arm}_target_x" in names:
+                targets_p[arm] = stack([f"{arm}_target_{c}" for c in "xyz"])
+                targets_q[arm] = stack([f"{arm}_target_{c}" for c in q_names], unit=True)
+        step_index = col("step_index")
+        if np.any(step_index != np.round(step_index)) or np.any(step_index < -1):
+            raise FileFormatError(f"{str(p)!r}: step_index must hold whole numbers >= -1; "
+                                  "write the episode again")
+        return cls(
+            times=times,
+            ee_positions={a: stack([f"{a}_{c}" for c in "xyz"]) for a in ARMS},
+            ee_quaternions={a: stack([f"{a}_{c}" for c in q_names], unit=True) for a in ARMS},
+            joint_positions={a: stack([f"{a}_joint{k}" for k in range(7)]) for a in ARMS},
+            gripper_opening={a: col(f"{a}_gripper_opening") for a in ARMS},
+            gripper_command={a: col(f"{a}_gripper_command") for a in ARMS},
+            button_travel=col("button_travel"),
+            tip_positions=stack([f"tip_{c}" for c in "xyz"]),
+            tip_quaternions=stack([f"tip_{c}" for c in q_names], unit=True),
+            tool_slip=col("tool_slip"),
+            step_index=step_index.astype(np.int64),
+            target_positions=targets_p,
+            target_quaternions=targets_q,
+            **fields,
+        )
+
+
+#: Collision events an episode file may list.
+MAX_COLLISIONS = 100_000
+
+
+def _collision(f: Any, path: str, value: object) -> Collision:
+    d = f.mapping(path, value)
+    extra = sorted(set(d) - set(Collision.__dataclass_fields__))
+    if extra:
+        f.fail(f"{path}.{extra[0]}", "is not a field of a collision")
+    return Collision(
+        time=f.number(f"{path}.time", f.get(path, d, "time")),
+        body_a=f.string(f"{path}.body_a", f.get(path, d, "body_a")),
+        body_b=f.string(f"{path}.body_b", f.get(path, d, "body_b")),
+        group_a=f.string(f"{path}.group_a", f.get(path, d, "group_a")),
+        group_b=f.string(f"{path}.group_b", f.get(path, d, "group_b")),
+        depth=f.number(f"{path}.depth", f.get(path, d, "depth"), low=0.0),
+    )
 
 
 __all__ = ["EPISODE_SCHEMA_VERSION", "Collision", "Episode"]
