@@ -117,9 +117,10 @@ def experiment(
         )
     console = Console()
     from tooluse.sim.executor import parse_overrides
-    from tooluse.sim.toolspec import load_tool_spec
+    from tooluse.sim.toolspec import distinct_tool_specs, load_tool_spec
 
-    specs = [load_tool_spec(p) for p in tool_spec or ()]
+    specs = list(distinct_tool_specs([load_tool_spec(p) for p in tool_spec or ()],
+                                     "--tool-spec").values())
     chosen = [t.strip() for t in tools.split(",") if t.strip()] or [
         *TOOLS, *(s.name for s in specs if s.name not in TOOLS)]
     design = ExtendedDesign().scaled(points) if points > 0 else None

@@ -73,13 +73,13 @@ def resolve_tool_option(
     ``--tool-spec`` (None when neither is given). A tool without a built-in spec needs
     ``--tool-spec``; when both are given, the spec must describe that tool."""
     from tooluse._schema import TOOLS, check_tool
-    from tooluse.sim.tools import resolve_tool
+    from tooluse.sim.tools import check_not_builtin, resolve_tool
     from tooluse.sim.toolspec import load_tool_spec
 
     if tool is not None:
         check_tool(what, tool)
     if tool_spec is not None:
-        spec = load_tool_spec(tool_spec)
+        spec = check_not_builtin(load_tool_spec(tool_spec), "--tool-spec")
         if tool is not None and spec.name != tool:
             raise ValidationError(
                 f"--tool-spec {str(tool_spec)!r} describes the tool {spec.name!r}, but {what} "

@@ -386,21 +386,15 @@ def run_protocol(
 def _given_tools(tool_specs: Sequence[Any]) -> dict[str, Any]:
     """The experiment's tool specs by name (registered so that runs may name them)."""
     from tooluse.experiment.scenarios import register_tool_names
+    from tooluse.sim.toolspec import distinct_tool_specs
 
-    given: dict[str, Any] = {}
-    for spec in tool_specs:
-        name = getattr(spec, "name", None)
-        if not isinstance(name, str) or not hasattr(spec, "grip_from_tool"):
-            raise ValidationError(
-                f"tool_specs must hold tool specs (tooluse.sim.toolspec.load_tool_spec), got "
-                f"{spec!r}"
-            )
+    given: dict[str, Any] = distinct_tool_specs(tool_specs, "tool_specs")
+    for name in given:
         if name in TOOLS:
             raise ValidationError(
                 f"tool_specs holds a spec named {name!r}, a built-in tool; rename the tool "
                 "in its spec file"
             )
-        given[name] = spec
     register_tool_names(list(given))
     return given
 

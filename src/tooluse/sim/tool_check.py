@@ -11,7 +11,9 @@ runs both.
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -138,9 +140,30 @@ def _set_fingers(b: _Bench, name: str, opening: float, qpos: bool = False) -> No
             b.data.qpos[b.model.joint(f"{name}/{f}_finger_joint").qposadr[0]] = v
 
 
+@contextlib.contextmanager
+def _quiet_mujoco(caught: list[str]) -> Iterator[None]:
+    """MuJoCo's warnings collected in ``caught`` instead of printed (and logged to
+    MUJOCO_LOG.TXT in the working folder) while the press check runs."""
+    before = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(caught.append)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(before)
+
+
 def check_tool(tool: str | ToolSpec) -> ToolCheck:
-    """Compile ``tool`` and press its button with a free gripper (see the module doc)."""
+    """Compile ``tool`` and press its button with a free gripper (see the module doc).
+
+    A spec whose press simulation diverges (MuJoCo's unstable-acceleration warning, or a
+    non-finite travel) is a :class:`~tooluse.errors.SimulationError`, not a result."""
     spec = resolve_tool(tool)
+    caught: list[str] = []
+    with _quiet_mujoco(caught):
+        return _check_tool(spec, caught)
+
+
+def _check_tool(spec: ToolSpec, caught: list[str]) -> ToolCheck:
     b = _bench(spec, with_holder=False)
     m, d = b.model, b.data
     mass = float(m.body_subtreemass[m.body("tool/body").id])
@@ -169,6 +192,14 @@ def check_tool(tool: str | ToolSpec) -> ToolCheck:
     for _ in range(steps):
         mujoco.mj_step(m, d)
     final = float(d.qpos[button])
+    unstable = int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number)
+    if unstable or caught or not (np.isfinite(pressed) and np.isfinite(final)):
+        said = " ".join(caught[0].split())[:100] if caught else f"{unstable} unstable steps"
+        raise SimulationError(
+            f"tool spec {spec.source or spec.name}: the press check's simulation went "
+            f"unstable (MuJoCo: {said}); the spec's masses, sizes, stiffness and damping "
+            "are out of proportion: check them"
+        )
     tip_axis = (spec.action_from_tool.rotation * spec.tool_from_tip.rotation).apply([0, 0, 1.0])
     tilt = float(np.arccos(np.clip(-tip_axis[2], -1.0, 1.0)))
     problems = []

@@ -47,6 +47,7 @@ from tooluse.sim.toolspec import (
     ToolSpec,
     load_tool_spec,
     mirror_pose,
+    same_tool,
 )
 
 #: Contact bits of every tool geom (MuJoCo contype/conaffinity): collide with everything.
@@ -112,6 +113,23 @@ def resolve_tool(tool: str | ToolSpec, tool_arm: str = "right") -> ToolSpec:
     if tool not in _LEFT:  # mirrored once per process, so every caller shares one object
         _LEFT[tool] = TOOL_SPECS[tool].for_arm("left")
     return _LEFT[tool]
+
+
+def check_not_builtin(spec: ToolSpec, what: str = "the tool spec") -> ToolSpec:
+    """``spec``, unless it is named like a built-in tool but describes another one (it
+    would silently stand in for the built-in tool): then a ValidationError. A copy of the
+    built-in spec is accepted."""
+    if not isinstance(spec, ToolSpec):
+        raise ValidationError(f"{what} must be a tool spec (load_tool_spec), got "
+                              f"{type(spec).__name__}")
+    builtin = TOOL_SPECS.get(spec.name)
+    if builtin is not None and not same_tool(builtin.for_arm(spec.arm), spec):
+        raise ValidationError(
+            f"{what} {spec.source or ''} names its tool {spec.name!r}, the name of a built-in "
+            f"tool, but describes another one; give it its own name (name = ... in the spec "
+            "file)"
+        )
+    return spec
 
 
 def tool_spec(tool: str | ToolSpec, tool_arm: str = "right") -> ToolSpec:
@@ -295,6 +313,7 @@ __all__ = [
     "ToolSpec",
     "add_tool",
     "button_travel",
+    "check_not_builtin",
     "is_pressed",
     "mirror_pose",
     "resolve_tool",

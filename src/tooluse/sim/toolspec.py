@@ -30,9 +30,9 @@ module needs no MuJoCo; :mod:`tooluse.sim.tools` builds the MuJoCo body.
 
 from __future__ import annotations
 
-import json
 import math
-import tomllib
+import os
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -41,7 +41,9 @@ from typing import Any, Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from tooluse import _textfile
 from tooluse._schema import check_arm, check_tool
+from tooluse._validate import seen
 from tooluse.errors import FileFormatError, SchemaVersionError, ValidationError
 from tooluse.frames import FloatArray, Pose
 
@@ -58,6 +60,36 @@ SHAPES: tuple[str, ...] = ("box", "cylinder", "capsule", "sphere", "mesh")
 #: number of ``size`` values per shape
 _SIZE_LEN = {"box": 3, "cylinder": 2, "capsule": 2, "sphere": 1}
 _IDENTITY_WXYZ = (1.0, 0.0, 0.0, 0.0)
+
+# -- the physical range of every number of a spec (docs/tools.md, "Limits") -------------------
+#: Most parts a spec may have (checked before any part is read).
+MAX_PARTS = 64
+#: Longest part name (characters).
+MAX_PART_NAME = 64
+#: Range of a part's size (half sizes, radius, half length) and the button's half sizes (m).
+SIZE_RANGE: tuple[float, float] = (1e-4, 1.0)
+#: Largest distance (m) of any position (parts, frames, button, centre of mass) from the
+#: tool origin.
+MAX_POSITION = 1.0
+#: Largest overall ``length`` (m).
+MAX_LENGTH = 4.0
+#: Largest mass (kg) of a part, the [inertial] body or the button; a button, an [inertial]
+#: body and the whole tool weigh at least MIN_MASS.
+MAX_MASS = 50.0
+MIN_MASS = 1e-6
+#: Range of the [inertial] principal moments (kg m^2).
+INERTIA_RANGE: tuple[float, float] = (1e-12, 10.0)
+#: Largest button spring stiffness (N/m) and damping (N s/m).
+MAX_STIFFNESS = 1e6
+MAX_DAMPING = 1e5
+#: Largest button travel, press and release thresholds and |springref| (m).
+MAX_TRAVEL = 0.1
+#: Largest approach distance and hover height (m).
+MAX_DISTANCE = 1.0
+#: Range of a mesh's scale factors.
+SCALE_RANGE: tuple[float, float] = (1e-6, 1e3)
+#: Largest |value| of a [monitor] tolerance (m or rad).
+MAX_TOLERANCE = math.pi
 _BUTTON_RGBA = (0.9, 0.9, 0.1, 1.0)
 _PART_RGBA = (0.35, 0.35, 0.38, 1.0)
 
@@ -241,7 +273,12 @@ class _Reader:
 
     def __init__(self, data: Mapping[str, Any], where: str, source: str) -> None:
         if not isinstance(data, Mapping):
-            raise ValidationError(f"tool spec {source}: {where} must be a table, got {data!r}")
+            raise ValidationError(f"tool spec {source}: {where or 'the document'} must be a "
+                                  f"table, got {seen(data)}")
+        bad = [k for k in data if not isinstance(k, str)]
+        if bad:
+            raise ValidationError(f"tool spec {source}: {where or 'the top level'} has a key "
+                                  f"that is not a string: {seen(bad[0])}")
         self.data = data
         self.where = where
         self.source = source
@@ -252,7 +289,7 @@ class _Reader:
 
     def fail(self, key: str, what: str, value: Any) -> ValidationError:
         return ValidationError(
-            f"tool spec {self.source}: {self.path(key)} must be {what}, got {value!r}"
+            f"tool spec {self.source}: {self.path(key)} must be {what}, got {seen(value)}"
         )
 
     def has(self, key: str) -> bool:
@@ -269,45 +306,67 @@ class _Reader:
             return default
         return self.data[key]
 
+    def _value(self, key: str, v: Any, *, low: float | None, high: float | None,
+               positive: bool, nonnegative: bool, unit: str) -> float:
+        """``v`` as a float checked against the range (``key`` names it in errors)."""
+        x = _finite(v)
+        if x is None:
+            raise self.fail(key, "a finite number", v)
+        u = f" {unit}" if unit else ""
+        if positive or nonnegative:
+            what = "positive" if positive else ">= 0"
+            what += f" and at most {high:g}{u}" if high is not None else ""
+        elif low is not None and high is not None:
+            what = f"between {low:g}{u if low else ''} and {high:g}{u}"
+        elif high is not None:
+            what = f"at most {high:g}{u}"
+        elif low is not None:
+            what = f"at least {low:g}{u}"
+        else:
+            return x
+        if ((positive and x <= 0) or (nonnegative and x < 0)
+                or (low is not None and x < low) or (high is not None and x > high)):
+            raise self.fail(key, what, x)
+        return x
+
     def number(
         self, key: str, default: Any = ..., *, low: float | None = None,
         high: float | None = None, positive: bool = False, nonnegative: bool = False,
+        unit: str = "",
     ) -> float:
         v = self.raw(key, default)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise self.fail(key, "a finite number", v)
-        v = float(v)
-        if positive and v <= 0:
-            raise self.fail(key, "positive", v)
-        if nonnegative and v < 0:
-            raise self.fail(key, ">= 0", v)
-        if low is not None and v < low:
-            raise self.fail(key, f">= {low}", v)
-        if high is not None and v > high:
-            raise self.fail(key, f"<= {high}", v)
-        return v
+        return self._value(key, v, low=low, high=high, positive=positive,
+                           nonnegative=nonnegative, unit=unit)
 
     def vector(self, key: str, n: int, default: Any = ..., *, positive: bool = False,
-               unit: bool = False, nonnegative: bool = False) -> tuple[float, ...]:
+               unit: bool = False, nonnegative: bool = False, low: float | None = None,
+               high: float | None = None, units: str = "",
+               max_norm: float | None = None) -> tuple[float, ...]:
         v = self.raw(key, default)
-        ok = isinstance(v, list | tuple) and len(v) == n and all(
-            not isinstance(x, bool) and isinstance(x, int | float) and math.isfinite(x)
-            for x in v
-        )
-        if not ok:
+        if not isinstance(v, list | tuple) or len(v) != n:
             raise self.fail(key, f"a list of {n} finite numbers", v)
-        out = tuple(float(x) for x in v)
-        if positive and min(out) <= 0:
-            raise self.fail(key, "all positive", v)
-        if nonnegative and min(out) < 0:
-            raise self.fail(key, "all >= 0", v)
+        out = tuple(
+            self._value(f"{key}[{i}]", x, low=low, high=high, positive=positive,
+                        nonnegative=nonnegative, unit=units)
+            for i, x in enumerate(v)
+        )
         if unit and abs(float(np.linalg.norm(out)) - 1.0) > 1e-6:
-            raise self.fail(key, "a unit vector (length 1)", v)
+            raise self.fail(key, "a unit vector (length 1)", list(out))
+        if max_norm is not None and float(np.linalg.norm(out)) > max_norm:
+            raise self.fail(key, f"within {max_norm:g} m of the tool origin (length at most "
+                            f"{max_norm:g})", list(out))
         return out
+
+    def position(self, key: str = "position", default: Any = ...) -> tuple[float, ...]:
+        """A position in the tool frame: 3 numbers within MAX_POSITION of the origin."""
+        return self.vector(key, 3, default, low=-MAX_POSITION, high=MAX_POSITION, units="m",
+                           max_norm=MAX_POSITION)
 
     def text(self, key: str, default: Any = ..., choices: Sequence[str] | None = None) -> str:
         v = self.raw(key, default)
         if not isinstance(v, str) or (choices is not None and v not in choices):
+            if choices is not None and isinstance(v, str):
+                v = v[:40]
             what = f"one of {list(choices)}" if choices is not None else "a string"
             raise self.fail(key, what, v)
         return v
@@ -327,11 +386,23 @@ class _Reader:
     def finish(self) -> None:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
+            shown = [k[:40] for k in unknown[:5]] + (["..."] if len(unknown) > 5 else [])
             raise ValidationError(
-                f"tool spec {self.source}: unknown field(s) {unknown} in "
+                f"tool spec {self.source}: unknown field(s) {shown} in "
                 f"{self.where or 'the top level'}; check the spelling (docs/tools.md lists "
                 "every field)"
             )
+
+
+def _finite(v: Any) -> float | None:
+    """``v`` as a finite float, or None (not a number, a bool, NaN/inf, too large)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return None
+    try:
+        x = float(v)
+    except OverflowError:  # an integer beyond float's range
+        return None
+    return x if math.isfinite(x) else None
 
 
 def _quat_wxyz(r: _Reader, key: str = "quat") -> tuple[float, float, float, float]:
@@ -382,16 +453,17 @@ def _frame(r: _Reader, *, with_position: bool = True) -> Pose:
     rot = _rotation_columns(r)
     for n in ("quat", "x_axis", "y_axis", "z_axis"):
         r.used.add(n)
-    pos = r.vector("position", 3) if with_position else (0.0, 0.0, 0.0)
+    pos = r.position() if with_position else (0.0, 0.0, 0.0)
     return Pose(np.asarray(pos, dtype=np.float64), rot.as_quat())
 
 
 def _part(r: _Reader, index: int, base: Path | None, need_mass: bool) -> GeomPart:
     name = r.text("name")
-    if not name or not all(c.isalnum() or c in "_-" for c in name):
-        raise r.fail("name", "letters, digits, '_' or '-'", name)
+    if (not name or len(name) > MAX_PART_NAME
+            or not all(c.isascii() and (c.isalnum() or c in "_-") for c in name)):
+        raise r.fail("name", f"1 to {MAX_PART_NAME} letters, digits, '_' or '-'", name[:40])
     kind = r.text("shape", choices=SHAPES)
-    position = r.vector("position", 3, (0.0, 0.0, 0.0))
+    position = r.position("position", (0.0, 0.0, 0.0))
     quat = _IDENTITY_WXYZ
     if r.has("quat") and r.has("axis"):
         raise r.fail("axis", "given without quat (one orientation only)", r.data["axis"])
@@ -400,9 +472,7 @@ def _part(r: _Reader, index: int, base: Path | None, need_mass: bool) -> GeomPar
     elif r.has("axis"):  # the part's z axis (a cylinder's or capsule's length) along this
         a = np.asarray(r.vector("axis", 3, unit=True))
         quat = _wxyz_from_rotation(_z_to(a))
-    rgba = r.vector("rgba", 4, _PART_RGBA)
-    if not all(0.0 <= c <= 1.0 for c in rgba):
-        raise r.fail("rgba", "4 numbers in [0, 1]", list(rgba))
+    rgba = r.vector("rgba", 4, _PART_RGBA, low=0.0, high=1.0)
     mesh = None
     scale = (1.0, 1.0, 1.0)
     if kind == "mesh":
@@ -411,24 +481,34 @@ def _part(r: _Reader, index: int, base: Path | None, need_mass: bool) -> GeomPar
             raise r.fail("collision", "false for a mesh (meshes are visual only; describe "
                          "the collision shape with primitives)", collision)
         file = r.text("mesh")
+        if not file or "\0" in file or len(file) > 4096:
+            raise r.fail("mesh", "an existing mesh file (.stl or .obj, relative to the spec "
+                         "file)", file[:60])
         path = Path(file)
         if not path.is_absolute() and base is not None:
             path = base / path
-        if not path.is_file():
+        try:
+            found = path.is_file()
+        except (OSError, ValueError):
+            found = False
+        if not found:
             raise r.fail("mesh", "an existing mesh file (.stl or .obj, relative to the spec "
-                         "file)", file)
+                         "file)", file[:60])
         if path.suffix.lower() not in (".stl", ".obj", ".msh"):
-            raise r.fail("mesh", "an .stl, .obj or .msh file", file)
+            raise r.fail("mesh", "an .stl, .obj or .msh file", file[:60])
         mesh = str(path.resolve())
-        scale = r.vector("scale", 3, (1.0, 1.0, 1.0), positive=True)  # type: ignore[assignment]
+        scale = r.vector("scale", 3, (1.0, 1.0, 1.0),  # type: ignore[assignment]
+                         low=SCALE_RANGE[0], high=SCALE_RANGE[1])
         size: tuple[float, ...] = ()
         mass = 0.0
         r.raw("mass", None)
     else:
         collision = r.flag("collision", True)
-        size = r.vector("size", _SIZE_LEN[kind], positive=True)
+        size = r.vector("size", _SIZE_LEN[kind], low=SIZE_RANGE[0], high=SIZE_RANGE[1],
+                        units="m")
         if collision:
-            mass = r.number("mass", ... if need_mass else 0.0, nonnegative=True)
+            mass = r.number("mass", ... if need_mass else 0.0, low=0.0, high=MAX_MASS,
+                            unit="kg")
         else:
             mass = 0.0
             r.raw("mass", None)
@@ -459,25 +539,32 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
     ``source`` names the document in errors; ``base_dir`` is where relative mesh paths
     start (the spec file's folder). Every error names the field and what would fix it.
     """
+    if not isinstance(source, str):
+        raise ValidationError(f"source must be a string naming the spec, got "
+                              f"{type(source).__name__}")
+    source = source[:200]
     if not isinstance(doc, Mapping):
-        raise ValidationError(f"tool spec {source} must be a table of fields, got {doc!r}")
+        raise ValidationError(f"tool spec {source} must be a table of fields, got {seen(doc)}")
+    if base_dir is not None and not isinstance(base_dir, str | os.PathLike):
+        raise ValidationError(f"base_dir must be a folder (str or os.PathLike) or None, got "
+                              f"{type(base_dir).__name__}")
     kind = doc.get("kind")
     if kind != TOOL_SPEC_KIND:
         raise SchemaVersionError(
-            f"tool spec {source}: kind must be {TOOL_SPEC_KIND!r}, got {kind!r}; a tool spec "
+            f"tool spec {source}: kind must be {TOOL_SPEC_KIND!r}, got {seen(kind)}; a tool spec "
             f"file starts with kind = {TOOL_SPEC_KIND!r} and schema_version = "
             f"{TOOL_SPEC_SCHEMA_VERSION}"
         )
     version = doc.get("schema_version")
-    if version != TOOL_SPEC_SCHEMA_VERSION:
+    if isinstance(version, bool) or version != TOOL_SPEC_SCHEMA_VERSION:
         raise SchemaVersionError(
-            f"tool spec {source} has schema_version {version!r}; this tooluse reads tool specs "
+            f"tool spec {source} has schema_version {seen(version)}; this tooluse reads tool specs "
             f"of schema_version {TOOL_SPEC_SCHEMA_VERSION}: upgrade tooluse or rewrite the spec"
         )
     top = _Reader(doc, "", source)
     top.raw("kind")
     top.raw("schema_version")
-    base = Path(base_dir) if base_dir is not None else None
+    base = Path(os.fsdecode(base_dir)) if base_dir is not None else None
     name = top.raw("name")
     check_tool(f"tool spec {source}: name", name)
     description = top.text("description", "")
@@ -488,9 +575,11 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
     if inertial_r is not None:
         quat = _quat_wxyz(inertial_r) if inertial_r.has("quat") else _IDENTITY_WXYZ
         inertial = Inertial(
-            mass=inertial_r.number("mass", positive=True),
-            position=inertial_r.vector("position", 3),  # type: ignore[arg-type]
-            diaginertia=inertial_r.vector("diaginertia", 3, positive=True),  # type: ignore[arg-type]
+            mass=inertial_r.number("mass", low=MIN_MASS, high=MAX_MASS, unit="kg"),
+            position=inertial_r.position(),  # type: ignore[arg-type]
+            diaginertia=inertial_r.vector(  # type: ignore[arg-type]
+                "diaginertia", 3, low=INERTIA_RANGE[0], high=INERTIA_RANGE[1],
+                units="kg m^2"),
             quat_wxyz=quat,
         )
         d = inertial.diaginertia
@@ -502,12 +591,17 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
     raw_parts = top.raw("parts")
     if not isinstance(raw_parts, list) or not raw_parts:
         raise top.fail("parts", "a non-empty list of [[parts]] tables", raw_parts)
+    if len(raw_parts) > MAX_PARTS:  # before any part is read
+        raise ValidationError(
+            f"tool spec {source}: parts has {len(raw_parts)} entries, more than the "
+            f"{MAX_PARTS} a tool may have; describe the tool with fewer, larger primitives"
+        )
     parts = tuple(
         _part(_Reader(p, f"parts[{i}]", source), i, base, inertial is None)
         for i, p in enumerate(raw_parts)
     )
     names = [p.name for p in parts]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    dup = sorted(n for n, k in Counter(names).items() if k > 1)
     if dup:
         raise ValidationError(f"tool spec {source}: part names {dup} appear twice; name each "
                               "part once")
@@ -531,7 +625,8 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
         license_items = tuple(sorted(entries.items()))
     else:
         lic = top.table("license", None)
-        license_items = tuple(sorted((k, str(v)) for k, v in lic.data.items())) if lic else ()
+        license_items = tuple(sorted((k, _license_text(lic, k)) for k in lic.data)) if lic \
+            else ()
 
     tip_r = top.table("tip")
     assert tip_r is not None
@@ -549,19 +644,20 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
     if abs(float(np.dot(normal, tangent))) > 1e-6:
         raise b.fail("tangent", "perpendicular to button.normal", list(tangent))
     button = ButtonSpec(
-        rest_position=b.vector("position", 3),  # type: ignore[arg-type]
+        rest_position=b.position(),  # type: ignore[arg-type]
         normal=normal,  # type: ignore[arg-type]
         tangent=tangent,  # type: ignore[arg-type]
-        half_size=b.vector("half_size", 3, positive=True),  # type: ignore[arg-type]
-        mass=b.number("mass", positive=True),
-        stiffness=b.number("stiffness", positive=True),
-        damping=b.number("damping", nonnegative=True),
-        springref=b.number("springref", 0.0),
-        rgba=b.vector("rgba", 4, _BUTTON_RGBA),  # type: ignore[arg-type]
+        half_size=b.vector("half_size", 3, low=SIZE_RANGE[0],  # type: ignore[arg-type]
+                           high=SIZE_RANGE[1], units="m"),
+        mass=b.number("mass", low=MIN_MASS, high=MAX_MASS, unit="kg"),
+        stiffness=b.number("stiffness", positive=True, high=MAX_STIFFNESS, unit="N/m"),
+        damping=b.number("damping", low=0.0, high=MAX_DAMPING, unit="N s/m"),
+        springref=b.number("springref", 0.0, low=-MAX_TRAVEL, high=MAX_TRAVEL, unit="m"),
+        rgba=b.vector("rgba", 4, _BUTTON_RGBA, low=0.0, high=1.0),  # type: ignore[arg-type]
     )
-    travel = b.number("travel", positive=True)
-    press_threshold = b.number("press_threshold", positive=True)
-    release_threshold = b.number("release_threshold", positive=True)
+    travel = b.number("travel", positive=True, high=MAX_TRAVEL, unit="m")
+    press_threshold = b.number("press_threshold", positive=True, high=MAX_TRAVEL, unit="m")
+    release_threshold = b.number("release_threshold", positive=True, high=MAX_TRAVEL, unit="m")
     if not release_threshold < press_threshold <= travel:
         raise ValidationError(
             f"tool spec {source}: button needs release_threshold < press_threshold <= travel, "
@@ -571,7 +667,8 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
 
     pr = top.table("press")
     assert pr is not None
-    approach_distance = pr.number("approach_distance", APPROACH_DISTANCE, positive=True)
+    approach_distance = pr.number("approach_distance", APPROACH_DISTANCE, positive=True,
+                                  high=MAX_DISTANCE, unit="m")
     tool_from_press = _frame(pr)
     pr.finish()
     ap = top.table("approach", None)
@@ -584,7 +681,7 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
 
     use_r = top.table("use")
     assert use_r is not None
-    hover = use_r.number("hover_height", nonnegative=True)
+    hover = use_r.number("hover_height", low=0.0, high=MAX_DISTANCE, unit="m")
     use_rot = _frame(use_r, with_position=False)
     use_r.finish()
     # in use (right tool arm): tip ``hover`` above P, its axis along -z of P
@@ -605,7 +702,7 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
                     f"tool spec {source}: monitor.{key} is not a monitor tolerance; use one of "
                     f"{sorted(known)}"
                 )
-            items.append((key, mon.number(key)))
+            items.append((key, mon.number(key, low=-MAX_TOLERANCE, high=MAX_TOLERANCE)))
         tolerances = tuple(items)
         try:
             tol = Tolerances(**dict(tolerances))
@@ -628,11 +725,11 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
         raise ValidationError(f"tool spec {source}: the tool has no mass; give the parts a "
                               "mass (kg) or add an [inertial] table")
     if top.has("length"):
-        length = top.number("length", positive=True)
+        length = top.number("length", positive=True, high=MAX_LENGTH, unit="m")
     else:
         length = _overall_length(parts)
     top.finish()
-    return ToolSpec(
+    spec = ToolSpec(
         name=name,
         mass=float(mass_body + button.mass),
         length=length,
@@ -655,6 +752,40 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
         source=source,
         license=license_items,
     )
+    _check_derived(spec)
+    return spec
+
+
+def _license_text(lic: _Reader, key: str) -> str:
+    """A [license] entry as text (a string, or a plain number or true/false)."""
+    v = lic.raw(key)
+    if isinstance(v, str):
+        return v
+    if isinstance(v, bool) or (isinstance(v, int) and abs(v) < 10**18) or (
+            isinstance(v, float) and math.isfinite(v)):
+        return str(v)
+    raise lic.fail(key, "a string", v)
+
+
+def _check_derived(spec: ToolSpec) -> None:
+    """The quantities derived from the spec's numbers are finite and physical (a bug if not:
+    the ranges of the numbers bound them)."""
+    derived = {
+        "mass": spec.mass, "length": spec.length,
+        "the extent about the button": spec.radius_about_button(),
+        "the grasp": spec.grip_from_tool, "the tip": spec.tool_from_tip,
+        "the press": spec.tool_from_press, "the approach": spec.tool_from_approach,
+        "the use pose": spec.action_from_tool,
+    }
+    for what, v in derived.items():
+        values = (np.concatenate([v.position, v.quaternion]) if isinstance(v, Pose)
+                  else np.asarray([v], dtype=np.float64))
+        if not np.all(np.isfinite(values)):
+            raise ValidationError(f"tool spec {spec.source}: {what} comes out as "
+                                  f"{seen(values)}; check the spec's sizes and positions")
+    if not spec.mass > 0 or not spec.length > 0:
+        raise ValidationError(f"tool spec {spec.source}: the tool's mass ({spec.mass}) and "
+                              f"length ({spec.length}) must be positive")
 
 
 def _overall_length(parts: Sequence[GeomPart]) -> float:
@@ -671,33 +802,76 @@ def _overall_length(parts: Sequence[GeomPart]) -> float:
     return float(np.max(hi - lo))
 
 
-def read_tool_spec_document(path: str | Path) -> dict[str, Any]:
-    """The parsed document of a spec file (``.toml`` or ``.json``)."""
-    p = Path(path)
-    if not p.is_file():
+def read_tool_spec_document(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The parsed document of a spec file (``.toml`` or ``.json``, UTF-8, at most
+    :data:`tooluse._textfile.MAX_TEXT_BYTES`, nested at most
+    :data:`tooluse._textfile.MAX_NESTING` deep): a FileFormatError naming the file (and the
+    line) for anything that does not parse."""
+    p = _textfile.check_path(path, "tool spec file")
+    if not _textfile.exists(p):
+        if p.is_dir():
+            raise ValidationError(f"tool spec file {str(p)!r} is a folder; pass a .toml or "
+                                  ".json tool spec (docs/tools.md)")
         raise ValidationError(f"tool spec file {str(p)!r} does not exist; pass a .toml or "
                               ".json tool spec (docs/tools.md)")
     suffix = p.suffix.lower()
-    try:
-        if suffix == ".toml":
-            with p.open("rb") as f:
-                return tomllib.load(f)
-        if suffix == ".json":
-            doc = json.loads(p.read_text(encoding="utf-8"))
-            if not isinstance(doc, dict):
-                raise FileFormatError(f"tool spec {str(p)!r} must hold a JSON object")
-            return doc
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"tool spec {str(p)!r} is not valid {suffix[1:].upper()}: "
-                              f"{exc}") from exc
+    if suffix == ".toml":
+        return _textfile.read_toml(p, "tool spec")
+    if suffix == ".json":
+        doc = _textfile.read_json(p, "tool spec")
+        if not isinstance(doc, dict):
+            raise FileFormatError(f"tool spec {str(p)!r} must hold a JSON object, got "
+                                  f"{type(doc).__name__}")
+        return doc
     raise ValidationError(f"tool spec file {str(p)!r} must end in .toml or .json")
 
 
-def load_tool_spec(path: str | Path) -> ToolSpec:
+def load_tool_spec(path: str | os.PathLike[str]) -> ToolSpec:
     """Read and validate a tool spec file (``.toml`` or ``.json``); no MuJoCo is needed
-    (:func:`tooluse.sim.tool_check.check_tool` compiles and presses it)."""
-    p = Path(path)
+    (:func:`tooluse.sim.tool_check.check_tool` compiles and presses it). Every number is
+    checked against its physical range (docs/tools.md, "Limits")."""
+    p = _textfile.check_path(path, "tool spec file")
     return parse_tool_spec(read_tool_spec_document(p), str(p), p.parent)
+
+
+def _fingerprint(value: Any) -> Any:
+    """Everything a spec says, as plain comparable values (its ``source`` left out)."""
+    if isinstance(value, Pose):
+        return ("pose", tuple(value.position.tolist()), tuple(value.quaternion.tolist()))
+    if isinstance(value, ToolSpec | GeomPart | ButtonSpec | Inertial):
+        return tuple((f, _fingerprint(getattr(value, f))) for f in value.__dataclass_fields__
+                     if f not in ("source", "_right"))
+    if isinstance(value, tuple | list):
+        return tuple(_fingerprint(v) for v in value)
+    return value
+
+
+def same_tool(a: ToolSpec, b: ToolSpec) -> bool:
+    """Whether two specs describe the same tool: the same name and the same numbers (where
+    they were read from does not count)."""
+    return _fingerprint(a) == _fingerprint(b)
+
+
+def distinct_tool_specs(specs: Sequence[Any], what: str = "tool_specs") -> dict[str, ToolSpec]:
+    """The specs by name; two *different* specs of one name are a ValidationError (the
+    same spec given twice, e.g. from two copies of one file, is kept once)."""
+    if isinstance(specs, str | bytes | Mapping) or not isinstance(specs, Sequence):
+        raise ValidationError(f"{what} must be a list of tool specs (load_tool_spec), got "
+                              f"{type(specs).__name__}")
+    out: dict[str, ToolSpec] = {}
+    for spec in specs:
+        if not isinstance(spec, ToolSpec):
+            raise ValidationError(f"{what} must hold tool specs (load_tool_spec), got "
+                                  f"{type(spec).__name__}")
+        seen_before = out.get(spec.name)
+        if seen_before is not None and not same_tool(seen_before, spec):
+            raise ValidationError(
+                f"{what}: two different specs name the tool {spec.name!r} "
+                f"({seen_before.source or '?'} and {spec.source or '?'}); give each tool its "
+                "own name (name = ... in its spec file)"
+            )
+        out.setdefault(spec.name, spec)
+    return out
 
 
 def schema_path() -> Path:
@@ -707,6 +881,7 @@ def schema_path() -> Path:
 
 __all__ = [
     "APPROACH_DISTANCE",
+    "MAX_PARTS",
     "SHAPES",
     "TOOL_SPEC_KIND",
     "TOOL_SPEC_SCHEMA_VERSION",
@@ -715,9 +890,11 @@ __all__ = [
     "Inertial",
     "PressMode",
     "ToolSpec",
+    "distinct_tool_specs",
     "load_tool_spec",
     "mirror_pose",
     "parse_tool_spec",
     "read_tool_spec_document",
+    "same_tool",
     "schema_path",
 ]
