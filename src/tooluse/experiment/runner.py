@@ -67,10 +67,12 @@ def _check_manifest(results_dir: Path, specs: Sequence[RunSpec], trial: TrialFn)
     }
     path = results_dir / "manifest.json"
     if path.exists():
-        try:
-            old = json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise FileFormatError(f"{path} is not valid JSON ({exc}); delete it") from exc
+        from tooluse._textfile import read_json
+
+        old = read_json(path, "experiment manifest")
+        if not isinstance(old, dict):
+            raise FileFormatError(f"experiment manifest {str(path)!r} must hold a JSON object, "
+                                  f"got {type(old).__name__}; delete it")
         for name in ("master_seeds", "trial", "perception"):
             previous = old.get(name, ["truth", "noise"] if name == "perception" else None)
             if name == "perception" and set(manifest[name]) <= set(previous or ()):

@@ -36,7 +36,6 @@ import math
 import os
 import shutil
 import tempfile
-import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -865,13 +864,11 @@ class DatasetMapping:
 
     @classmethod
     def from_file(cls, path: str | os.PathLike[str]) -> DatasetMapping:
-        p = Path(path)
-        if not p.is_file():
-            raise FileFormatError(f"mapping file {str(p)!r} does not exist")
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise FileFormatError(f"{str(p)!r} is not valid TOML: {exc}") from exc
+        """Read a mapping file (TOML, UTF-8; the limits of :mod:`tooluse._textfile`)."""
+        from tooluse import _textfile
+
+        p = _textfile.check_path(path, "mapping file")
+        data = _textfile.read_toml(p, "mapping file")
         return cls.from_dict(data, where=str(p))
 
 
@@ -893,10 +890,10 @@ def _own_mapping(state: str, tool: str, tool_arm: str, metadata: Mapping[str, An
 
 
 def _load_json(path: Path) -> Any:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise FileFormatError(f"{str(path)!r} is not readable JSON ({exc})") from exc
+    """A dataset's JSON file (UTF-8; the limits of :mod:`tooluse._textfile`)."""
+    from tooluse import _textfile
+
+    return _textfile.read_json(path, "dataset file", allow_nan=True)
 
 
 def dataset_info(root: str | os.PathLike[str]) -> dict[str, Any]:

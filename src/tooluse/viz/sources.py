@@ -8,7 +8,6 @@ experiment's ``demos/<tool>.parquet`` are such files. Anything else is a clear e
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from collections.abc import Sequence
@@ -16,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from tooluse._fields import MAX_JSON_CHARS
+from tooluse._textfile import check_path, parse_json, read_json
 from tooluse.errors import FileFormatError
 
 #: The file kinds ``tooluse view`` shows, in the order they are documented.
@@ -50,17 +51,14 @@ def _parquet_kind(path: Path) -> str | None:
     raw = meta.get(b"tooluse")
     if raw is None:
         return None
-    try:
-        header = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{str(path)!r} has corrupt tooluse metadata ({exc})") from exc
+    header = parse_json(bytes(raw), f"the tooluse metadata of {str(path)!r}", allow_nan=True)
     kind = header.get("kind") if isinstance(header, dict) else None
     return str(kind) if kind is not None else None
 
 
 def detect_kind(path: str | os.PathLike[str]) -> str:
     """The kind of a tooluse file (one of :data:`KINDS`), or :class:`FileFormatError`."""
-    p = Path(path)
+    p = check_path(path, "file to show")
     if p.is_dir():
         raise FileFormatError(
             f"{str(p)!r} is a directory; pass the files to show (e.g. "
@@ -71,10 +69,7 @@ def detect_kind(path: str | os.PathLike[str]) -> str:
     suffix = p.suffix.lower()
     kind: str | None
     if suffix == ".json":
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(f"{str(p)!r} is not valid JSON ({exc})") from exc
+        data = read_json(p, "file to show", allow_nan=True, limit=MAX_JSON_CHARS)
         kind = str(data.get("kind")) if isinstance(data, dict) and "kind" in data else None
     elif suffix == ".parquet":
         kind = _parquet_kind(p)
