@@ -104,3 +104,62 @@ def test_nesting_depth_ignores_strings_and_comments() -> None:
     assert tf.nesting_depth("a = '[[[' # [[[[[[\nb = [[1]]\n", tf._TOML_SKIP) == 2
     # unterminated strings are linear, never catastrophic
     assert tf.nesting_depth('"' + "\\x" * 200_000) == 0
+
+
+# -------------------------------------------------------------------------- the readers on it
+_BAD_JSON: list[tuple[str | bytes, str]] = [
+    ("[" * 100_000 + "]" * 100_000, "nests its arrays and objects 100000 levels"),
+    ('{"kind": "model", "schema_version": 1' + "0" * 5000 + "}", "more than 4300 digits"),
+    (b'{"kind": "\xff"}', "byte 0xff at offset 10"),
+]
+
+
+@pytest.mark.parametrize("content, pattern", _BAD_JSON)
+def test_view_inputs(tmp_path: Path, content: str | bytes, pattern: str) -> None:
+    from tooluse.viz.sources import detect_kind
+
+    p = _write(tmp_path, "model.json", content)
+    with pytest.raises(FileFormatError, match=pattern):
+        detect_kind(p)
+    with pytest.raises(ValidationError, match="must be a path"):
+        detect_kind(3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("content, pattern", _BAD_JSON)
+def test_lerobot_info_json(tmp_path: Path, content: str | bytes, pattern: str) -> None:
+    from tooluse.io.lerobot import dataset_info
+
+    (tmp_path / "meta").mkdir()
+    _write(tmp_path / "meta", "info.json", content)
+    with pytest.raises(FileFormatError, match=pattern):
+        dataset_info(tmp_path)
+
+
+@pytest.mark.parametrize("content, pattern", [
+    ("tool = " + "[" * 1000 + "]" * 1000, "nests its arrays and tables 1000 levels"),
+    ("tool = 1" + "0" * 5000, "integer of more than 4300 digits at line 1, column 8"),
+    (b'tool = "\xff"', "byte 0xff at offset 8"),
+    ("tool = [", "not valid TOML"),
+])
+def test_lerobot_mapping_files(tmp_path: Path, content: str | bytes, pattern: str) -> None:
+    from tooluse.io.lerobot import DatasetMapping
+
+    p = _write(tmp_path, "map.toml", content)
+    with pytest.raises(FileFormatError, match=pattern) as exc:
+        DatasetMapping.from_file(p)
+    assert str(p) in _one_line(exc)
+    with pytest.raises(FileFormatError, match="does not exist"):
+        DatasetMapping.from_file(tmp_path / "missing.toml")
+    for bad in (None, 1, b"map.toml"):
+        with pytest.raises(ValidationError, match="must be a path"):
+            DatasetMapping.from_file(bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("content, pattern", [
+    *_BAD_JSON, ("[1, 2]", "must hold a JSON object, got list")])
+def test_experiment_manifest(tmp_path: Path, content: str | bytes, pattern: str) -> None:
+    from tooluse.experiment.runner import _check_manifest
+
+    _write(tmp_path, "manifest.json", content)
+    with pytest.raises(FileFormatError, match=pattern):
+        _check_manifest(tmp_path, [], lambda spec, setup: None)  # type: ignore[arg-type]
