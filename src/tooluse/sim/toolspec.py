@@ -350,9 +350,9 @@ class _Reader:
                         nonnegative=nonnegative, unit=units)
             for i, x in enumerate(v)
         )
-        if unit and abs(float(np.linalg.norm(out)) - 1.0) > 1e-6:
+        if unit and abs(math.hypot(*out) - 1.0) > 1e-6:
             raise self.fail(key, "a unit vector (length 1)", list(out))
-        if max_norm is not None and float(np.linalg.norm(out)) > max_norm:
+        if max_norm is not None and math.hypot(*out) > max_norm:
             raise self.fail(key, f"within {max_norm:g} m of the tool origin (length at most "
                             f"{max_norm:g})", list(out))
         return out
@@ -699,8 +699,8 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
         for key in mon.data:
             if key not in known:
                 raise ValidationError(
-                    f"tool spec {source}: monitor.{key} is not a monitor tolerance; use one of "
-                    f"{sorted(known)}"
+                    f"tool spec {source}: monitor.{key[:40]} is not a monitor tolerance; use one "
+                    f"of {sorted(known)}"
                 )
             items.append((key, mon.number(key, low=-MAX_TOLERANCE, high=MAX_TOLERANCE)))
         tolerances = tuple(items)
