@@ -76,8 +76,15 @@ def test_size_is_capped_before_reading(tmp_path: Path) -> None:
     with pytest.raises(FileFormatError, match="larger than 64 bytes"):
         tf.read_json(p, limit=64)
     if os.path.exists("/dev/zero"):  # a file that never ends is refused, not read
-        with pytest.raises(FileFormatError, match=f"larger than {tf.MAX_TEXT_BYTES} bytes"):
+        with pytest.raises(FileFormatError, match="is not a regular file"):
             tf.read_text("/dev/zero")
+
+
+def test_a_pipe_is_refused_not_read(tmp_path: Path) -> None:
+    fifo = tmp_path / "spec.toml"
+    os.mkfifo(fifo)  # reading it would block for ever
+    with pytest.raises(FileFormatError, match="is not a regular file"):
+        tf.read_toml(fifo)
 
 
 @pytest.mark.parametrize("bad", [1, None, 2.5, b"a.json", ["a.json"], {"a": 1}, object()])

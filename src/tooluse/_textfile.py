@@ -6,8 +6,8 @@ where the parser knows it, the line and column -- never a ``RecursionError``,
 ``UnicodeDecodeError``, ``MemoryError`` or the ``ValueError`` of an integer too long to
 convert:
 
-* at most :data:`MAX_TEXT_BYTES` bytes are read, *before* anything is decoded (a larger
-  file, or a device that never ends, is refused);
+* only a regular file is read (a pipe or a device could block or never end), and at most
+  :data:`MAX_TEXT_BYTES` bytes of it, *before* anything is decoded (a larger file is refused);
 * the bytes must be UTF-8; the error gives the offset (and line) of the first bad byte;
 * containers may nest at most :data:`MAX_NESTING` deep: a cheap scan of the text (strings
   and comments left out) refuses deeper files before the parser recurses, and the parsed
@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import stat
 import sys
 import tomllib
 from collections.abc import Callable
@@ -81,6 +82,10 @@ def read_bytes(path: object, what: str = "file", limit: int = MAX_TEXT_BYTES) ->
     p = check_path(path, what)
     source = f"{what} {str(p)!r}"
     try:
+        # a FIFO, a socket or a terminal would block the read: only regular files are read
+        if p.exists() and not p.is_dir() and not stat.S_ISREG(p.stat().st_mode):
+            raise FileFormatError(f"{source} is not a regular file (a pipe, socket or "
+                                  "device); pass a file")
         with p.open("rb") as f:
             data = f.read(limit + 1)
     except FileNotFoundError as exc:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import sys
 import tomllib
 from pathlib import Path
@@ -254,6 +255,10 @@ def test_a_missing_or_odd_spec_path(tmp_path: Path) -> None:
         load_tool_spec(tmp_path)
     with pytest.raises(ToolUseError, match="NUL byte"):
         load_tool_spec("a\0b.toml")
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)  # reading it would block for ever
+    with pytest.raises(ValidationError, match="is not a regular file"):
+        load_tool_spec(fifo)
     (tmp_path / "spec.yaml").write_text("kind: tool-spec")
     with pytest.raises(ValidationError, match=r"must end in \.toml or \.json"):
         load_tool_spec(tmp_path / "spec.yaml")

@@ -809,11 +809,13 @@ def read_tool_spec_document(path: str | os.PathLike[str]) -> dict[str, Any]:
     line) for anything that does not parse."""
     p = _textfile.check_path(path, "tool spec file")
     if not _textfile.exists(p):
-        if p.is_dir():
-            raise ValidationError(f"tool spec file {str(p)!r} is a folder; pass a .toml or "
-                                  ".json tool spec (docs/tools.md)")
-        raise ValidationError(f"tool spec file {str(p)!r} does not exist; pass a .toml or "
-                              ".json tool spec (docs/tools.md)")
+        try:
+            what = ("is a folder" if p.is_dir() else
+                    "is not a regular file" if p.exists() else "does not exist")
+        except (OSError, ValueError):  # a name too long, ...
+            what = "does not exist"
+        raise ValidationError(f"tool spec file {str(p)!r} {what}; pass a .toml or .json tool "
+                              "spec (docs/tools.md)")
     suffix = p.suffix.lower()
     if suffix == ".toml":
         return _textfile.read_toml(p, "tool spec")
