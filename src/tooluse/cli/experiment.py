@@ -101,6 +101,15 @@ def experiment(
             "repeat for several. Results go to <results>/<protocol>...-<name>-<value>/."
         ),
     ] = None,
+    learn: Annotated[
+        str,
+        typer.Option(
+            help="Learning configuration of both methods: 'default' or 'robust' (for "
+            "demonstrations as people give them: smoothing, merged corrections, trimmed "
+            "still ends, no overshoot; docs/model.md). Robust results go to "
+            "<results>/<protocol>...-robust/, on the same held-out points."
+        ),
+    ] = "default",
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -148,6 +157,7 @@ def experiment(
         rrd=rrd,
         demos=demos,
         executor_options=parse_overrides(executor_option or ()),
+        learn=learn,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

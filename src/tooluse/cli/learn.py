@@ -43,16 +43,52 @@ def _load_demo(path: Path, tool: str | None, tool_arm: str | None) -> Any:
     return load_demonstration(path)
 
 
-def _segment_table(seg: Any, title: str) -> Any:
+def _segment_table(seg: Any, title: str, model: Any = None) -> Any:
+    """The segments; with the learned ``model`` also each motion's automatic basis size
+    (and whether it met its tolerance) and, robust, what was trimmed, merged and cut."""
     from rich.table import Table
 
+    fits = {} if model is None else model.metadata.get("fit", {})
+    cleaning = {} if model is None else model.metadata.get("robust", {}).get("segments", {})
     table = Table(title=title)
-    for col in ("segment", "arm", "kind", "start s", "end s", "duration s", "gripper"):
+    cols = ["segment", "arm", "kind", "start s", "end s", "duration s", "gripper"]
+    if fits:
+        cols.append("basis")
+    if cleaning:
+        cols += ["trimmed s", "merged", "cut s"]
+    for col in cols:
         table.add_column(col, justify="right" if col.endswith(" s") else "left")
     for r in seg.rows():
-        table.add_row(r["label"], r["arm"], r["kind"], f"{r['t_start']:.3f}",
-                      f"{r['t_end']:.3f}", f"{r['duration']:.3f}", r["gripper"])
+        cells = [r["label"], r["arm"], r["kind"], f"{r['t_start']:.3f}", f"{r['t_end']:.3f}",
+                 f"{r['duration']:.3f}", r["gripper"]]
+        if fits:
+            cells.append(_basis_cell(fits.get(r["label"])))
+        if cleaning:
+            cells += _cleaning_cells(cleaning.get(r["label"]))
+        table.add_row(*cells)
     return table
+
+
+def _basis_cell(fit: Any) -> str:
+    """``"50"``, or ``"400 missed (0.74 mm)"`` when the tolerance was not met."""
+    if not isinstance(fit, dict):
+        return "-"
+    if fit.get("tolerance_met", True):
+        return str(fit.get("n_basis"))
+    return (f"{fit.get('n_basis')} missed ({float(fit['position_error_m']) * 1000:.2f} mm / "
+            f"{math.degrees(float(fit['angle_error_rad'])):.2f} deg)")
+
+
+def _cleaning_cells(c: Any) -> list[str]:
+    """Robust: trimmed at start / end (s), merged corrections (s, mm), first-arrival cut."""
+    if not isinstance(c, dict):
+        return ["-", "-", "-"]
+    trim = ("-" if not (c["trimmed_start_s"] or c["trimmed_end_s"]) else
+            f"{c['trimmed_start_s']:.2f} / {c['trimmed_end_s']:.2f}")
+    merged = ", ".join(f"{m['duration_s']:.2f} s, {m['displacement_m'] * 1000:.0f} mm"
+                       for m in c["merged"]) or "-"
+    cut = "-" if c["cut_s"] is None else f"{c['cut_s']:.2f}"
+    return [trim, merged, cut]
 
 
 def learn(
@@ -79,6 +115,12 @@ def learn(
         typer.Option(help="Refuse (exit 2, nothing written) a model that does not look like a "
                      "tool use, instead of warning."),
     ] = False,
+    robust: Annotated[
+        bool,
+        typer.Option(help="The robust learning configuration for demonstrations as people "
+                     "give them: smooth the hand poses, merge correction activations, trim "
+                     "still ends, replace an overshoot by a blend (docs/model.md)."),
+    ] = False,
 ) -> None:
     """Segment demonstration(s) and learn a tool-use model; prints the segment table.
 
@@ -101,24 +143,29 @@ def learn(
     basis_count: int | Literal["auto"] = "auto" if n_basis == "auto" else int(n_basis)
     if len(demos) == 1:
         model = ToolUseModel.learn(demos[0], method=method, segmentation=segs[0],
-                                   n_basis=basis_count)
+                                   n_basis=basis_count, robust=robust)
     else:
         model = ToolUseModel.learn(demos, method=method, segmentation=segs,
-                                   n_basis=basis_count)
-    from tooluse.model.checks import check_tool_use, raise_for_issues
+                                   n_basis=basis_count, robust=robust)
+    from tooluse.model.checks import check_tool_use, fit_issues, raise_for_issues
 
+    shown = segs[0]
+    if robust:  # the segments as learned: corrections merged, still ends trimmed
+        from tooluse.model.robust import clean
+
+        shown = clean(demos[0], segs[0]).segmentation
     issues = check_tool_use(model, demos[0])
     if strict:
         raise_for_issues(issues)
     model.save(output)
     console = _console()
-    d, seg = demos[0], segs[0]
-    title = f"{d.tool}: {len(seg.primitives)} primitives"
+    d, seg = demos[0], shown
+    title = f"{d.tool}: {len(seg.primitives)} primitives" + (" (robust)" if robust else "")
     console.print(_segment_table(seg, title if len(demos) == 1 else
-                                 f"{title} (demonstration 0 of {len(demos)})"))
+                                 f"{title} (demonstration 0 of {len(demos)})", model))
     for note in seg.notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
-    for issue in issues:
+    for issue in [*issues, *fit_issues(model)]:
         console.print(f"warning: {issue}", highlight=False, soft_wrap=True, markup=False)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
     console.print(f"frames: {frames}", highlight=False, soft_wrap=True)

@@ -38,6 +38,8 @@ from tooluse.experiment.scenarios import (
 from tooluse.experiment.trial import EXECUTIONS, TRIALS, TrialFn, TrialSetup, sim_available
 
 PROTOCOLS = ("paper", "extended")
+#: Learning configurations of ``run_protocol(learn=...)`` (:mod:`tooluse.model.robust`).
+LEARN_CONFIGS = ("default", "robust")
 
 
 @dataclass
@@ -233,6 +235,7 @@ def run_protocol(
     rrd: bool = True,
     demos: int = 1,
     executor_options: Mapping[str, Any] | None = None,
+    learn: str = "default",
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
 
@@ -254,6 +257,13 @@ def run_protocol(
     demonstrations and models stay those of the execution); the results directory gets
     ``-<name>-<value>`` per override (sorted by name), e.g.
     ``extended-time_scaling-saturation/``.
+
+    ``learn`` is the learning configuration of both methods: ``"default"`` (today's) or
+    ``"robust"`` (:mod:`tooluse.model.robust`: for demonstrations as people give them);
+    robust results go to ``<results_dir>/<protocol>...-robust/`` (after ``-demos-<n>``,
+    before the executor overrides), on the same held-out points (they are accepted with
+    the default configuration's model), so runs pair across ``learn`` run for run;
+    ``summary.json`` records it.
 
     ``tool_specs`` are :class:`~tooluse.sim.toolspec.ToolSpec` objects of tools that are
     not built in (``load_tool_spec``); ``tools`` may then name them. They travel to the
@@ -287,11 +297,16 @@ def run_protocol(
         raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got {execution!r}")
     if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
         raise ValidationError(f"demos must be an integer >= 1, got {demos!r}")
+    if not isinstance(learn, str) or learn not in LEARN_CONFIGS:
+        raise ValidationError(f"learn must be one of {list(LEARN_CONFIGS)}, got "
+                              f"{learn!r}; 'robust' for demonstrations as people give them")
     name, trial_fn, notes = resolve_trial(trial)
     out = Path(results_dir) / (protocol if execution == "aware"
                                else f"{protocol}-{execution}-execution")
     if demos > 1:
         out = out.with_name(f"{out.name}-demos-{demos}")
+    if learn != "default":
+        out = out.with_name(f"{out.name}-{learn}")
     overrides = tuple(sorted(dict(executor_options or {}).items()))
     if overrides:
         from tooluse.sim.executor import ExecutorOptions
@@ -306,6 +321,8 @@ def run_protocol(
         trial_options["tool_specs"] = tuple(given.values())
     if demos > 1:
         trial_options["demos"] = demos
+    if learn != "default":
+        trial_options["learn"] = learn
     setup = TrialSetup(teach_seed=master_seed, options=trial_options)
     teaching: dict[str, Callable[[], str]] = {}
     if name == "sim":
@@ -336,7 +353,8 @@ def run_protocol(
         from tooluse.experiment.trial import goals_reachable
 
         # the one-demonstration model accepts the points: the same points for every demos
-        one = {k: v for k, v in setup.options.items() if k != "demos"}
+        # (and the default learning configuration: the same points for robust learning)
+        one = {k: v for k, v in setup.options.items() if k not in ("demos", "learn")}
         accept_setup = replace(setup, options=one)
 
         def accept(tool: str, pose: Any) -> bool:
@@ -360,7 +378,7 @@ def run_protocol(
     wanted = {s.key for s in specs}
     rows = [r for r in load_results(out) if r["key"] in wanted]
     files: dict[str, Path] = {"runs": write_combined(out)}
-    extra: dict[str, Any] = {"trial": name, "execution": execution}
+    extra: dict[str, Any] = {"trial": name, "execution": execution, "learn": learn}
     if overrides:
         extra["executor_options"] = dict(overrides)
     if setup.demo_dir is not None:
@@ -526,6 +544,7 @@ def _video(scene: Any, episode: Any, path: Path, notes: list[str]) -> Path | Non
 
 
 __all__ = [
+    "LEARN_CONFIGS",
     "PERCEPTION_MODES",
     "PROTOCOLS",
     "ExtendedDesign",

@@ -275,15 +275,26 @@ def load_demonstrations_for(spec: RunSpec, setup: TrialSetup) -> list[Any]:
     return out
 
 
+def learn_config(setup: TrialSetup) -> str:
+    """The learning configuration (``setup.options["learn"]``: ``"default"`` or
+    ``"robust"``, :mod:`tooluse.model.robust`)."""
+    name = setup.options.get("learn", "default")
+    if name not in ("default", "robust"):
+        raise ValidationError(f"learn must be 'default' or 'robust', got {name!r}")
+    return str(name)
+
+
 def learn_model(spec: RunSpec, setup: TrialSetup) -> Any:
     n = n_demos(setup)
+    config = learn_config(setup)
     key = ("model", spec.tool, spec.tool_arm, spec.method, setup.demo_dir, setup.teach_seed,
-           _execution(setup), n)
+           _execution(setup), n, config)
     if key not in _CACHE:
         model_mod = importlib.import_module("tooluse.model")
         demo = load_demonstration_for(spec, setup) if n == 1 else \
             load_demonstrations_for(spec, setup)
-        _CACHE[key] = model_mod.ToolUseModel.learn(demo, method=spec.method)
+        kw = {"robust": True} if config == "robust" else {}
+        _CACHE[key] = model_mod.ToolUseModel.learn(demo, method=spec.method, **kw)
     return _CACHE[key]
 
 

@@ -10,7 +10,14 @@ gives a model, but not one of a tool use. :func:`check_tool_use` says so:
   ``min_travel`` m and ``min_rotation`` rad from where it starts), e.g. the tool arm
   standing still for seconds;
 - ``long``: a motion primitive much longer (``max_duration_ratio`` times, and at least
-  ``min_long_duration`` s) than the median of the other motions.
+  ``min_long_duration`` s) than the median of the other motions;
+
+and :func:`fit_issues` (printed as warnings by ``tooluse learn``, never refused by
+``--strict``: the model is still a tool use):
+
+- ``fit``: a motion whose automatic basis size (``n_basis="auto"``) stopped at the
+  largest size without reproducing it within the fit tolerance (the error reached is in
+  ``model.metadata["fit"]``).
 
 ``tooluse learn`` prints the issues as warnings in its summary, and refuses the model
 with ``--strict`` (:func:`raise_for_issues`).
@@ -41,7 +48,7 @@ MIN_LONG_DURATION = 2.0  #: s
 class ToolUseIssue:
     """One reason why a model may not be a tool use."""
 
-    kind: str  #: "no-press", "still" or "long"
+    kind: str  #: "no-press", "still", "long" or "fit"
     segment: str  #: the segment's label ("" for the whole model)
     message: str
 
@@ -125,6 +132,32 @@ def check_tool_use(
     return issues
 
 
+def fit_issues(model: ToolUseModel) -> list[ToolUseIssue]:
+    """``fit`` issues: motions whose automatic basis size missed its tolerance."""
+    fits = model.metadata.get("fit")
+    tol = model.dmp_params.get("fit_tolerance")
+    out: list[ToolUseIssue] = []
+    if not isinstance(fits, dict):
+        return out
+    for label, rec in fits.items():
+        if not isinstance(rec, dict) or rec.get("tolerance_met", True):
+            continue
+        try:
+            err = (f"{float(rec['position_error_m']) * 1000:.2f} mm / "
+                   f"{np.rad2deg(float(rec['angle_error_rad'])):.2f} deg")
+            want = "" if tol is None else (f" (tolerance {float(tol[0]) * 1000:g} mm / "
+                                           f"{np.rad2deg(float(tol[1])):g} deg)")
+        except (KeyError, TypeError, ValueError, IndexError):
+            continue
+        out.append(ToolUseIssue(
+            "fit", str(label),
+            f"{label}: the automatic basis size stopped at {rec.get('n_basis')} functions "
+            f"with a reproduction error of {err}{want}; the DMP follows the demonstration "
+            "less closely (pass a larger --n-basis, or --robust to smooth a trembling hand)",
+        ))
+    return out
+
+
 def raise_for_issues(issues: list[ToolUseIssue]) -> None:
     """Raise :class:`ModelError` listing ``issues`` (one line), if there are any."""
     if issues:
@@ -142,5 +175,6 @@ __all__ = [
     "MIN_TRAVEL",
     "ToolUseIssue",
     "check_tool_use",
+    "fit_issues",
     "raise_for_issues",
 ]

@@ -176,6 +176,7 @@ class ToolUseModel:
         K: float = 625.0,
         alpha: float = 12.0,
         release_clearance: float | None = None,
+        robust: bool = False,
     ) -> ToolUseModel:
         """Learn a model from one demonstration, or from several.
 
@@ -202,7 +203,15 @@ class ToolUseModel:
                 before a return stops following the tool (``return_rule="follow-tool"``);
                 None: ``demo.metadata["release_clearance"]`` if the demonstration has it,
                 else :data:`~tooluse.model.return_rule.DEFAULT_RELEASE_CLEARANCE` (0.06).
+            robust: the ``robust`` learning configuration (:mod:`tooluse.model.robust`):
+                the hand poses smoothed, correction activations merged into the primitive
+                they correct, still starts and ends trimmed, an overshoot after the first
+                arrival replaced by a blend to the final pose, and (several demonstrations)
+                a far-off rule frame given up for the best of tied ones. For the DMPs and
+                the baselines alike; False (default): today's model, bit for bit.
         """
+        if not isinstance(robust, bool):
+            raise ValidationError(f"robust must be True or False, got {seen(robust)}")
         if not isinstance(demo, Demonstration):
             if isinstance(demo, str | bytes | Mapping) or not isinstance(demo, Sequence):
                 raise ValidationError(
@@ -223,7 +232,7 @@ class ToolUseModel:
                     segment_options=segment_options, frames=frames,
                     return_tolerance=return_tolerance, n_basis=n_basis,
                     fit_tolerance=fit_tolerance, basis=basis, K=K, alpha=alpha,
-                    release_clearance=release_clearance,
+                    release_clearance=release_clearance, robust=robust,
                 )
             demo = demos[0]
             if not isinstance(demo, Demonstration):
@@ -238,7 +247,7 @@ class ToolUseModel:
             cls, demo, method=method, segmentation=segmentation,
             segment_options=segment_options, frames=frames, return_tolerance=return_tolerance,
             n_basis=n_basis, fit_tolerance=fit_tolerance, basis=basis, K=K, alpha=alpha,
-            release_clearance=release_clearance,
+            release_clearance=release_clearance, robust=robust,
         )
 
     # ------------------------------------------------------------------ replay

@@ -24,6 +24,13 @@ clear winner -- typically two frames that coincide in the data, such as ``base``
 ``tool`` when the tool arm puts the tool exactly at P -- and the segment falls back to the
 rule (:mod:`tooluse.model.frames`), which the reason says. The whole comparison is
 recorded (:class:`FrameChoice`, ``LearnedSegment.frame_choice`` in the model file).
+
+The ``robust`` learning configuration (``choose(..., prefer_best=True)``) does not fall
+back to a rule's frame that the data rule out: when the rule's frame scores more than
+``RULE_FAR_RATIO = 3`` times the best *and* more than ``RULE_FAR_MARGIN = 5 mm`` above
+it, the best-scoring of the tied frames is used, and the reason says so (three
+demonstrations from one neutral pose whose retreat ends at a pose fixed in the base frame:
+``base`` and ``start`` tie at 0.2 / 0.3 mm, the rule's ``action`` 208 mm worse: ``base``).
 """
 
 from __future__ import annotations
@@ -44,6 +51,10 @@ ANGLE_LENGTH = 0.1
 CLEAR_RATIO = 2.0
 #: m: scores are compared as ``max(score, SPREAD_FLOOR)`` (noise level of a recording).
 SPREAD_FLOOR = 1e-3
+#: robust: the rule's frame is given up when its score exceeds the best's this many times
+RULE_FAR_RATIO = 3.0
+#: m, ... and exceeds it by more than this.
+RULE_FAR_MARGIN = 5e-3
 #: Candidate frames, in the order they are listed.
 CANDIDATES: tuple[str, ...] = ("action", "tool", "base", "start")
 
@@ -134,6 +145,7 @@ def choose(
     *,
     clear_ratio: float = CLEAR_RATIO,
     floor: float = SPREAD_FLOOR,
+    prefer_best: bool = False,
 ) -> FrameChoice:
     """Choose among candidate frames from the goals expressed in each.
 
@@ -141,6 +153,8 @@ def choose(
         goals: per candidate frame, the demonstrations' goals in it: positions ``(D, 3)``
             and quaternions ``(D, 4)``.
         rule: the rule's frame, used when there is no clear winner.
+        prefer_best: the robust configuration's tie rule (see the module doc): a rule's
+            frame far worse than the best gives way to the best of the tied frames.
     """
     spreads = {k: spread(p, q) for k, (p, q) in goals.items()}
     ranked = sorted(spreads, key=lambda k: spreads[k].score)
@@ -152,6 +166,15 @@ def choose(
         return FrameChoice(best, rule, True, best, spreads,
                            f"data: the goal varies least in the {best} frame ({text})")
     tied = " / ".join([best, *rivals])
+    if prefer_best and rule in spreads and rule not in (best, *rivals):
+        worst, top = spreads[rule].score, spreads[best].score
+        if worst > RULE_FAR_RATIO * top and worst - top > RULE_FAR_MARGIN:
+            return FrameChoice(
+                best, rule, False, best, spreads,
+                f"data: no clear winner ({tied} within x{clear_ratio:g}; {text}); the rule's "
+                f"{rule} frame is {(worst - top) * 1000:.1f} mm worse (> x{RULE_FAR_RATIO:g} "
+                f"and > {RULE_FAR_MARGIN * 1000:g} mm): robust takes the best tied frame, "
+                f"{best}")
     how = "the rule's frame is among them" if rule in (best, *rivals) else "falls back to the rule"
     return FrameChoice(rule, rule, False, best, spreads,
                        f"data: no clear winner ({tied} within x{clear_ratio:g}; {text}); "

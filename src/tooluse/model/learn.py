@@ -31,6 +31,7 @@ from tooluse.model.frames import check_overrides, choose_frame, follows_tool, in
 from tooluse.model.joints import arm_joint_columns, segment_joints
 from tooluse.model.methods import check_method
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
+from tooluse.model.robust import SegmentCleaning, clean, describe, segment_piece
 from tooluse.model.segments import LearnedSegment, ReturnFollow
 from tooluse.segment import Segmentation, SegmentOptions, segment
 
@@ -82,19 +83,35 @@ def _fit_pose_dmp(
     quat: FloatArray,
     n_basis: int | str,
     tolerance: tuple[float, float],
+    report: dict[str, Any] | None = None,
     **params: Any,
 ) -> PoseDMP:
+    """The DMP of one segment; with ``n_basis="auto"`` the smallest of
+    :data:`AUTO_N_BASIS` within ``tolerance`` (the largest when none is). ``report`` (a
+    dict) receives :func:`fit_record`'s fields for an automatic size."""
     if n_basis != "auto":
         return PoseDMP(n_basis=int(n_basis), **params).fit(t, pos, quat)
     dmp = None
     continuous = make_quaternions_continuous(quat)
+    met = False
     for n in AUTO_N_BASIS:
         dmp = PoseDMP(n_basis=n, **params).fit(t, pos, quat)
         dpos, dang = reproduction_error(dmp, t, pos, continuous)
         if dpos <= tolerance[0] and dang <= tolerance[1]:
+            met = True
             break
     assert dmp is not None
+    if report is not None:
+        report.update(fit_record(n, met, dpos, dang))
     return dmp
+
+
+def fit_record(n_basis: int, met: bool, position_error: float, angle_error: float
+               ) -> dict[str, Any]:
+    """What the automatic basis size reached for one segment (``model.metadata["fit"]``):
+    the size, whether the tolerance was met, the rollout's max errors (m, rad)."""
+    return {"n_basis": int(n_basis), "tolerance_met": bool(met),
+            "position_error_m": float(position_error), "angle_error_rad": float(angle_error)}
 
 
 def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> tuple[
@@ -109,11 +126,12 @@ def _resample(times: FloatArray, pos: FloatArray, quat: FloatArray, n: int) -> t
 def _fit(
     label: str, t: FloatArray, pos: FloatArray, quat: FloatArray, n_basis: int | str,
     fit_tolerance: tuple[float, float], params: dict[str, Any],
+    report: dict[str, Any] | None = None,
 ) -> PoseDMP:
     if len(t) < _MIN_FIT_SAMPLES:
         t, pos, quat = _resample(t, pos, quat, _MIN_FIT_SAMPLES)
     try:
-        return _fit_pose_dmp(t, pos, quat, n_basis, fit_tolerance, **params)
+        return _fit_pose_dmp(t, pos, quat, n_basis, fit_tolerance, report, **params)
     except ToolUseError as exc:
         raise ModelError(f"cannot learn a DMP for segment {label}: {exc}") from exc
 
@@ -175,6 +193,7 @@ def learn_model(
     K: float,
     alpha: float,
     release_clearance: float | None,
+    robust: bool = False,
 ) -> ToolUseModel:
     """:meth:`ToolUseModel.learn` (see there for the arguments)."""
     _validate.check_instance("demo", demo, Demonstration,
@@ -186,6 +205,10 @@ def learn_model(
         method, segment_options, return_tolerance, fit_tolerance, n_basis, basis, K, alpha)
     clearance = resolve_release_clearance(release_clearance, demo.metadata)
     seg = segmentation if segmentation is not None else segment(demo, segment_options)
+    cleaned = None
+    if robust:  # smoothed poses, corrections merged, still ends trimmed (tooluse.model.robust)
+        cleaned = clean(demo, seg)
+        demo, seg = cleaned.demo, cleaned.segmentation
     overrides = check_overrides(frames, seg)
     ap = demo.action_point()
     ap_inv = ap.inverse()
@@ -200,26 +223,30 @@ def learn_model(
     hyper = {"basis": basis, "K": K, "alpha": alpha}
     joint_columns = {a: arm_joint_columns(demo, a) for a in ARMS}
     learned: list[LearnedSegment] = []
+    fits: dict[str, Any] = {}
     for s in seg.segments:
         rec = demo.arms[s.arm]
-        sl = slice(s.start_index, s.end_index + 1)
         i0, i1 = s.start_index, s.end_index
         frame, reason = choose_frame(s.kind, s.label, s.index, start_poses[s.arm], rec, i0, i1,
                                      return_tolerance, overrides)
         dmp, follow = None, None
         start_f, goal_f = None, None
         if s.kind == "motion" and method == "dmp":
-            t = demo.times[sl] - demo.times[s.start_index]
-            pos, quat = rec.positions[sl], rec.quaternions[sl]
+            t, base_pos, base_quat = (segment_piece(demo, s, None) if cleaned is None
+                                      else cleaned.piece(s))
+            pos, quat = base_pos, base_quat
             if frame == "action":
                 pos, quat = _compose_rows(ap_inv.position, ap_inv.quaternion, pos, quat)
             start_f, goal_f = Pose(pos[0], quat[0]), Pose(pos[-1], quat[-1])
-            dmp = _fit(s.label, t, pos, quat, n_basis, fit_tolerance, hyper)
+            report: dict[str, Any] = {}
+            dmp = _fit(s.label, t, pos, quat, n_basis, fit_tolerance, hyper, report)
+            if report:
+                fits[s.label] = report
             if follows_tool(s.kind, s.phase, frame):
                 # the same motion in the action frame, with the same basis (at P' = P both
                 # DMPs then give the same rollout to round-off: the DMP is SE(3)-equivariant)
-                pa, qa = _compose_rows(ap_inv.position, ap_inv.quaternion, rec.positions[sl],
-                                       rec.quaternions[sl])
+                pa, qa = _compose_rows(ap_inv.position, ap_inv.quaternion, base_pos,
+                                       base_quat)
                 follow = ReturnFollow(
                     dmp=_fit(s.label, t, pa, qa, dmp.position.n_basis, fit_tolerance, hyper),
                     start=Pose(pa[0], qa[0]),
@@ -233,7 +260,7 @@ def learn_model(
             kind=s.kind,
             phase=s.phase,
             primitive=s.primitive,
-            duration=s.duration,
+            duration=s.duration if cleaned is None else cleaned.duration(s),
             gripper_command=s.gripper_command,
             frame=frame,
             frame_reason=reason,
@@ -260,6 +287,21 @@ def learn_model(
             "notes": list(seg.notes),
         },
         source=demo.source,
-        metadata={"demo_duration": demo.duration, "demo_samples": demo.n_samples},
+        metadata=learn_metadata(
+            {"demo_duration": demo.duration, "demo_samples": demo.n_samples}, fits,
+            None if cleaned is None else cleaned.info),
         release_clearance=clearance,
     )
+
+
+def learn_metadata(base: dict[str, Any], fits: dict[str, Any],
+                   cleaning: Sequence[SegmentCleaning] | None) -> dict[str, Any]:
+    """A model's metadata: ``base``, the automatic basis sizes' records (``"fit"``) and,
+    for the robust configuration, ``"learn": "robust"`` and what it did (``"robust"``)."""
+    out = dict(base)
+    if fits:
+        out["fit"] = fits
+    if cleaning is not None:
+        out["learn"] = "robust"
+        out["robust"] = describe(cleaning)
+    return out

@@ -46,10 +46,17 @@ from tooluse.model._kernels import _CONJ, _compose, _compose_rows, _rotation_mat
 from tooluse.model.frame_choice import FrameChoice, choose, mean_quaternion, spread
 from tooluse.model.frames import FRAMES, check_overrides, choose_frame, follows_tool
 from tooluse.model.joints import arm_joint_columns, segment_joints
-from tooluse.model.learn import AUTO_N_BASIS, check_learn_arguments, reproduction_error
+from tooluse.model.learn import (
+    AUTO_N_BASIS,
+    check_learn_arguments,
+    fit_record,
+    learn_metadata,
+    reproduction_error,
+)
 from tooluse.model.methods import check_method
 from tooluse.model.phase import PHASE_SAMPLES, phase_grid
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
+from tooluse.model.robust import Cleaned, clean, segment_piece
 from tooluse.model.segments import LearnedSegment, ReturnFollow, SegmentVariation
 from tooluse.segment import Segmentation, SegmentOptions, segment
 
@@ -127,14 +134,19 @@ def _fit_at(t: FloatArray, p: FloatArray, q: FloatArray, n_basis: int,
 
 
 def _auto_size(t: FloatArray, p: FloatArray, q: FloatArray, tolerance: tuple[float, float],
-               hyper: Mapping[str, Any]) -> tuple[int, PoseDMP]:
+               hyper: Mapping[str, Any], report: dict[str, Any] | None = None
+               ) -> tuple[int, PoseDMP]:
     dmp = None
     for n in AUTO_N_BASIS:
         dmp = _fit_at(t, p, q, n, hyper)
         dpos, dang = reproduction_error(dmp, t, p, q)
         if dpos <= tolerance[0] and dang <= tolerance[1]:
+            if report is not None:
+                report.update(fit_record(n, True, dpos, dang))
             return n, dmp
     assert dmp is not None
+    if report is not None:
+        report.update(fit_record(AUTO_N_BASIS[-1], False, dpos, dang))
     return AUTO_N_BASIS[-1], dmp
 
 
@@ -145,6 +157,7 @@ def joint_fit(
     fit_tolerance: tuple[float, float],
     hyper: Mapping[str, Any],
     stats: bool = True,
+    report: dict[str, Any] | None = None,
 ) -> tuple[PoseDMP, SegmentVariation | None]:
     """One DMP fitted to all demonstrations' ``(t, positions, quaternions)`` of a segment
     (each in the segment's frame), and (``stats``) the per-demonstration statistics.
@@ -168,7 +181,7 @@ def joint_fit(
         p_mean = np.mean([p for p, _ in normal], axis=0)
         q_mean = unchart(g, e_mean)
         if n_basis == "auto":
-            size, joint = _auto_size(tt, p_mean, q_mean, fit_tolerance, hyper)
+            size, joint = _auto_size(tt, p_mean, q_mean, fit_tolerance, hyper, report)
         else:
             size = int(n_basis)
             joint = _fit_at(tt, p_mean, q_mean, size, hyper)
@@ -211,6 +224,7 @@ def learn_many(
     K: float,
     alpha: float,
     release_clearance: float | None,
+    robust: bool = False,
 ) -> ToolUseModel:
     """:meth:`ToolUseModel.learn` for two or more demonstrations (see the module doc)."""
     check_method(method)
@@ -232,6 +246,11 @@ def learn_many(
     clearance = resolve_release_clearance(release_clearance, demos[0].metadata)
     segs = list(segmentation) if segmentation is not None else [
         segment(d, segment_options) for d in demos]
+    cleaned: list[Cleaned] | None = None
+    if robust:  # each demonstration cleaned on its own (tooluse.model.robust)
+        cleaned = [clean(d, sg) for d, sg in zip(demos, segs, strict=True)]
+        demos = [c.demo for c in cleaned]
+        segs = [c.segmentation for c in cleaned]
     check_structure(demos, segs)
     overrides = check_overrides(frames, segs[0], FRAMES)
     tool_arm = demos[0].tool_arm
@@ -248,6 +267,11 @@ def learn_many(
     hyper = {"basis": basis, "K": K, "alpha": alpha}
     columns = [{a: arm_joint_columns(d, a) for a in ARMS} for d in demos]
     learned: list[LearnedSegment] = []
+    fits: dict[str, Any] = {}
+
+    def piece(j: int, x: Any) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return segment_piece(demos[j], x, None) if cleaned is None else cleaned[j].piece(x)
+
     for k, s0 in enumerate(segs[0].segments):
         per = [seg.segments[k] for seg in segs]
         arm = s0.arm
@@ -265,12 +289,12 @@ def learn_many(
                 rel = [_compose(*_inverse(f), gp, gq)
                        for f, (gp, gq) in zip(poses, goals, strict=True)]
                 cands[name] = (np.array([r[0] for r in rel]), np.array([r[1] for r in rel]))
-            choice = choose(cands, rule)
+            choice = choose(cands, rule, prefer_best=robust)
             frame, reason = choice.frame, choice.reason
-            if choice.clear and frame == "start":
+            if frame == "start" and (choice.clear or choice.frame != choice.rule):
                 offset = Pose(choice.spreads["start"].mean_position,
                               choice.spreads["start"].mean_quaternion)
-            if not choice.clear:
+            if not choice.clear and choice.frame == choice.rule:
                 reason = f"{reason} ({rule_reason})"
         else:
             frame, reason = rule, rule_reason
@@ -280,20 +304,23 @@ def learn_many(
                 offset = None
                 reason = "set by the user" + (f" (data: {choice.reason})" if choice else "")
         path_frames = _path_frames(frame, arm, tool_arm, aps, demos, per)
-        pieces = []
-        for d, r, x, f in zip(demos, recs, per, path_frames, strict=True):
-            sl = slice(x.start_index, x.end_index + 1)
-            t = d.times[sl] - d.times[x.start_index]
-            pos, quat = r.positions[sl], r.quaternions[sl]
+        pieces, base_pieces = [], []
+        for j, (x, f) in enumerate(zip(per, path_frames, strict=True)):
+            t, pos, quat = piece(j, x)
+            base_pieces.append((t, pos, quat))
             if f is not None:
                 pos, quat = _compose_rows(*_inverse(f), pos, quat)
             pieces.append((t, pos, quat))
         dmp, follow, variation = None, None, None
         if s0.kind == "motion" and method == "dmp":
-            dmp, variation = joint_fit(s0.label, pieces, n_basis, fit_tolerance, hyper)
+            report: dict[str, Any] = {}
+            dmp, variation = joint_fit(s0.label, pieces, n_basis, fit_tolerance, hyper,
+                                       report=report)
+            if report:
+                fits[s0.label] = report
             start_f, goal_f = dmp.start_, dmp.goal_
             if follows_tool(s0.kind, s0.phase, frame):
-                follow = _follow(s0.label, demos, recs, per, ap_invs, dmp.position.n_basis,
+                follow = _follow(s0.label, base_pieces, ap_invs, dmp.position.n_basis,
                                  fit_tolerance, hyper)
         else:
             start_f = _mean_pose([Pose(p[0], q[0]) for _, p, q in pieces])
@@ -308,7 +335,8 @@ def learn_many(
             kind=s0.kind,
             phase=s0.phase,
             primitive=s0.primitive,
-            duration=float(np.mean([x.duration for x in per])),
+            duration=float(np.mean([x.duration if cleaned is None else cleaned[j].duration(x)
+                                    for j, x in enumerate(per)])),
             gripper_command=s0.gripper_command,
             frame=frame,
             frame_reason=reason,
@@ -339,8 +367,9 @@ def learn_many(
             "notes": [f"demonstration {k}: {n}" for k, seg in enumerate(segs) for n in seg.notes],
         },
         source=" + ".join(d.source for d in demos),
-        metadata={"demo_duration": demos[0].duration, "demo_samples": demos[0].n_samples,
-                  "n_demos": len(demos)},
+        metadata=learn_metadata(
+            {"demo_duration": demos[0].duration, "demo_samples": demos[0].n_samples,
+             "n_demos": len(demos)}, fits, None if cleaned is None else cleaned[0].info),
         release_clearance=clearance,
         demonstrations=tuple(
             {"source": d.source, "duration": d.duration, "samples": d.n_samples,
@@ -384,16 +413,15 @@ def _path_frames(
 
 
 def _follow(
-    label: str, demos: Sequence[Demonstration], recs: Sequence[Any], per: Sequence[Any],
+    label: str, base_pieces: Sequence[tuple[FloatArray, FloatArray, FloatArray]],
     ap_invs: Sequence[Pose], n_basis: int, fit_tolerance: tuple[float, float],
     hyper: Mapping[str, Any],
 ) -> ReturnFollow:
-    """The follow-tool rule's data from all demonstrations (action frame, joint fit)."""
+    """The follow-tool rule's data from all demonstrations (action frame, joint fit) from
+    each one's ``(t, positions, quaternions)`` in the base frame."""
     pieces, profiles = [], []
-    for d, r, x, inv in zip(demos, recs, per, ap_invs, strict=True):
-        sl = slice(x.start_index, x.end_index + 1)
-        t = d.times[sl] - d.times[x.start_index]
-        pa, qa = _compose_rows(inv.position, inv.quaternion, r.positions[sl], r.quaternions[sl])
+    for (t, p, q), inv in zip(base_pieces, ap_invs, strict=True):
+        pa, qa = _compose_rows(inv.position, inv.quaternion, p, q)
         pieces.append((t, pa, qa))
         profiles.append(release_profile(t, pa))
     dmp, _ = joint_fit(label, pieces, n_basis, fit_tolerance, hyper, stats=False)

@@ -54,12 +54,14 @@ CLEARANCE_STRIDE = 4
 #: Seed of a transit's path planner (plus the transit's id): the same plan, the same path.
 TRANSIT_SEED = 20261217
 
-_INTERACTION = re.compile(r"\.(before|during|after)(/|$)")
+#: an interaction phase label; a second or later press cycle is numbered
+#: (``mp1.before2``, ``mp1.during2``, ``mp1.after2``: see :mod:`tooluse.segment`)
+_INTERACTION = re.compile(r"\.(before|during|after)(?:[1-9][0-9]*)?(/|$)")
 
 
 def interaction_phase(step: PlanStep | None, button_arm: str) -> str:
     """The collision model's phase for a step of the plan: ``"press"`` for the button
-    arm's ``mpK.during``, ``"approach"`` for its ``mpK.before``/``mpK.after``, else
+    arm's ``mpK.during[N]``, ``"approach"`` for its ``mpK.before[N]``/``mpK.after[N]``, else
     ``"free"`` (see :meth:`~tooluse.sim.collision.CollisionModel.pair_sets`)."""
     if step is None or step.arm != button_arm:
         return "free"

@@ -1,0 +1,202 @@
+"""Edits that turn a scripted demonstration into one a person might give (test helpers).
+
+Each function takes a :class:`~tooluse.demo.Demonstration` (the scripted teacher's or a
+synthetic one) and returns an edited copy: the cuff pressed early or released late (the
+arm still while active), two presses where one was meant, a correction activation at the
+rest pose, an overshoot below the target corrected back, a pause mid-motion, tremor.
+They work on the recorded signals only (no simulation), so what they make is what the
+learning sees; joint states, when the demonstration has them, are stretched along.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from scipy.signal import butter, sosfiltfilt
+
+from tooluse.demo import ArmRecording, Demonstration
+from tooluse.segment import Segment, segment
+
+ARMS = ("left", "right")
+
+
+def _dt(demo: Demonstration) -> float:
+    return float(np.median(np.diff(demo.times)))
+
+
+def _rebuild(demo: Demonstration, idx: np.ndarray, times: np.ndarray | None = None,
+             **per_arm: dict[str, Any]) -> Demonstration:
+    """``demo`` resampled at sample indices ``idx`` (repeats make still samples), on a
+    uniform time base (``times``: given), with per-arm field overrides."""
+    n = len(idx)
+    t = demo.times[0] + _dt(demo) * np.arange(n) if times is None else times
+    arms = {}
+    for arm in ARMS:
+        rec = demo.arms[arm]
+        fields = {"positions": rec.positions[idx], "quaternions": rec.quaternions[idx],
+                  "gripper": rec.gripper[idx], "gripper_command": rec.gripper_command[idx],
+                  "activation": rec.activation[idx]}
+        fields.update(per_arm.get(arm, {}))
+        arms[arm] = ArmRecording(**fields)
+    ap_p = demo.action_point_positions[idx] if demo.action_point_positions.ndim == 2 else \
+        demo.action_point_positions
+    ap_q = demo.action_point_quaternions[idx] if demo.action_point_quaternions.ndim == 2 else \
+        demo.action_point_quaternions
+    joints = None if demo.joint_positions is None else demo.joint_positions[idx]
+    return replace(demo, times=t, arms=arms, action_point_positions=ap_p,
+                   action_point_quaternions=ap_q, joint_positions=joints)
+
+
+def segments_of(demo: Demonstration) -> list[Segment]:
+    return list(segment(demo).segments)
+
+
+def find(demo: Demonstration, label: str) -> Segment:
+    return next(s for s in segments_of(demo) if s.label == label)
+
+
+def insert_still(demo: Demonstration, at: int, seconds: float,
+                 active: dict[str, bool] | None = None) -> Demonstration:
+    """``seconds`` of still samples (copies of sample ``at``) inserted before sample ``at``;
+    ``active``: the arms' activation during them (default: as at ``at``)."""
+    k = round(seconds / _dt(demo))
+    idx = np.concatenate([np.arange(at), np.full(k, at), np.arange(at, demo.n_samples)])
+    out = _rebuild(demo, idx)
+    if active:
+        arms = dict(out.arms)
+        for arm, on in active.items():
+            act = out.arms[arm].activation.copy()
+            act[at:at + k] = on
+            arms[arm] = replace(out.arms[arm], activation=act)
+        out = replace(out, arms=arms)
+    return out
+
+
+def cuff_early(demo: Demonstration, label: str, seconds: float = 1.0) -> Demonstration:
+    """The cuff of ``label``'s arm pressed ``seconds`` before the arm starts moving."""
+    s = find(demo, label)
+    return insert_still(demo, s.start_index, seconds, {s.arm: True})
+
+
+def cuff_late_off(demo: Demonstration, label: str, seconds: float = 1.0) -> Demonstration:
+    """The cuff released ``seconds`` after the arm stopped at the end of ``label``."""
+    s = find(demo, label)
+    return insert_still(demo, s.end_index, seconds, {s.arm: True})
+
+
+def cuff_late_on(demo: Demonstration, label: str, seconds: float = 0.3) -> Demonstration:
+    """The cuff pressed ``seconds`` after the arm started ``label`` (its start unrecorded
+    as active)."""
+    s = find(demo, label)
+    k = round(seconds / _dt(demo))
+    act = demo.arms[s.arm].activation.copy()
+    act[s.start_index:s.start_index + k] = False
+    return replace(demo, arms={**demo.arms, s.arm: replace(demo.arms[s.arm], activation=act)})
+
+
+def pause(demo: Demonstration, label: str, seconds: float = 0.8,
+          where: float = 0.5) -> Demonstration:
+    """A pause of ``seconds`` at fraction ``where`` of the motion ``label``."""
+    s = find(demo, label)
+    at = s.start_index + int(where * (s.end_index - s.start_index))
+    return insert_still(demo, at, seconds)
+
+
+def two_presses(demo: Demonstration, gap: float = 0.2, hold: float = 0.6) -> Demonstration:
+    """The button pressed twice where once was meant: the gripper closes, opens for
+    ``gap`` s, closes again (the first press hold stretched to ``2 hold + gap`` first)."""
+    s = next(x for x in segments_of(demo) if x.phase == "during")
+    dt = _dt(demo)
+    mid = (s.start_index + s.end_index) // 2
+    total = 2 * hold + gap
+    extra = max(total - (s.end_index - s.start_index) * dt, 0.0)
+    out = insert_still(demo, mid, extra)
+    a = s.start_index + round(hold / dt)
+    b = a + round(gap / dt)
+    rec = out.arms[s.arm]
+    released_cmd = float(demo.arms[s.arm].gripper_command[s.start_index - 1])
+    released_meas = float(demo.arms[s.arm].gripper[s.start_index - 1])
+    cmd, meas = rec.gripper_command.copy(), rec.gripper.copy()
+    cmd[a:b] = released_cmd
+    meas[a:b] = released_meas
+    return replace(out, arms={**out.arms, s.arm: replace(rec, gripper_command=cmd,
+                                                         gripper=meas)})
+
+
+def _min_jerk(u: np.ndarray) -> np.ndarray:
+    return u ** 3 * (10 - 15 * u + 6 * u * u)
+
+
+def correction_at_rest(demo: Demonstration, arm: str | None = None, gap: float = 1.0,
+                       duration: float = 1.0, displacement: tuple[float, float, float] = (
+                           0.0, 0.015, 0.01), tail: float = 0.5) -> Demonstration:
+    """After ``arm``'s last activation (default the button arm), ``gap`` s idle, then a
+    second activation of ``duration`` s nudging the hand by ``displacement`` (m, base
+    frame; a minimum-jerk move inside the activation, still 0.2 s at both its ends),
+    then ``tail`` s idle. The recording's end is extended as needed."""
+    arm = arm or demo.button_arm
+    act = demo.arms[arm].activation
+    last = int(np.flatnonzero(act)[-1])
+    dt = _dt(demo)
+    n_gap, n_act, n_tail = (round(x / dt) for x in (gap, duration, tail))
+    # keep the recording up to the end of the activation, then still copies of its end
+    idx = np.concatenate([np.arange(last + 1), np.full(n_gap + n_act + n_tail, last)])
+    out = _rebuild(demo, idx)
+    rec = out.arms[arm]
+    pos, a = rec.positions.copy(), rec.activation.copy()
+    lo = last + 1 + n_gap
+    a[last + 1:] = False
+    a[lo:lo + n_act] = True
+    still = round(0.2 / dt)
+    n_move = max(n_act - 2 * still, 2)
+    u = _min_jerk(np.linspace(0.0, 1.0, n_move))
+    d = np.asarray(displacement)
+    pos[lo + still:lo + still + n_move] += u[:, None] * d
+    pos[lo + still + n_move:] += d
+    others = {x: {"activation": np.where(np.arange(len(idx)) > last, False,
+                                         out.arms[x].activation)}
+              for x in ARMS if x != arm}
+    out = replace(out, arms={**out.arms, arm: replace(rec, positions=pos, activation=a),
+                             **{x: replace(out.arms[x], **f) for x, f in others.items()}})
+    return out
+
+
+def overshoot(demo: Demonstration, label: str, depth: float = 0.015,
+              direction: tuple[float, float, float] = (0.0, 0.0, -1.0),
+              share: float = 0.35) -> Demonstration:
+    """The motion ``label`` reaches its goal early (after ``1 - share`` of its duration),
+    overshoots ``depth`` m along ``direction`` (base frame) and comes back (the last
+    ``share`` of the motion), every other sample unchanged."""
+    s = find(demo, label)
+    rec = demo.arms[s.arm]
+    lo, hi = s.start_index, s.end_index
+    n = hi - lo
+    k = int((1 - share) * n)
+    src = lo + np.minimum(np.round(np.arange(n + 1) * n / k).astype(int), n)
+    pos, quat = rec.positions.copy(), rec.quaternions.copy()
+    pos[lo:hi + 1] = rec.positions[src]
+    quat[lo:hi + 1] = rec.quaternions[src]
+    u = np.clip((np.arange(n + 1) - k) / max(n - k, 1), 0.0, 1.0)
+    bump = np.sin(np.pi * u) ** 2
+    d = np.asarray(direction) / np.linalg.norm(direction)
+    pos[lo:hi + 1] += depth * bump[:, None] * d
+    return replace(demo, arms={**demo.arms, s.arm: replace(rec, positions=pos,
+                                                           quaternions=quat)})
+
+
+def tremor(demo: Demonstration, rms: float = 1e-3, band: tuple[float, float] = (6.0, 12.0),
+           seed: int = 0) -> Demonstration:
+    """Physiological tremor: band-limited (``band`` Hz) noise of 3-D RMS ``rms`` m added
+    to both hands' positions over the whole recording."""
+    rng = np.random.default_rng(seed)
+    fs = 1.0 / _dt(demo)
+    sos = butter(4, band, btype="bandpass", fs=fs, output="sos")
+    arms = {}
+    for arm in ARMS:
+        rec = demo.arms[arm]
+        noise = sosfiltfilt(sos, rng.normal(size=(demo.n_samples, 3)), axis=0)
+        noise *= rms / np.sqrt(np.mean(np.sum(noise ** 2, axis=1)))
+        arms[arm] = replace(rec, positions=rec.positions + noise)
+    return replace(demo, arms=arms)
