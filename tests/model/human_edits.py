@@ -129,38 +129,48 @@ def _min_jerk(u: np.ndarray) -> np.ndarray:
     return u ** 3 * (10 - 15 * u + 6 * u * u)
 
 
+def insert_correction(demo: Demonstration, arm: str, at: int, gap: float = 1.0,
+                      duration: float = 1.0,
+                      displacement: tuple[float, float, float] = (0.0, 0.015, 0.01),
+                      ) -> Demonstration:
+    """A correction activation inserted before sample ``at``: ``gap`` s idle (both arms
+    inactive, still), then ``duration`` s with ``arm`` active, nudging its hand by
+    ``displacement`` (m, base frame; a minimum-jerk move, still 0.2 s at both its ends);
+    from there on the arm's hand stays displaced by it."""
+    dt = _dt(demo)
+    n_gap, n_act = (round(x / dt) for x in (gap, duration))
+    k = n_gap + n_act
+    idx = np.concatenate([np.arange(at), np.full(k, at - 1), np.arange(at, demo.n_samples)])
+    out = _rebuild(demo, idx)
+    d = np.asarray(displacement)
+    arms = {}
+    for name in ARMS:
+        rec = out.arms[name]
+        act = rec.activation.copy()
+        act[at:at + k] = False
+        fields: dict[str, Any] = {}
+        if name == arm:
+            act[at + n_gap:at + k] = True
+            pos = rec.positions.copy()
+            still = round(0.2 / dt)
+            n_move = max(n_act - 2 * still, 2)
+            lo = at + n_gap + still
+            pos[lo:lo + n_move] += _min_jerk(np.linspace(0.0, 1.0, n_move))[:, None] * d
+            pos[lo + n_move:] += d
+            fields["positions"] = pos
+        arms[name] = replace(rec, activation=act, **fields)
+    return replace(out, arms=arms)
+
+
 def correction_at_rest(demo: Demonstration, arm: str | None = None, gap: float = 1.0,
                        duration: float = 1.0, displacement: tuple[float, float, float] = (
-                           0.0, 0.015, 0.01), tail: float = 0.5) -> Demonstration:
-    """After ``arm``'s last activation (default the button arm), ``gap`` s idle, then a
-    second activation of ``duration`` s nudging the hand by ``displacement`` (m, base
-    frame; a minimum-jerk move inside the activation, still 0.2 s at both its ends),
-    then ``tail`` s idle. The recording's end is extended as needed."""
+                           0.0, 0.015, 0.01)) -> Demonstration:
+    """After ``arm``'s last activation (default the button arm, which ended at its rest
+    pose), a correction activation (:func:`insert_correction`); the recording's idle
+    end follows it."""
     arm = arm or demo.button_arm
-    act = demo.arms[arm].activation
-    last = int(np.flatnonzero(act)[-1])
-    dt = _dt(demo)
-    n_gap, n_act, n_tail = (round(x / dt) for x in (gap, duration, tail))
-    # keep the recording up to the end of the activation, then still copies of its end
-    idx = np.concatenate([np.arange(last + 1), np.full(n_gap + n_act + n_tail, last)])
-    out = _rebuild(demo, idx)
-    rec = out.arms[arm]
-    pos, a = rec.positions.copy(), rec.activation.copy()
-    lo = last + 1 + n_gap
-    a[last + 1:] = False
-    a[lo:lo + n_act] = True
-    still = round(0.2 / dt)
-    n_move = max(n_act - 2 * still, 2)
-    u = _min_jerk(np.linspace(0.0, 1.0, n_move))
-    d = np.asarray(displacement)
-    pos[lo + still:lo + still + n_move] += u[:, None] * d
-    pos[lo + still + n_move:] += d
-    others = {x: {"activation": np.where(np.arange(len(idx)) > last, False,
-                                         out.arms[x].activation)}
-              for x in ARMS if x != arm}
-    out = replace(out, arms={**out.arms, arm: replace(rec, positions=pos, activation=a),
-                             **{x: replace(out.arms[x], **f) for x, f in others.items()}})
-    return out
+    last = int(np.flatnonzero(demo.arms[arm].activation)[-1])
+    return insert_correction(demo, arm, last + 1, gap, duration, displacement)
 
 
 def overshoot(demo: Demonstration, label: str, depth: float = 0.015,

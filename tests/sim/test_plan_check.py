@@ -119,6 +119,13 @@ def _step(arm: str, label: str, kind: str = "motion") -> PlanStep:
         ("left", "mp0", "free"),
         ("left", "mp0/1", "free"),
         ("left", "mp2/2", "free"),
+        # a second or later press cycle (issue 22: these were judged as free space)
+        ("left", "mp1.before2", "approach"),
+        ("left", "mp1.during2", "press"),
+        ("left", "mp1.after2", "approach"),
+        ("left", "mp1.during12/1", "press"),
+        ("left", "mp1.after3/2", "approach"),
+        ("left", "mp1.during0", "free"),  # cycles are numbered from 2
         ("left", "mp1.beforehand", "free"),  # not a phase suffix
         ("right", "mp1.during", "free"),  # the tool arm's steps are never an interaction
         ("right", "mp1.before", "free"),
