@@ -395,6 +395,23 @@ def test_three_demonstrations_whose_retreat_ends_fixed_in_the_base_frame() -> No
         assert (float(np.linalg.norm(end - want)) < 5e-3) == ok
 
 
+def test_a_correction_in_one_of_several_demonstrations_lines_up_with_robust() -> None:
+    """Today a correction in one of three demonstrations adds a primitive (mp2) and the
+    structure check refuses them; robust merges it and learns from all three."""
+    from tooluse.errors import ModelError
+
+    aps = (yaw_pose((0.72, 0.0, -0.06), 0.0), yaw_pose((0.80, 0.08, -0.04), 0.3),
+           yaw_pose((0.68, -0.08, -0.08), -0.25))
+    demos = [synthetic_demo("drill", action_point=ap, seed=k).demo for k, ap in enumerate(aps)]
+    demos[1] = correction_at_rest(demos[1], displacement=(0.01, 0.0, 0.01))
+    with pytest.raises(ModelError, match="demonstration 1"):
+        ToolUseModel.learn(demos)
+    rob = ToolUseModel.learn(demos, robust=True)
+    assert [s.label for s in rob.segments] == [s.label for s in segment(demos[0]).segments]
+    per = rob.metadata["robust"]["demonstrations"]
+    assert len(per) == 3 and per[1]["mp1.after"]["merged"] and not per[0]["mp1.after"]["merged"]
+
+
 # ---------------------------------------------------------------- two presses
 
 def test_two_presses_learn_with_both_configurations() -> None:
@@ -426,3 +443,11 @@ def test_a_fit_that_misses_its_tolerance_is_recorded_and_warned() -> None:
     fixed = ToolUseModel.learn(d, n_basis=50)
     assert "fit" not in fixed.metadata
     np.testing.assert_array_equal(fixed.segments[0].dmp.weights_, ok.segments[0].dmp.weights_)
+
+
+def test_clean_checks_its_inputs() -> None:
+    d = _demo()
+    with pytest.raises(ValidationError, match="demo must be"):
+        R.clean("demo.parquet", segment(d))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="segmentation must be"):
+        R.clean(d, None)  # type: ignore[arg-type]

@@ -295,7 +295,8 @@ def learn_model(
 
 
 def learn_metadata(base: dict[str, Any], fits: dict[str, Any],
-                   cleaning: Sequence[SegmentCleaning] | None) -> dict[str, Any]:
+                   cleaning: Sequence[SegmentCleaning] | None,
+                   per_demo: Sequence[Sequence[SegmentCleaning]] = ()) -> dict[str, Any]:
     """A model's metadata: ``base``, the automatic basis sizes' records (``"fit"``) and,
     for the robust configuration, ``"learn": "robust"`` and what it did (``"robust"``)."""
     out = dict(base)
@@ -303,5 +304,5 @@ def learn_metadata(base: dict[str, Any], fits: dict[str, Any],
         out["fit"] = fits
     if cleaning is not None:
         out["learn"] = "robust"
-        out["robust"] = describe(cleaning)
+        out["robust"] = describe(cleaning, per_demo)
     return out

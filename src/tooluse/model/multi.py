@@ -369,7 +369,8 @@ def learn_many(
         source=" + ".join(d.source for d in demos),
         metadata=learn_metadata(
             {"demo_duration": demos[0].duration, "demo_samples": demos[0].n_samples,
-             "n_demos": len(demos)}, fits, None if cleaned is None else cleaned[0].info),
+             "n_demos": len(demos)}, fits, None if cleaned is None else cleaned[0].info,
+            () if cleaned is None else [c.info for c in cleaned]),
         release_clearance=clearance,
         demonstrations=tuple(
             {"source": d.source, "duration": d.duration, "samples": d.n_samples,

@@ -60,6 +60,7 @@ from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation, Slerp
 
 from tooluse._schema import ARMS
+from tooluse._validate import check_instance
 from tooluse.demo import ArmRecording, Demonstration, unit_rows
 from tooluse.frames import FloatArray, make_quaternions_continuous
 from tooluse.segment import Primitive, Segment, Segmentation, runs, threshold_opening
@@ -329,6 +330,9 @@ def segment_piece(demo: Demonstration, s: Segment, cut: int | None
 # ---------------------------------------------------------------------- all rules
 def clean(demo: Demonstration, seg: Segmentation) -> Cleaned:
     """Rules 1-4 on one demonstration and its segmentation (see the module doc)."""
+    check_instance("demo", demo, Demonstration,
+                   "load one with tooluse.demo.load_demonstration(path)")
+    check_instance("segmentation", seg, Segmentation, "pass tooluse.segment.segment(demo)")
     smooth = smooth_demonstration(demo)
     merged, absorbed = merge_corrections(smooth, seg)
     t = smooth.times
@@ -357,10 +361,15 @@ def clean(demo: Demonstration, seg: Segmentation) -> Cleaned:
                    cuts=cuts, info=tuple(info))
 
 
-def describe(info: Sequence[SegmentCleaning]) -> dict[str, Any]:
-    """``model.metadata["robust"]``: the constants and what was done to each segment."""
-    return {"constants": dict(CONSTANTS),
-            "segments": {c.label: c.to_dict() for c in info}}
+def describe(info: Sequence[SegmentCleaning],
+             per_demo: Sequence[Sequence[SegmentCleaning]] = ()) -> dict[str, Any]:
+    """``model.metadata["robust"]``: the constants and what was done to each segment (of
+    the first demonstration; with several, ``"demonstrations"`` lists each one's)."""
+    out: dict[str, Any] = {"constants": dict(CONSTANTS),
+                           "segments": {c.label: c.to_dict() for c in info}}
+    if per_demo:
+        out["demonstrations"] = [{c.label: c.to_dict() for c in d} for d in per_demo]
+    return out
 
 
 __all__ = [
