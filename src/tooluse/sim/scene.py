@@ -364,6 +364,8 @@ def build_scene(
     *,
     tool_spec: Any | None = None,
     tool_adder: Callable[..., Any] | None = None,
+    initial_q: Mapping[str, Any] | None = None,
+    grasp_offset: Pose | None = None,
 ) -> Scene:
     """Compose, compile and settle the scene.
 
@@ -374,6 +376,14 @@ def build_scene(
     in the base frame (default: 0.75 m ahead on the table, marker facing up).
     ``tool_spec``/``tool_adder`` replace the spec and :func:`~tooluse.sim.tools.add_tool`
     (for tests with a stand-in tool).
+
+    ``initial_q`` (arm -> 7 joint angles, rad; default :data:`~tooluse.sim.robot.NEUTRAL_Q`)
+    is where the arms start (a human teacher's start pose); ``Scene.neutral_q`` and
+    :meth:`Scene.neutral_pose` stay the neutral ones. ``grasp_offset`` (default None: the
+    spec's grasp) is how the held tool sits in the gripper relative to the spec's grasp,
+    in the grip-site frame: the tool is held at ``grasp_offset @ grip_from_tool``, and
+    ``Scene.tool_spec`` is the spec with that grasp (the weld, the collision model and the
+    executor's payload follow it).
     """
     opt = options or SceneOptions()
     check_arm("tool_arm", tool_arm)
@@ -388,6 +398,23 @@ def build_scene(
         tool = str(tool.name)
     elif tool is not None and tool_spec is None:
         tool_spec = _tool_api(tool, tool_arm)[0]
+
+    if grasp_offset is not None and tool_spec is not None:
+        if not isinstance(grasp_offset, Pose):
+            raise ValidationError(
+                f"grasp_offset must be a tooluse.frames.Pose or None, got {grasp_offset!r}")
+        import dataclasses
+
+        tool_spec = dataclasses.replace(tool_spec,
+                                        grip_from_tool=grasp_offset @ tool_spec.grip_from_tool)
+    start_q = {arm: np.asarray(NEUTRAL_Q[arm], dtype=np.float64) for arm in ARMS}
+    if initial_q is not None:
+        for arm in ARMS:
+            q = np.asarray(initial_q.get(arm, NEUTRAL_Q[arm]), dtype=np.float64)
+            if q.shape != (7,) or not np.all(np.isfinite(q)):
+                raise ValidationError(
+                    f"initial_q[{arm!r}] must be 7 finite joint angles (rad), got {q!r}")
+            start_q[arm] = q
 
     spec = build_robot_spec()
     _add_environment(spec, action_point, opt)
@@ -417,8 +444,9 @@ def build_scene(
 
     names = _scene_names(model, tool is not None)
     for arm in ARMS:
-        data.qpos[names.arm_qpos[arm]] = NEUTRAL_Q[arm]
-        data.ctrl[names.arm_actuators[arm]] = NEUTRAL_Q[arm]
+        data.qpos[names.arm_qpos[arm]] = NEUTRAL_Q[arm] if initial_q is None else start_q[arm]
+        data.ctrl[names.arm_actuators[arm]] = (NEUTRAL_Q[arm] if initial_q is None
+                                               else start_q[arm])
     # fingers: tool arm closes on the handle; the button arm opens or closes per press mode
     button_opening = opt.button_arm_opening
     if button_opening is None:

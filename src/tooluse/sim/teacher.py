@@ -153,14 +153,15 @@ class _Teacher:
         return max(MIN_PIECE, dist / v, angle / w) / self.speed
 
 
-def _tremor(rng: np.random.Generator, n: int) -> FloatArray:
-    """(n, 3) band-limited noise with TREMOR_RMS per axis."""
+def _tremor(rng: np.random.Generator, n: int, rms: float = TREMOR_RMS,
+            band: tuple[float, float] = TREMOR_BAND) -> FloatArray:
+    """(n, 3) band-limited noise (``band`` Hz) with ``rms`` per axis."""
     if n < 16:
         return np.zeros((n, 3))
-    sos = butter(2, TREMOR_BAND, btype="bandpass", fs=RATE, output="sos")
+    sos = butter(2, band, btype="bandpass", fs=RATE, output="sos")
     raw = sosfiltfilt(sos, rng.standard_normal((n + 64, 3)), axis=0)[32:32 + n]
     std = raw.std(axis=0)
-    return np.asarray(raw / np.where(std > 0, std, 1.0) * TREMOR_RMS)
+    return np.asarray(raw / np.where(std > 0, std, 1.0) * rms)
 
 
 def use_poses(
@@ -352,9 +353,11 @@ class TeachingResult:
 
 
 def episode_to_demonstration(
-    episode: Any, script: TeachingScript, metadata: Mapping[str, Any] | None = None
+    episode: Any, script: TeachingScript, metadata: Mapping[str, Any] | None = None,
+    source: str = "tooluse.sim.teacher",
 ) -> Demonstration:
-    """What Baxter records during the executed demonstration (100 Hz)."""
+    """What Baxter records during the executed demonstration (100 Hz); ``source`` names
+    the teacher in ``Demonstration.source``."""
     from tooluse.sim.robot import ARM_JOINTS
 
     times = np.asarray(episode.times, dtype=np.float64)
@@ -375,7 +378,7 @@ def episode_to_demonstration(
         action_point_quaternions=ap.quaternion.copy(),
         tool=episode.tool,
         tool_arm=episode.tool_arm,
-        source="tooluse.sim.teacher",
+        source=source,
         joint_names=tuple(ARM_JOINTS["left"]) + tuple(ARM_JOINTS["right"]),
         joint_positions=np.hstack(
             [np.asarray(episode.joint_positions["left"]),
@@ -383,6 +386,31 @@ def episode_to_demonstration(
         ),
         metadata=dict(metadata or {}),
     )
+
+
+def run_teaching_script(
+    scene: Any, spec: ToolSpec, script: TeachingScript, *, seed: int = 0,
+    execution: str = "aware",
+) -> tuple[Any, Any, dict[str, Any], str]:
+    """Execute a teacher's ``script`` on ``scene`` as the teacher's own run: the episode,
+    the monitor's outcome, :func:`demonstration_clearances` and the execution's name
+    (``"aware-noreplan"`` taught as ``"aware"``). Shared by every teacher."""
+    from tooluse.sim.executor import ExecutorOptions, execute
+    from tooluse.sim.monitor import evaluate
+
+    # the collision-aware executions differ only in how a plan is checked and replanned,
+    # which the teacher's own (unchecked) execution does not do: one teacher for both
+    if execution == "aware-noreplan":
+        execution = "aware"
+    if execution == "aware":
+        options = ExecutorOptions.noreplan(check_plan=False, margins=TEACHER_MARGINS,
+                                           joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
+    else:
+        options = ExecutorOptions.for_execution(execution)
+    episode = execute(scene, script.plan, seed=seed, options=options)
+    outcome = evaluate(episode, spec)
+    clearances = demonstration_clearances(scene, episode, script)
+    return episode, outcome, clearances, execution
 
 
 def teach_run(
@@ -399,8 +427,6 @@ def teach_run(
     ``execution``: how the teacher's motions are executed, ``"aware"`` (collision-aware IK)
     or ``"paper"`` (plain IK, today's demonstrations bit for bit).
     """
-    from tooluse.sim.executor import ExecutorOptions, execute
-    from tooluse.sim.monitor import evaluate
     from tooluse.sim.scene import build_scene
 
     spec = resolve_tool(tool, tool_arm)  # loaded once; the scene and the script share it
@@ -408,18 +434,8 @@ def teach_run(
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
     script = teaching_script(spec, action_point, neutral, tool_arm=tool_arm, seed=seed,
                              speed=speed)
-    # the collision-aware executions differ only in how a plan is checked and replanned,
-    # which the teacher's own (unchecked) execution does not do: one teacher for both
-    if execution == "aware-noreplan":
-        execution = "aware"
-    if execution == "aware":
-        options = ExecutorOptions.noreplan(check_plan=False, margins=TEACHER_MARGINS,
-                                           joint_limit_margin=TEACHER_JOINT_LIMIT_MARGIN)
-    else:
-        options = ExecutorOptions.for_execution(execution)
-    episode = execute(scene, script.plan, seed=seed, options=options)
-    outcome = evaluate(episode, spec)
-    clearances = demonstration_clearances(scene, episode, script)
+    episode, outcome, clearances, execution = run_teaching_script(
+        scene, spec, script, seed=seed, execution=execution)
     meta: dict[str, Any] = {
         "teacher_seed": int(seed),
         "teacher_speed": float(speed),
@@ -558,6 +574,7 @@ __all__ = [
     "TeachingResult",
     "TeachingScript",
     "episode_to_demonstration",
+    "run_teaching_script",
     "seen_action_point",
     "teach",
     "teach_run",
