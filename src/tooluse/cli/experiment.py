@@ -101,6 +101,20 @@ def experiment(
             "repeat for several. Results go to <results>/<protocol>...-<name>-<value>/."
         ),
     ] = None,
+    teacher_name: Annotated[
+        str,
+        typer.Option("--teacher", help="Who demonstrates: 'scripted' (default) or 'human' "
+                     "(docs/teacher.md); results go to <results>/<protocol>...-human-<level>/."),
+    ] = "scripted",
+    level: Annotated[
+        str | None,
+        typer.Option("--level", help="Human teacher: 'low', 'typical' (default) or 'high'."),
+    ] = None,
+    teacher_config: Annotated[
+        Path | None,
+        typer.Option("--teacher-config", metavar="FILE",
+                     help="Human teacher: a TOML file of parameters (docs/teacher.md)."),
+    ] = None,
 ) -> None:
     """Run an experiment protocol; print Table I (paper) or the per-cell table (extended)."""
     from rich.console import Console
@@ -115,6 +129,9 @@ def experiment(
         raise OutputPathError(
             f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
         )
+    from tooluse.cli.sim import resolve_teacher_option
+
+    human = resolve_teacher_option(teacher_name, level, teacher_config)
     console = Console()
     from tooluse.sim.executor import parse_overrides
     from tooluse.sim.toolspec import load_tool_spec
@@ -148,6 +165,8 @@ def experiment(
         rrd=rrd,
         demos=demos,
         executor_options=parse_overrides(executor_option or ()),
+        teacher="human" if human is not None else "scripted",
+        teacher_params=human,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

@@ -38,6 +38,38 @@ Execution = Annotated[
 ]
 
 
+TeacherName = Annotated[
+    str,
+    typer.Option("--teacher", help="Who demonstrates: 'scripted' (the script, as in the paper) "
+                 "or 'human' (a person's variability: docs/teacher.md)."),
+]
+TeacherLevel = Annotated[
+    str | None,
+    typer.Option("--level", help="Human teacher: 'low', 'typical' (default) or 'high'."),
+]
+TeacherConfig = Annotated[
+    Path | None,
+    typer.Option("--teacher-config", metavar="FILE",
+                 help="Human teacher: a TOML file of parameters (docs/teacher.md)."),
+]
+
+
+def resolve_teacher_option(teacher: str, level: str | None, config: Path | None) -> Any:
+    """The human teacher's parameters for ``--teacher human``, None for ``scripted``."""
+    if teacher not in ("scripted", "human"):
+        raise ValidationError(f"--teacher must be 'scripted' or 'human', got {teacher!r}")
+    if teacher == "scripted":
+        if level is not None or config is not None:
+            raise ValidationError("--level and --teacher-config are for --teacher human; the "
+                                  "scripted teacher has no parameters")
+        return None
+    from tooluse.sim.human_teacher import LEVELS, resolve_teacher_params
+
+    if level is not None and level not in LEVELS:
+        raise ValidationError(f"--level must be one of {list(LEVELS)}, got {level!r}")
+    return resolve_teacher_params(level, config)
+
+
 ToolSpecFile = Annotated[
     Path | None,
     typer.Option("--tool-spec", metavar="FILE",
@@ -212,8 +244,11 @@ def teach(
     demos: Annotated[int, typer.Option(
         help="Several demonstrations (different action points, seeds, speeds): -o is a "
              "directory, demonstration 0 is the one of --demos 1.")] = 1,
+    teacher_name: TeacherName = "scripted",
+    level: TeacherLevel = None,
+    teacher_config: TeacherConfig = None,
 ) -> None:
-    """Record a scripted kinesthetic demonstration on the simulated Baxter."""
+    """Record a kinesthetic demonstration (scripted or human-like) on the simulated Baxter."""
     from tooluse._schema import check_arm
     from tooluse.sim import teacher
 
@@ -221,15 +256,28 @@ def teach(
     if spec is None:
         raise ValidationError("pass --tool NAME (glue-pen, drill, tacker) or --tool-spec FILE")
     check_arm("--tool-arm", tool_arm)
+    human = resolve_teacher_option(teacher_name, level, teacher_config)
+    if human is not None and speed != 1.0:
+        raise ValidationError(f"--speed is the scripted teacher's, got {speed} with --teacher "
+                              "human; set the human teacher's speed in --teacher-config")
+    if human is not None and (isinstance(seed, bool) or seed < 0):
+        raise ValidationError(f"--seed must be >= 0 for the human teacher, got {seed}")
     if demos != 1:
-        _teach_many(spec, output, action_point, yaw, tool_arm, seed, execution, demos)
+        _teach_many(spec, output, action_point, yaw, tool_arm, seed, execution, demos, human)
         return
     check_output_path(output, what="-o")
     if action_point is None:
         p = teacher.seen_action_point(spec, tool_arm)
     else:
         p = _pose(action_point, yaw)
-    demo = teacher.teach(spec, p, tool_arm=tool_arm, seed=seed, speed=speed, execution=execution)
+    if human is not None:
+        from tooluse.sim.human_teacher import human_teach
+
+        demo = human_teach(spec, p, tool_arm=tool_arm, seed=seed, params=human,
+                           execution=execution)
+    else:
+        demo = teacher.teach(spec, p, tool_arm=tool_arm, seed=seed, speed=speed,
+                             execution=execution)
     demo.to_parquet(output)
     console = _console()
     duration = float(demo.times[-1] - demo.times[0])
@@ -240,10 +288,23 @@ def teach(
         reason = monitor.get("failure_reason")
         verdict = "success" if monitor.get("success") else f"failed: {reason}"
         console.print(f"teacher run: {verdict}", highlight=False)
+    _print_human(console, demo)
+
+
+def _print_human(console: Any, demo: Any) -> None:
+    meta = demo.metadata.get("human_teacher") if isinstance(demo.metadata, dict) else None
+    if not isinstance(meta, dict):
+        return
+    intent = meta.get("intent") or {}
+    console.print(
+        f"human teacher ({meta.get('label')}): seed {meta.get('draw_seed')} after "
+        f"{meta.get('redraws')} redraw(s); {intent.get('corrections', 0)} correction(s), "
+        f"{intent.get('presses_given', 1)} press(es) for {intent.get('presses_meant', 1)}",
+        highlight=False, markup=False)
 
 
 def _teach_many(tool: Any, output: Path, action_point: Any, yaw: float, tool_arm: str,
-                seed: int, execution: str, demos: int) -> None:
+                seed: int, execution: str, demos: int, human: Any = None) -> None:
     from tooluse.sim.teach_many import teach_many_to
 
     if demos < 1:
@@ -252,10 +313,14 @@ def _teach_many(tool: Any, output: Path, action_point: Any, yaw: float, tool_arm
         raise ValidationError(f"with --demos {demos}, -o is a directory, got {str(output)!r}")
     seen = None if action_point is None else _pose(action_point, yaw)
     paths = teach_many_to(output, tool, demos, tool_arm=tool_arm, seed=seed,
-                          execution=execution, seen=seen)
+                          execution=execution, seen=seen, teacher=human)
     console = _console()
     for p in paths:
         console.print(f"wrote {p}", highlight=False)
+        if human is not None:
+            from tooluse.demo import Demonstration
+
+            _print_human(console, Demonstration.from_parquet(p))
 
 
 @sim_app.command("render")

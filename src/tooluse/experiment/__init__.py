@@ -75,11 +75,12 @@ def teach_seed(master_seed: int, tool: str) -> int:
     return int(run_seed_sequence(master_seed, f"teach/{tool}").generate_state(1)[0])
 
 
-def _teach_to(tool: Any, tool_arm: str, seed: int, path: str, execution: str = "aware") -> str:
+def _teach_to(tool: Any, tool_arm: str, seed: int, path: str, execution: str = "aware",
+              teacher: Any = None) -> str:
     """Worker entry: teach one tool and store its demonstration."""
     from tooluse.experiment.trial import teach_demonstration
 
-    teach_demonstration(tool, tool_arm, seed, execution).to_parquet(path)
+    teach_demonstration(tool, tool_arm, seed, execution, teacher).to_parquet(path)
     return path
 
 
@@ -91,10 +92,12 @@ def prepare_demonstrations(
     workers: int | None = None,
     execution: str = "aware",
     tool_specs: Sequence[Any] = (),
+    teacher: Any = None,
 ) -> Path:
     """Teach each tool once at its seen configuration; store ``demos/<tool>.parquet``.
 
     ``tool_specs``: the specs of tools that are not built in (matched by name).
+    ``teacher``: the human teacher's parameters (None: the scripted teacher).
 
     A stored demonstration is reused (resume): every run, in any worker, learns from the
     very same recording. Tools are taught in parallel (one process each, spawn context).
@@ -105,7 +108,7 @@ def prepare_demonstrations(
     from tooluse.experiment.runner import default_workers
 
     demo_dir, jobs = demonstration_jobs(out_dir, tools, tool_arm, master_seed, execution,
-                                        tool_specs)
+                                        tool_specs, teacher)
     n = min(len(jobs), workers or default_workers())
     if n <= 1:
         for job in jobs.values():
@@ -126,6 +129,7 @@ def demonstration_jobs(
     master_seed: int,
     execution: str = "aware",
     tool_specs: Sequence[Any] = (),
+    teacher: Any = None,
 ) -> tuple[Path, dict[str, Callable[[], str]]]:
     """The demonstration folder ``out_dir / "demos"`` and, per tool not taught there yet,
     the job (picklable) that teaches it and stores ``<tool>.parquet``
@@ -139,7 +143,7 @@ def demonstration_jobs(
     jobs: dict[str, Callable[[], str]] = {
         tool: functools.partial(_teach_to, given.get(tool, tool), tool_arm,
                                 teach_seed(master_seed, tool), str(demo_path(demo_dir, tool)),
-                                execution)
+                                execution, teacher)
         for tool in tools if not demo_path(demo_dir, tool).exists()
     }
     return demo_dir, jobs
@@ -173,6 +177,22 @@ def demonstration_verdicts(demo_dir: Path, tools: Sequence[str]) -> dict[str, An
         if path.exists():
             meta = Demonstration.from_parquet(path).metadata or {}
             out[tool] = meta.get("monitor")
+    return out
+
+
+def teacher_redraws(demo_dir: Path, tools: Sequence[str]) -> dict[str, Any]:
+    """Per tool, the human teacher's redraws of each stored demonstration (``<tool>``,
+    ``<tool>-1``, ...: how many draws failed before the kept one)."""
+    from tooluse.demo import Demonstration
+
+    out: dict[str, Any] = {}
+    for tool in tools:
+        for path in sorted(demo_dir.glob(f"{tool}*.parquet")):
+            if path.stem != tool and not path.stem[len(tool):].lstrip("-").isdigit():
+                continue
+            meta = (Demonstration.from_parquet(path).metadata or {}).get("human_teacher")
+            if isinstance(meta, dict):
+                out[path.stem] = int(meta.get("redraws", 0))
     return out
 
 
@@ -233,6 +253,8 @@ def run_protocol(
     rrd: bool = True,
     demos: int = 1,
     executor_options: Mapping[str, Any] | None = None,
+    teacher: str = "scripted",
+    teacher_params: Any = None,
 ) -> ProtocolResult:
     """Run ``protocol`` ("paper" or "extended") into ``<results_dir>/<protocol>/``.
 
@@ -254,6 +276,13 @@ def run_protocol(
     demonstrations and models stay those of the execution); the results directory gets
     ``-<name>-<value>`` per override (sorted by name), e.g.
     ``extended-time_scaling-saturation/``.
+
+    ``teacher`` is who demonstrates: ``"scripted"`` (default, :mod:`tooluse.sim.teacher`)
+    or ``"human"`` (:mod:`tooluse.sim.human_teacher` with ``teacher_params``, a
+    :class:`~tooluse.sim.human_teacher.HumanTeacherParams`, default the ``typical``
+    preset); a human teacher's results go to ``...-human-<label>/`` (the preset's name, or
+    ``custom-<digest>`` for one's own parameters, after the other suffixes), and every row
+    and the summary record the teacher and its parameters.
 
     ``tool_specs`` are :class:`~tooluse.sim.toolspec.ToolSpec` objects of tools that are
     not built in (``load_tool_spec``); ``tools`` may then name them. They travel to the
@@ -298,10 +327,27 @@ def run_protocol(
 
         ExecutorOptions.for_execution(execution, **dict(overrides))  # checked here, not per run
         out = out.with_name(out.name + "".join(f"-{k}-{v}" for k, v in overrides))
+    human = None
+    if teacher == "human":
+        from tooluse.sim.human_teacher import HumanTeacherParams, preset
+
+        human = preset("typical") if teacher_params is None else teacher_params
+        if not isinstance(human, HumanTeacherParams):
+            raise ValidationError("teacher_params must be a HumanTeacherParams, got "
+                                  f"{type(human).__name__}")
+        out = out.with_name(f"{out.name}-human-{human.label()}")
+    elif teacher != "scripted":
+        raise ValidationError(f"teacher must be 'scripted' or 'human', got {teacher!r}")
+    elif teacher_params is not None:
+        raise ValidationError("teacher_params are for teacher='human'; the scripted teacher "
+                              "has none")
     methods = (baseline, "dmp")
     trial_options: dict[str, Any] = {"look": look, "execution": execution}
     if overrides:
         trial_options["executor_options"] = overrides
+    if human is not None:
+        trial_options["teacher"] = {"name": "human", "label": human.label(),
+                                    "params": human.to_dict()}
     if given:
         trial_options["tool_specs"] = tuple(given.values())
     if demos > 1:
@@ -318,16 +364,17 @@ def run_protocol(
                    and (workers or default_workers()) > 1)
         if overlap:
             demo_dir, teaching = demonstration_jobs(out, tools, tool_arm, master_seed,
-                                                    execution, tuple(given.values()))
+                                                    execution, tuple(given.values()), human)
         else:
             demo_dir = prepare_demonstrations(out, tools, tool_arm, master_seed, workers,
-                                              execution, tuple(given.values()))
+                                              execution, tuple(given.values()), human)
         if demos > 1:
             from tooluse.sim.teach_many import teach_many_to
 
             for tool in tools:
                 teach_many_to(demo_dir, given.get(tool, tool), demos, tool_arm=tool_arm,
-                              seed=teach_seed(master_seed, tool), execution=execution)
+                              seed=teach_seed(master_seed, tool), execution=execution,
+                              teacher=human)
         setup = TrialSetup(
             demo_dir=str(demo_dir), teach_seed=master_seed, options=trial_options
         )
@@ -363,6 +410,10 @@ def run_protocol(
     extra: dict[str, Any] = {"trial": name, "execution": execution}
     if overrides:
         extra["executor_options"] = dict(overrides)
+    if human is not None:
+        extra["teacher"] = dict(trial_options["teacher"])
+        if setup.demo_dir is not None:
+            extra["teacher"]["redraws"] = teacher_redraws(Path(setup.demo_dir), tools)
     if setup.demo_dir is not None:
         extra["demonstrations"] = demonstration_verdicts(Path(setup.demo_dir), tools)
         for tool, verdict in extra["demonstrations"].items():

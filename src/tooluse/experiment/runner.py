@@ -94,6 +94,11 @@ def _run_one(trial: TrialFn, spec: RunSpec, setup: TrialSetup) -> dict[str, Any]
         )
     row = spec.to_row()
     row.update(result.to_row())
+    teacher = setup.options.get("teacher")
+    if teacher is not None:  # the human teacher (the scripted teacher's rows are unchanged)
+        row["teacher"] = str(teacher["name"])
+        row["teacher_label"] = str(teacher["label"])
+        row["teacher_params"] = json.dumps(teacher["params"], sort_keys=True)
     row["wall_time_s"] = time.perf_counter() - start
     return row
 

@@ -204,12 +204,33 @@ def tool_for(name: str, setup: TrialSetup) -> Any:
     return name
 
 
-def teach_demonstration(tool: Any, tool_arm: str, seed: int, execution: str = "aware") -> Any:
-    """The scripted teacher's one demonstration at the seen configuration (``tool``: a
-    built-in tool's name or a tool spec)."""
-    teacher = importlib.import_module("tooluse.sim.teacher")
+def teach_demonstration(tool: Any, tool_arm: str, seed: int, execution: str = "aware",
+                        teacher: Any = None) -> Any:
+    """The teacher's one demonstration at the seen configuration (``tool``: a built-in
+    tool's name or a tool spec; ``teacher``: the human teacher's
+    :class:`~tooluse.sim.human_teacher.HumanTeacherParams`, None: the scripted teacher)."""
     seen = _seen(tool, tool_arm)
-    return teacher.teach(tool, seen, tool_arm=tool_arm, seed=seed, execution=execution)
+    if teacher is not None:
+        human = importlib.import_module("tooluse.sim.human_teacher")
+        return human.human_teach(tool, seen, tool_arm=tool_arm, seed=seed, params=teacher,
+                                 execution=execution)
+    scripted = importlib.import_module("tooluse.sim.teacher")
+    return scripted.teach(tool, seen, tool_arm=tool_arm, seed=seed, execution=execution)
+
+
+def teacher_params(setup: TrialSetup) -> Any:
+    """The human teacher's parameters of the experiment (``setup.options["teacher"]``:
+    ``{"name": "human", "params": {...}}``), None for the scripted teacher."""
+    entry = setup.options.get("teacher")
+    if entry is None:
+        return None
+    human = importlib.import_module("tooluse.sim.human_teacher")
+    return human.HumanTeacherParams.from_dict(dict(entry["params"]))
+
+
+def _teacher_key(setup: TrialSetup) -> str:
+    entry = setup.options.get("teacher")
+    return "scripted" if entry is None else json.dumps(entry, sort_keys=True)
 
 
 def _seen(tool: Any, tool_arm: str) -> Any:
@@ -220,7 +241,10 @@ def _seen(tool: Any, tool_arm: str) -> Any:
 
 def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
     execution = _execution(setup)
-    key = ("demo", spec.tool, spec.tool_arm, setup.demo_dir, setup.teach_seed, execution)
+    key: tuple[Any, ...] = ("demo", spec.tool, spec.tool_arm, setup.demo_dir,
+                            setup.teach_seed, execution)
+    if setup.options.get("teacher") is not None:
+        key = (*key, _teacher_key(setup))
     if key not in _CACHE:
         if setup.demo_dir is not None and demo_path(setup.demo_dir, spec.tool).exists():
             from tooluse.demo import Demonstration
@@ -236,7 +260,8 @@ def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
             )
         else:
             _CACHE[key] = teach_demonstration(tool_for(spec.tool, setup), spec.tool_arm,
-                                              setup.teach_seed, execution)
+                                              setup.teach_seed, execution,
+                                              teacher_params(setup))
     return _CACHE[key]
 
 
@@ -255,8 +280,10 @@ def load_demonstrations_for(spec: RunSpec, setup: TrialSetup) -> list[Any]:
     n = n_demos(setup)
     out = [load_demonstration_for(spec, setup)]
     for k in range(1, n):
-        key = ("demo", spec.tool, spec.tool_arm, setup.demo_dir, setup.teach_seed,
-               _execution(setup), k)
+        key: tuple[Any, ...] = ("demo", spec.tool, spec.tool_arm, setup.demo_dir,
+                                setup.teach_seed, _execution(setup), k)
+        if setup.options.get("teacher") is not None:
+            key = (*key, _teacher_key(setup))
         if key not in _CACHE:
             many = importlib.import_module("tooluse.sim.teach_many")
             path = None if setup.demo_dir is None else many.demo_file(setup.demo_dir,
@@ -270,7 +297,8 @@ def load_demonstrations_for(spec: RunSpec, setup: TrialSetup) -> list[Any]:
 
                 _CACHE[key] = many.teach_one(spec.tool, k, tool_arm=spec.tool_arm,
                                              seed=teach_seed(setup.teach_seed, spec.tool),
-                                             execution=_execution(setup))
+                                             execution=_execution(setup),
+                                             teacher=teacher_params(setup))
         out.append(_CACHE[key])
     return out
 
@@ -697,4 +725,5 @@ __all__ = [
     "sim_trial",
     "synthetic_trial",
     "teach_demonstration",
+    "teacher_params",
 ]

@@ -12,6 +12,12 @@ fails the monitor (the button missed, say: a teacher would do that one again), i
 a spare offset (``DEMO_OFFSETS[PRIMARY:]``, starting at spare ``(k - 1) mod #spares``), and
 recorded in the demonstration's ``metadata["refused_points"]``. Demonstration 0 is kept as it is,
 as in the one-demonstration experiment.
+
+With ``teacher`` (:class:`~tooluse.sim.human_teacher.HumanTeacherParams`) the human teacher
+demonstrates instead, at the same points, demonstration ``k`` with seed ``seed + 1000 k``
+(:func:`human_demo_seed`: its redraws, ``+1, +2, ...``, never meet the next demonstration's
+draws) and its own speeds; a point where it gives no correct demonstration within its
+redraws is refused like the scripted teacher's.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ from tooluse.errors import DemonstrationError, ValidationError
 from tooluse.frames import Pose
 
 if TYPE_CHECKING:
+    from tooluse.sim.human_teacher import HumanTeacherParams
     from tooluse.sim.toolspec import ToolSpec
 
 #: (dx m, dy m for a right tool arm, yaw rad) of demonstrations 1, 2, ... from the seen P;
@@ -58,6 +65,11 @@ def demo_action_point(seen: Pose, offset: tuple[float, float, float], tool_arm: 
     return Pose(seen.position + np.array([dx, sign * dy, 0.0]), rot.as_quat())
 
 
+def human_demo_seed(seed: int, k: int) -> int:
+    """The human teacher's seed of demonstration ``k`` of a series with ``seed``."""
+    return int(seed) + 1000 * int(k)
+
+
 def teach_one(
     tool: str | ToolSpec,
     k: int,
@@ -66,24 +78,35 @@ def teach_one(
     seed: int = 0,
     execution: str = "aware",
     seen: Pose | None = None,
+    teacher: HumanTeacherParams | None = None,
 ) -> Demonstration:
     """Demonstration ``k`` of the series (see the module doc); ``k = 0`` is
-    ``teacher.teach(tool, seen, seed=seed)``."""
-    from tooluse.sim import teacher
+    ``teacher.teach(tool, seen, seed=seed)`` (``teacher``: the human teacher's parameters,
+    None: the scripted teacher)."""
+    from tooluse.sim import teacher as scripted
 
     if k < 0:
         raise ValidationError(f"demonstration index must be >= 0, got {k}")
-    p0 = seen if seen is not None else teacher.seen_action_point(tool, tool_arm)
+    p0 = seen if seen is not None else scripted.seen_action_point(tool, tool_arm)
+
+    def teach(p: Pose, s: int, speed: float = 1.0) -> Demonstration:
+        if teacher is None:
+            return scripted.teach(tool, p, tool_arm=tool_arm, seed=s, speed=speed,
+                                  execution=execution)
+        from tooluse.sim.human_teacher import human_teach
+
+        return human_teach(tool, p, tool_arm=tool_arm, seed=human_demo_seed(seed, k),
+                           params=teacher, execution=execution)
+
     if k == 0:
-        return teacher.teach(tool, p0, tool_arm=tool_arm, seed=seed, execution=execution)
+        return teach(p0, seed)
     rng = np.random.default_rng(seed + k)
     speed = float(rng.uniform(*SPEED_RANGE))
     refused = []
     for offset in _candidates(k):
         p = demo_action_point(p0, offset, tool_arm)
         try:
-            demo = teacher.teach(tool, p, tool_arm=tool_arm, seed=seed + k, speed=speed,
-                                 execution=execution)
+            demo = teach(p, seed + k, speed)
         except DemonstrationError as exc:
             refused.append(f"{np.round(p.position, 3).tolist()}: {exc}")
             continue
@@ -117,11 +140,13 @@ def teach_many(
     seed: int = 0,
     execution: str = "aware",
     seen: Pose | None = None,
+    teacher: HumanTeacherParams | None = None,
 ) -> list[Demonstration]:
     """``n`` demonstrations of ``tool`` (see the module doc); the first is the paper's one."""
     if not isinstance(n, int) or n < 1:
         raise ValidationError(f"n (demonstrations) must be an integer >= 1, got {n!r}")
-    return [teach_one(tool, k, tool_arm=tool_arm, seed=seed, execution=execution, seen=seen)
+    return [teach_one(tool, k, tool_arm=tool_arm, seed=seed, execution=execution, seen=seen,
+                      teacher=teacher)
             for k in range(n)]
 
 
