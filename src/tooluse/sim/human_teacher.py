@@ -82,6 +82,14 @@ INTENDED_LABELS = ("mp0", "mp1.before", "mp1.during", "mp1.after", "mp2")
 LEVELS = ("low", "typical", "high")
 #: how large a teacher config file may be (bytes), read before parsing
 MAX_CONFIG_BYTES = 64 * 1024
+#: fixed shape constants of the mechanisms (not rates or sizes, so not in the config):
+SUBMOVEMENT_SHARE = (0.1, 0.3)  #: share of a piece's way the second submovement covers
+SUBMOVEMENT_FIRST = (0.55, 0.75)  #: duration of the first submovement (share of the piece)
+SUBMOVEMENT_OVERLAP = (0.05, 0.15)  #: the second starts this share before the first ends
+PAUSE_AT = (0.3, 0.7)  #: where in a piece (share of its samples) a pause falls
+CORRECTIVE_DURATION = (0.3, 0.6)  #: s, the corrective submovement after a target error
+CORRECTION_GAP = (0.3, 1.0)  #: s, from switching off to the correction activation
+MIN_PAUSED_PIECE = 40  #: samples: shorter pieces get neither a pause nor two submovements
 
 
 # ----------------------------------------------------------------------------- parameters
@@ -94,6 +102,7 @@ class ParamInfo:
     hi: float  #: largest allowed value
     unit: str
     doc: str
+    min_width: float = 0.0  #: for a range: the least high - low
 
 
 #: Every parameter of :class:`HumanTeacherParams`: unit, the bounds a config may set and
@@ -141,7 +150,8 @@ PARAMETERS: dict[str, ParamInfo] = {
                             "per-axis RMS of the active hand's tremor (physiological tremor is "
                             "sub-millimetre; Elble & Koller 1990), as the scripted teacher"),
     "tremor_band": ParamInfo("range", 1.0, 20.0, "Hz",
-                             "tremor band: physiological tremor 8-12 Hz (Elble & Koller 1990)"),
+                             "tremor band: physiological tremor 8-12 Hz (Elble & Koller 1990); "
+                             "at least 0.5 Hz wide", min_width=0.5),
     "drift": ParamInfo("range", 0.0, 0.01, "m",
                        "slow drift of an arm at rest over one stretch (imperfect gravity "
                        "compensation in zero-gravity mode: a few mm)"),
@@ -175,6 +185,8 @@ PARAMETERS: dict[str, ParamInfo] = {
     "rest_offset": ParamInfo("range", 0.0, 0.02, "m",
                              "where the person puts an arm back at the end, from neutral "
                              "(inside the monitor's 3 cm)"),
+    "rest_rotation": ParamInfo("range", 0.0, 0.1, "rad",
+                               "and turned from neutral (inside the monitor's 10 deg)"),
     "grasp_offset": ParamInfo("range", 0.0, 0.01, "m",
                               "the tool held off the spec's grasp, in the grip site's frame "
                               "(a few mm)"),
@@ -228,6 +240,7 @@ class HumanTeacherParams:
     start_offset: tuple[float, float] = (0.0, 0.05)
     start_rotation: tuple[float, float] = (0.0, 0.2)
     rest_offset: tuple[float, float] = (0.0, 0.008)
+    rest_rotation: tuple[float, float] = (0.0, 0.03)
     grasp_offset: tuple[float, float] = (0.0, 0.003)
     grasp_rotation: tuple[float, float] = (0.0, 0.06)
     max_redraws: int = 20
@@ -295,6 +308,10 @@ def _check_value(name: str, value: Any, info: ParamInfo, where: str) -> None:
             raise ValidationError(
                 f"{what} must be [low, high] with {info.lo} <= low <= high <= {info.hi} "
                 f"{info.unit}, got {_short(value)}")
+        if hi - lo < info.min_width:
+            raise ValidationError(
+                f"{what} must be at least {info.min_width} {info.unit} wide (high - low), got "
+                f"{_short(value)}")
         return
     if info.kind == "count":
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or not (
@@ -456,6 +473,8 @@ class HumanIntent:
     start_offsets: Mapping[str, tuple[float, float]]  #: arm -> (m, rad) from neutral
     grasp_offset: tuple[float, float]  #: (m, rad) from the spec's grasp
     seed: int
+    #: how many times each mechanism's rate was drawn (its chances), for rate statistics
+    opportunities: Mapping[str, int] = field(default_factory=dict)
 
     @property
     def corrections(self) -> int:
@@ -472,6 +491,7 @@ class HumanIntent:
             "start_offsets": {a: list(v) for a, v in self.start_offsets.items()},
             "grasp_offset": list(self.grasp_offset),
             "seed": self.seed,
+            "opportunities": dict(self.opportunities),
         }
 
 
@@ -583,6 +603,7 @@ class _Person:
     def __init__(self, rng: np.random.Generator, params: HumanTeacherParams) -> None:
         self.rng = rng
         self.p = params
+        self.chances: dict[str, int] = {}
 
     def u(self, bounds: tuple[float, float]) -> float:
         return float(self.rng.uniform(*bounds))
@@ -590,7 +611,9 @@ class _Person:
     def n(self, bounds: tuple[float, float]) -> int:
         return max(1, round(self.u(bounds) * RATE))
 
-    def chance(self, rate: float) -> bool:
+    def chance(self, rate: float, kind: str = "") -> bool:
+        if kind:
+            self.chances[kind] = self.chances.get(kind, 0) + 1
         return bool(self.rng.random() < rate)
 
     def duration(self, a: Pose, b: Pose, slow: bool) -> float:
@@ -608,10 +631,10 @@ class _Person:
         T = n / RATE
         peak = self.u(self.p.peak_time)
         sharp = self.u(self.p.sharpness)
-        if n >= 40 and self.chance(self.p.submovement_rate):
-            share = self.u((0.1, 0.3))
-            w1 = self.u((0.55, 0.75))
-            start2 = w1 - self.u((0.05, 0.15))
+        if n >= MIN_PAUSED_PIECE and self.chance(self.p.submovement_rate, "submovement"):
+            share = self.u(SUBMOVEMENT_SHARE)
+            w1 = self.u(SUBMOVEMENT_FIRST)
+            start2 = w1 - self.u(SUBMOVEMENT_OVERLAP)
             s1, d1 = _profile(u / w1, peak, sharp)
             u2 = (u - start2) / (1.0 - start2)
             s2, d2 = _profile(u2, 0.5, 6.0)
@@ -669,7 +692,7 @@ def human_script(
     grasp = Pose(g_d * g_dir, Rotation.from_rotvec([0.0, 0.0, g_a]).as_quat())
     spec = dataclasses.replace(spec0, grip_from_tool=grasp @ spec0.grip_from_tool)
     keys = use_poses(spec, action_point, tool_arm)
-    rests = {arm: _offset_pose(rng, neutral[arm], params.rest_offset, (0.0, 0.03))[0]
+    rests = {arm: _offset_pose(rng, neutral[arm], params.rest_offset, params.rest_rotation)[0]
              for arm in ARMS}
 
     rest_open = 1.0 if spec.press_mode == "close" else 0.0
@@ -704,7 +727,7 @@ def human_script(
         err_goal = goal
         miss = None
         dist = float(np.linalg.norm(goal.position - start.position))
-        if dist > 0.03 and person.chance(params.target_error_rate):
+        if dist > 0.03 and person.chance(params.target_error_rate, "target_error"):
             size = person.u(params.target_error)
             along = (goal.position - start.position) / dist
             kind = "undershoot" if slow else "overshoot"
@@ -715,7 +738,8 @@ def human_script(
             miss = {"kind": kind, "size": size}
         n = max(1, round(person.duration(start, err_goal, slow) * RATE))
         bulge = np.zeros(3)
-        if allow_detour and not slow and dist > 0.06 and person.chance(params.detour_rate):
+        if (allow_detour and not slow and dist > 0.06
+                and person.chance(params.detour_rate, "detour")):
             bulge = person.u(params.detour) * _perpendicular(
                 rng, err_goal.position - start.position)
             events.append({"kind": "detour", "arm": arm, "time": now() / RATE,
@@ -724,8 +748,8 @@ def human_script(
         if sub is not None:
             events.append({"kind": "submovement", "arm": arm, "time": now() / RATE, **sub})
         pause_at = None
-        if n >= 40 and person.chance(params.pause_rate):
-            pause_at = round(person.u((0.3, 0.7)) * n)
+        if n >= MIN_PAUSED_PIECE and person.chance(params.pause_rate, "pause"):
+            pause_at = round(person.u(PAUSE_AT) * n)
             pause_n = person.n(params.pause)
             events.append({"kind": "pause", "arm": arm, "time": (now() + pause_at) / RATE,
                            "duration": pause_n / RATE})
@@ -749,7 +773,7 @@ def human_script(
         if miss is not None:
             events.append({**miss, "arm": arm, "time": now() / RATE})
             n1 = len(tr)
-            m = max(round(0.3 * RATE), round(person.u((0.3, 0.6)) * RATE))
+            m = max(round(0.3 * RATE), round(person.u(CORRECTIVE_DURATION) * RATE))
             cs, cds = _profile(np.arange(1, m + 1) / m, 0.45, 7.0)
             tr.move(goal, cs, cds / (m / RATE), np.zeros(3))
             tracks[other_arm(arm)].hold(len(tr) - n1)
@@ -759,7 +783,7 @@ def human_script(
                    segment: int, keep_up: bool) -> None:
         """One activation (cuff on, the motions of ``body``, cuff off) and maybe the
         person's correction of its end pose ``final`` after it."""
-        corrected = person.chance(params.correction_rate)
+        corrected = person.chance(params.correction_rate, "correction")
         off_by = None
         if corrected:
             size = person.u(params.correction)
@@ -768,7 +792,7 @@ def human_script(
             if keep_up and v.dot(up) < 0:
                 v -= 2 * v.dot(up) * up  # the tool's pose is off upwards or sideways
             off_by = size * v
-        late = person.chance(params.late_on_rate)
+        late = person.chance(params.late_on_rate, "late_on")
         on = now()
         if not late:
             idle(person.n(params.cuff_lead))
@@ -789,7 +813,7 @@ def human_script(
                             "motion_end": m1 / RATE})
         if off_by is None:
             return
-        idle(person.n((0.3, 1.0)))
+        idle(person.n(CORRECTION_GAP))
         total = person.u(params.correction_duration)
         on2 = now()
         lead = max(1, round(0.15 * total * RATE))
@@ -829,7 +853,7 @@ def human_script(
     idle(person.n(params.idle))
 
     # MP2: the button arm presses the button (once or, by mistake, twice)
-    double = person.chance(params.double_press_rate)
+    double = person.chance(params.double_press_rate, "double_press")
     presses = 2 if double else 1
 
     def press_body(last: Pose | None) -> None:
@@ -934,6 +958,7 @@ def human_script(
         intended_labels=INTENDED_LABELS, presses_meant=1, presses_given=presses,
         activations=tuple(activations), events=tuple(sorted(events, key=lambda e: e["time"])),
         start_offsets=start_offsets, grasp_offset=(g_d, abs(g_a)), seed=int(seed),
+        opportunities=dict(person.chances),
     )
     script = TeachingScript(plan=plan, activation=act, key_poses=keys)
     return HumanScript(script=script, intent=intent, start_poses=starts, grasp_offset=grasp,
@@ -1139,7 +1164,7 @@ def intent_of(demo: Demonstration) -> HumanIntent | None:
         events=tuple(d["events"]),
         start_offsets={a: (float(v[0]), float(v[1])) for a, v in d["start_offsets"].items()},
         grasp_offset=(float(d["grasp_offset"][0]), float(d["grasp_offset"][1])),
-        seed=int(d["seed"]),
+        seed=int(d["seed"]), opportunities=dict(d.get("opportunities", {})),
     )
 
 
