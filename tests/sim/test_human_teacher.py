@@ -443,3 +443,22 @@ def test_bad_library_arguments() -> None:
         human_script("glue-pen", seen_action_point("glue-pen"), {"left": NEUTRAL["left"]})
     with pytest.raises(ValidationError, match="level"):
         preset("medium")
+
+
+def test_several_human_demonstrations_use_their_own_seeds(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from tooluse.sim import teach_many
+
+    calls = []
+
+    def fake(tool, p, *, tool_arm, seed, params, execution):  # type: ignore[no-untyped-def]
+        calls.append((seed, tuple(np.round(p.position, 3))))
+        demo = human_script_demonstration(tool, p, tool_arm=tool_arm, seed=seed, params=params)
+        return demo.with_metadata(monitor={"success": True})
+
+    monkeypatch.setattr(ht, "human_teach", fake)
+    demos = teach_many.teach_many("drill", 3, seed=7, teacher=preset("low"))
+    assert [c[0] for c in calls] == [7, 1007, 2007]
+    assert len({c[1] for c in calls}) == 3  # the series' action points
+    assert [intent_of(d).seed for d in demos] == [7, 1007, 2007]  # type: ignore[union-attr]
+    assert teach_many.human_demo_seed(7, 2) == 2007
