@@ -256,12 +256,25 @@ def test_two_submovements_give_two_speed_peaks() -> None:
 
 def test_detours_bulge_off_the_straight_route_and_never_down(
         draws: list[ht.HumanScript]) -> None:
-    for hs in draws[:40]:
+    checked = 0
+    for hs in draws[:60]:
+        plan = hs.script.plan
         for e in _events(hs, "detour"):
-            assert e["size"] > 0.01
-    # a detour piece: the mid-point is off the chord by the drawn size
-    hs = next(h for h in draws if _events(h, "detour"))
-    assert hs is not None
+            st = next(s for s in plan.steps if s.arm == e["arm"]
+                      and math.isclose(s.t_start, e["time"]) and s.kind == "motion")
+            pos = plan.arms[e["arm"]].positions[round(st.t_start * RATE):
+                                                 round(st.t_end * RATE) + 1]
+            chord = pos[-1] - pos[0]
+            u = chord / np.linalg.norm(chord)
+            rel = pos - pos[0]
+            off = rel - np.outer(rel @ u, u)
+            dist = np.linalg.norm(off, axis=1)
+            k = int(np.argmax(dist))
+            # the bulge's size (tremor and the drift taken back add a few mm)
+            assert abs(dist[k] - e["size"]) < 0.006, (dist[k], e["size"])
+            assert off[k][2] > -0.004  # never downwards
+            checked += 1
+    assert checked > 10
 
 
 def test_the_tool_never_dips_below_its_use_pose(draws: list[ht.HumanScript]) -> None:
