@@ -46,10 +46,33 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
+from tooluse._paths import input_path, os_error_message
 from tooluse._schema import ARMS, TOOLS, check_arm, check_tool
+from tooluse._validate import as_float, as_int, check_instance, seen
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import FloatArray
+from tooluse.io._lerobot_checks import (
+    EPISODE_COLUMNS,
+    MAX_DATA_FILE_ROWS,
+    MAX_EPISODE_FRAMES,
+    MAX_EPISODES,
+    MAX_FILE_INDEX,
+    check_choice,
+    check_column_ref,
+    check_finite_rows,
+    check_info,
+    check_json_values,
+    check_keys,
+    check_numbers,
+    check_table,
+    check_tooluse_meta,
+    dataset_file,
+    inside,
+    int_column,
+    numeric_rows,
+    read_columns,
+)
 from tooluse.plan import JOINT_SUFFIXES, Plan
 
 CODEBASE_VERSION = "v3.0"
@@ -743,20 +766,40 @@ class Columns:
     feature: str
     columns: tuple[str | int, ...]
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.feature, str) or not self.feature:
+            raise ValidationError(f"Columns.feature must be a feature name (a non-empty "
+                                  f"string), got {seen(self.feature)}")
+        if not isinstance(self.columns, tuple) or not self.columns:
+            raise ValidationError(f"Columns.columns must be a non-empty tuple of column names "
+                                  f"or positions, got {seen(self.columns)}")
+        for k, c in enumerate(self.columns):
+            check_column_ref(f"Columns.columns[{k}]", c)
+
     @classmethod
     def parse(cls, where: str, data: Any, width: int) -> Columns:
+        """``{ feature = "...", columns = [...] }`` of ``width`` columns (default: the
+        feature's first ``width``); ``where`` names the table in messages."""
         if not isinstance(data, Mapping) or "feature" not in data:
             raise ValidationError(
                 f"{where} must be a table {{ feature = \"...\", columns = [...] }}, got "
-                f"{data!r}"
+                f"{seen(data)}"
             )
+        check_keys(where, data, ("feature", "columns"))
+        feature = data["feature"]
+        if not isinstance(feature, str) or not feature.strip():
+            raise ValidationError(f"{where}.feature must be a feature name (a non-empty "
+                                  f"string), got {seen(feature)}")
         cols = data.get("columns", list(range(width)))
-        if isinstance(cols, (str, int)):
+        if isinstance(cols, str | int):
             cols = [cols]
-        cols = tuple(cols)
+        if not isinstance(cols, list | tuple):
+            raise ValidationError(f"{where}.columns must be a list of {width} column names or "
+                                  f"positions, got {seen(cols)}")
         if len(cols) != width:
             raise ValidationError(f"{where}.columns must name {width} columns, got {len(cols)}")
-        return cls(str(data["feature"]), cols)
+        refs = tuple(check_column_ref(f"{where}.columns[{k}]", c) for k, c in enumerate(cols))
+        return cls(feature, refs)
 
 
 @dataclass(frozen=True)
@@ -767,11 +810,32 @@ class ArmMapping:
     gripper_command: Columns | None = None  #: commanded opening (default: the measured)
     activation: Columns | None = None  #: S_i (> 0.5 is on); None: see activation_rule
 
+    def __post_init__(self) -> None:
+        for name, width in _ARM_SIGNALS.items():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if not isinstance(value, Columns):
+                raise ValidationError(f"ArmMapping.{name} must be a Columns or None, got "
+                                      f"{type(value).__name__} {seen(value)}")
+            if len(value.columns) != width:
+                raise ValidationError(f"ArmMapping.{name} must name {width} columns, got "
+                                      f"{len(value.columns)}")
+
+
+#: The signals of an arm and their widths.
+_ARM_SIGNALS = {"pose": 7, "joints": 7, "gripper": 1, "gripper_command": 1, "activation": 1}
+_MAPPING_KEYS = ("tool", "tool_arm", "quaternion", "pose_from", "left", "right",
+                 "action_point", "gripper", "activation", "metadata")
+#: Fastest hand (m/s) ``moving_speed`` may name, and largest |gripper scale or offset|.
+MAX_MOVING_SPEED = 100.0
+MAX_GRIPPER_SCALE = 1e6
+
 
 @dataclass(frozen=True)
 class DatasetMapping:
     """How to read a foreign LeRobot episode as a Demonstration (a TOML file; see
-    ``docs/lerobot.md``)."""
+    ``docs/lerobot.md``). Its values are checked when it is built."""
 
     tool: str
     tool_arm: str
@@ -786,45 +850,98 @@ class DatasetMapping:
     moving_speed: float = 0.01  #: m/s, for activation_rule = "moving"
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        w = "DatasetMapping"
+        check_tool(f"{w}.tool", self.tool)
+        check_arm(f"{w}.tool_arm", self.tool_arm)
+        if not isinstance(self.arms, Mapping) or any(
+                not isinstance(self.arms.get(a), ArmMapping) for a in ARMS):
+            raise ValidationError(f"{w}.arms must map 'left' and 'right' to an ArmMapping, "
+                                  f"got {seen(self.arms)}")
+        check_choice(f"{w}.quaternion", self.quaternion, ("xyzw", "wxyz"))
+        check_choice(f"{w}.pose_from", self.pose_from, ("feature", "fk"))
+        check_choice(f"{w}.activation_rule", self.activation_rule, ("feature", "moving"))
+        for arm in ARMS:
+            am = self.arms[arm]
+            if (am.joints if self.pose_from == "fk" else am.pose) is None:
+                raise ValidationError(
+                    f"{w}.arms[{arm!r}] needs {'joints' if self.pose_from == 'fk' else 'pose'}"
+                    f" for pose_from = {self.pose_from!r}")
+            if am.gripper is None:
+                raise ValidationError(f"{w}.arms[{arm!r}] needs a gripper")
+            if self.activation_rule == "feature" and am.activation is None:
+                raise ValidationError(f"{w}.arms[{arm!r}] needs an activation for "
+                                      "activation_rule = 'feature'")
+        if (self.action_point is None) == (self.action_point_pose is None):
+            raise ValidationError(f"{w} needs exactly one of action_point (Columns of 7) and "
+                                  "action_point_pose (x, y, z, qx, qy, qz, qw)")
+        if self.action_point is not None and (
+                not isinstance(self.action_point, Columns) or len(self.action_point.columns) != 7):
+            raise ValidationError(f"{w}.action_point must be a Columns of 7 columns, got "
+                                  f"{seen(self.action_point)}")
+        if self.action_point_pose is not None:
+            pose = check_numbers(f"{w}.action_point_pose", self.action_point_pose, 7,
+                                 "give x y z qx qy qz qw")
+            norm = math.sqrt(sum(v * v for v in pose[3:]))
+            if not 1e-6 < norm < 1e6:
+                raise ValidationError(
+                    f"{w}.action_point_pose has the quaternion {seen(pose[3:])} of norm "
+                    f"{norm:.3g}, which cannot be made a unit quaternion; give qx qy qz qw of "
+                    "a rotation (0 0 0 1 for none)")
+            object.__setattr__(self, "action_point_pose", pose)
+        object.__setattr__(self, "gripper_scale", _gripper_number(
+            f"{w}.gripper_scale", self.gripper_scale, nonzero=True))
+        object.__setattr__(self, "gripper_offset", _gripper_number(
+            f"{w}.gripper_offset", self.gripper_offset))
+        object.__setattr__(self, "moving_speed", as_float(
+            f"{w}.moving_speed", self.moving_speed, low=0.0, low_open=True,
+            high=MAX_MOVING_SPEED, unit="m/s", fix="0.01 m/s is a slowly moving hand"))
+        if not isinstance(self.metadata, Mapping):
+            raise ValidationError(f"{w}.metadata must be a table, got {seen(self.metadata)}")
+        check_json_values(f"{w}.metadata", self.metadata)
+
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], where: str = "mapping") -> DatasetMapping:
-        known = {"tool", "tool_arm", "left", "right", "action_point", "quaternion",
-                 "pose_from", "gripper", "activation", "metadata"}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValidationError(f"{where} has unknown keys {unknown}; known: {sorted(known)}")
+        """The mapping in ``data`` (a decoded TOML file); ``where`` names it in messages.
+
+        Every key is checked: an unknown key (at any level), a missing signal or a value
+        of the wrong type is a ValidationError naming its key path."""
+        if not isinstance(where, str):
+            raise ValidationError(f"where must be a string naming the mapping, got "
+                                  f"{seen(where)}")
+        if not where.isprintable():  # a file name with a newline: messages stay one line
+            where = seen(where)
+        check_table(where, data, "a mapping is a TOML table (docs/lerobot.md)")
+        check_keys(where, data, _MAPPING_KEYS)
         for key in ("tool", "tool_arm"):
             if key not in data:
                 raise ValidationError(f"{where} needs {key!r} (the tool demonstrated and the "
                                       "arm holding it)")
         tool = check_tool(f"{where}.tool", data["tool"])
-        tool_arm = check_arm(f"{where}.tool_arm", str(data["tool_arm"]))
-        pose_from = data.get("pose_from", "feature")
-        if pose_from not in ("feature", "fk"):
-            raise ValidationError(f"{where}.pose_from must be 'feature' or 'fk', got "
-                                  f"{pose_from!r}")
-        quat = data.get("quaternion", "xyzw")
-        if quat not in ("xyzw", "wxyz"):
-            raise ValidationError(f"{where}.quaternion must be 'xyzw' or 'wxyz', got {quat!r}")
-        act = data.get("activation", {})
-        rule = act.get("rule", "feature") if isinstance(act, Mapping) else "feature"
-        if rule not in ("feature", "moving"):
-            raise ValidationError(f"{where}.activation.rule must be 'feature' or 'moving', "
-                                  f"got {rule!r}")
+        tool_arm = check_arm(f"{where}.tool_arm", data["tool_arm"])
+        pose_from = check_choice(f"{where}.pose_from", data.get("pose_from", "feature"),
+                                 ("feature", "fk"))
+        quat = check_choice(f"{where}.quaternion", data.get("quaternion", "xyzw"),
+                            ("xyzw", "wxyz"))
+        act = check_table(f"{where}.activation", data.get("activation", {}),
+                          "[activation] holds rule and moving_speed")
+        check_keys(f"{where}.activation", act, ("rule", "moving_speed"))
+        rule = check_choice(f"{where}.activation.rule", act.get("rule", "feature"),
+                            ("feature", "moving"))
+        moving_speed = as_float(f"{where}.activation.moving_speed",
+                                act.get("moving_speed", 0.01), low=0.0, low_open=True,
+                                high=MAX_MOVING_SPEED, unit="m/s",
+                                fix="0.01 m/s is a slowly moving hand")
         arms = {}
         for arm in ARMS:
             a = data.get(arm)
             if not isinstance(a, Mapping):
                 raise ValidationError(f"{where} needs a [{arm}] table mapping that arm's "
-                                      "features")
-
-            def opt(key: str, width: int, a: Mapping[str, Any] = a, arm: str = arm
-                    ) -> Columns | None:
-                return Columns.parse(f"{where}.{arm}.{key}", a[key], width) if key in a else None
-
-            am = ArmMapping(pose=opt("pose", 7), joints=opt("joints", 7),
-                            gripper=opt("gripper", 1), gripper_command=opt("gripper_command", 1),
-                            activation=opt("activation", 1))
+                                      f"features, got {seen(a)}")
+            check_keys(f"{where}.{arm}", a, tuple(_ARM_SIGNALS))
+            parsed = {key: Columns.parse(f"{where}.{arm}.{key}", a[key], width)
+                      for key, width in _ARM_SIGNALS.items() if key in a}
+            am = ArmMapping(**parsed)
             if pose_from == "feature" and am.pose is None:
                 raise ValidationError(
                     f"{where}.{arm} needs 'pose' (the end-effector pose, 7 columns), or set "
@@ -838,34 +955,45 @@ class DatasetMapping:
                     f"{where}.{arm} needs 'activation' (S_i), or set [activation] rule = "
                     "\"moving\" to take an arm as active while its hand moves")
             arms[arm] = am
-        ap = data.get("action_point")
-        ap_cols, ap_pose = None, None
-        if isinstance(ap, Mapping) and "pose" in ap:
-            vals = tuple(float(v) for v in ap["pose"])
-            if len(vals) != 7:
-                raise ValidationError(f"{where}.action_point.pose must be 7 numbers x y z "
-                                      "qx qy qz qw")
-            ap_pose = vals
-        elif ap is not None:
-            ap_cols = Columns.parse(f"{where}.action_point", ap, 7)
-        else:
+        if "action_point" not in data:
             raise ValidationError(f"{where} needs [action_point]: a feature (feature, columns) "
                                   "or a fixed pose = [x, y, z, qx, qy, qz, qw]")
-        grip = data.get("gripper", {})
+        ap = check_table(f"{where}.action_point", data["action_point"],
+                         "give feature (and columns), or a fixed pose = [x, y, z, qx, qy, qz, "
+                         "qw]")
+        ap_cols, ap_pose = None, None
+        if "pose" in ap:
+            check_keys(f"{where}.action_point", ap, ("pose",))
+            ap_pose = check_numbers(f"{where}.action_point.pose", ap["pose"], 7,
+                                    "give x y z qx qy qz qw (m, a unit quaternion)")
+            norm = math.sqrt(sum(v * v for v in ap_pose[3:]))
+            if not 1e-6 < norm < 1e6:
+                raise ValidationError(
+                    f"{where}.action_point.pose has the quaternion {seen(list(ap_pose[3:]))} "
+                    f"of norm {norm:.3g}, which cannot be made a unit quaternion; give qx qy "
+                    "qz qw of a rotation (0 0 0 1 for none)")
+        else:
+            ap_cols = Columns.parse(f"{where}.action_point", ap, 7)
+        grip = check_table(f"{where}.gripper", data.get("gripper", {}),
+                           "[gripper] holds scale and offset")
+        check_keys(f"{where}.gripper", grip, ("scale", "offset"))
+        scale = _gripper_number(f"{where}.gripper.scale", grip.get("scale", 1.0), nonzero=True)
+        offset = _gripper_number(f"{where}.gripper.offset", grip.get("offset", 0.0))
+        meta = check_table(f"{where}.metadata", data.get("metadata", {}),
+                           "[metadata] holds values copied into the demonstration")
+        check_json_values(f"{where}.metadata", meta)
         return cls(
             tool=tool, tool_arm=tool_arm, arms=arms, action_point=ap_cols,
-            action_point_pose=ap_pose, quaternion=quat, pose_from=pose_from,
-            gripper_scale=float(grip.get("scale", 1.0)),
-            gripper_offset=float(grip.get("offset", 0.0)),
+            action_point_pose=ap_pose, quaternion="wxyz" if quat == "wxyz" else "xyzw",
+            pose_from="fk" if pose_from == "fk" else "feature",
+            gripper_scale=scale, gripper_offset=offset,
             activation_rule="moving" if rule == "moving" else "feature",
-            moving_speed=float(act.get("moving_speed", 0.01)) if isinstance(act, Mapping)
-            else 0.01,
-            metadata=dict(data.get("metadata", {})),
+            moving_speed=moving_speed, metadata=dict(meta),
         )
 
     @classmethod
     def from_file(cls, path: str | os.PathLike[str]) -> DatasetMapping:
-        p = Path(path)
+        p = input_path(path, "mapping file")
         if not p.is_file():
             raise FileFormatError(f"mapping file {str(p)!r} does not exist")
         try:
@@ -873,6 +1001,15 @@ class DatasetMapping:
         except tomllib.TOMLDecodeError as exc:
             raise FileFormatError(f"{str(p)!r} is not valid TOML: {exc}") from exc
         return cls.from_dict(data, where=str(p))
+
+
+def _gripper_number(where: str, value: Any, nonzero: bool = False) -> float:
+    v = as_float(where, value, low=-MAX_GRIPPER_SCALE, high=MAX_GRIPPER_SCALE,
+                 fix="opening = scale * value + offset, e.g. scale = 0.01 for 0..100")
+    if nonzero and v == 0.0:
+        raise ValidationError(f"{where} must not be 0 (every opening would be the offset); "
+                              "e.g. scale = 0.01 for grippers recorded 0..100")
+    return v
 
 
 def _own_mapping(state: str, tool: str, tool_arm: str, metadata: Mapping[str, Any]
@@ -899,79 +1036,191 @@ def _load_json(path: Path) -> Any:
         raise FileFormatError(f"{str(path)!r} is not readable JSON ({exc})") from exc
 
 
+def _dataset_root(root: object) -> tuple[Path, Path]:
+    """The dataset folder and its ``meta/info.json``; a FileFormatError if there is none."""
+    r = input_path(root, "dataset folder")
+    p = r / "meta" / "info.json"
+    try:
+        found = p.is_file()
+    except OSError as exc:
+        raise FileFormatError(f"{str(r)!r} cannot be read as a LeRobot dataset "
+                              f"({os_error_message(exc)})") from exc
+    if not found:
+        raise FileFormatError(f"{str(r)!r} is not a LeRobot dataset: {str(p)!r} is missing; "
+                              "pass the dataset's folder (the one holding meta/ and data/)")
+    return r, p
+
+
 def dataset_info(root: str | os.PathLike[str]) -> dict[str, Any]:
-    """``meta/info.json`` of the dataset in ``root`` (checked to be LeRobot v3.x)."""
-    p = Path(root) / "meta" / "info.json"
-    if not p.is_file():
-        raise FileFormatError(f"{str(root)!r} is not a LeRobot dataset: {str(p)!r} is missing")
-    info = _load_json(p)
-    version = str(info.get("codebase_version", ""))
-    if not version.startswith("v3."):
-        raise FileFormatError(
-            f"{str(root)!r} is a LeRobot {version or 'unknown-version'} dataset; tooluse reads "
-            "v3.x (convert it with LeRobot's convert_dataset_v21_to_v30 first)")
-    return dict(info)
+    """``meta/info.json`` of the dataset in ``root``, checked: LeRobot v3.x, an integer
+    ``fps``, the totals, the ``features`` and a ``data_path`` template that stays inside
+    the dataset (a FileFormatError naming the key otherwise)."""
+    r, p = _dataset_root(root)
+    return check_info(_load_json(p), repr(str(p)), str(r))
 
 
-def _episode_rows(root: Path, episode: int, info: Mapping[str, Any]) -> tuple[Any, int]:
-    """The frames of ``episode`` (a pyarrow table) and the dataset's fps."""
+def _check_episode(r: Path, episode: object, info: Mapping[str, Any]) -> int:
+    ep = as_int("episode", episode, low=0, fix="pass the index of an episode (0 for the first)")
+    total = int(info["total_episodes"])
+    if ep >= total:
+        raise ValidationError(f"episode {seen(ep)} is out of range: {str(r)!r} has {total} "
+                              f"episodes ({'0..' + str(total - 1) if total else 'none'})")
+    return ep
+
+
+def _episode_row(root: Path, episode: int) -> tuple[dict[str, int], Path]:
+    """The row of ``episode`` in ``meta/episodes/*/*.parquet`` (its length and data file)
+    and the file it is in; every file is checked (columns, types, duplicated indices)."""
+    ep_dir = root / "meta" / "episodes"
+    what = "episode metadata"
+    try:
+        files = sorted(ep_dir.glob("*/*.parquet")) if ep_dir.is_dir() else []
+    except OSError as exc:
+        raise FileFormatError(f"{str(ep_dir)!r} cannot be read ({os_error_message(exc)})") \
+            from exc
+    if not files:
+        raise FileFormatError(f"{str(root)!r} has no meta/episodes/*/*.parquet; is the dataset "
+                              "complete?")
+    row: dict[str, int] | None = None
+    where = files[0]
+    earlier = np.empty(0, dtype=np.int64)
+    for f in files:
+        inside(root, f, what)
+        if not f.is_file():  # a folder, a FIFO (which would block the read)
+            raise FileFormatError(f"{str(f)!r} ({what}) is not a regular file; is the "
+                                  "dataset complete?")
+        table = read_columns(f, what, EPISODE_COLUMNS, required=EPISODE_COLUMNS,
+                             max_rows=MAX_EPISODES)
+        cols = {c: int_column(table, c, f, what) for c in EPISODE_COLUMNS}
+        idx = cols["episode_index"]
+        values, counts = np.unique(idx, return_counts=True)
+        again = values[counts > 1] if values.size else values
+        if again.size == 0:
+            again = np.intersect1d(values, earlier)
+        if again.size:
+            raise FileFormatError(
+                f"{str(f)!r} ({what}) lists episode_index {int(again[0])} more than once (in "
+                "meta/episodes); each episode has one row: fix or export the dataset again")
+        earlier = np.union1d(earlier, values)
+        hit = np.flatnonzero(idx == episode)
+        if hit.size:
+            row = {c: int(cols[c][hit[0]]) for c in EPISODE_COLUMNS}
+            where = f
+    if row is None:
+        raise FileFormatError(f"{str(root)!r}: episode {episode} is not in meta/episodes; is "
+                              "the dataset complete?")
+    limits = {"length": MAX_EPISODE_FRAMES, "data/chunk_index": MAX_FILE_INDEX,
+              "data/file_index": MAX_FILE_INDEX}
+    for key, high in limits.items():
+        if not 0 <= row[key] <= high:
+            raise FileFormatError(f"{str(where)!r} ({what}): {key} of episode {episode} is "
+                                  f"{row[key]}; it must be in [0, {high}]")
+    return row, where
+
+
+def _episode_rows(root: Path, episode: int, info: Mapping[str, Any],
+                  features: Iterable[str] = ()) -> tuple[Any, NDArray[np.int64], Path]:
+    """The frames of ``episode`` (a pyarrow table of the index columns and ``features``,
+    sorted by frame), their frame indices and the data file they come from."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
-    total = int(info.get("total_episodes", 0))
-    if not (0 <= episode < total):
-        raise ValidationError(f"episode {episode} is out of range: {str(root)!r} has "
-                              f"{total} episodes (0..{total - 1})")
-    ep_files = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
-    if not ep_files:
-        raise FileFormatError(f"{str(root)!r} has no meta/episodes/*/*.parquet")
-    eps = pa.concat_tables([pq.read_table(f) for f in ep_files])
-    idx = eps["episode_index"].to_pylist()
-    if episode not in idx:
-        raise FileFormatError(f"{str(root)!r}: episode {episode} is not in meta/episodes")
-    row = {k: eps[k][idx.index(episode)].as_py() for k in eps.column_names
-           if not k.startswith("stats/")}
-    data_path = root / str(info["data_path"]).format(chunk_index=row["data/chunk_index"],
-                                                     file_index=row["data/file_index"])
-    if not data_path.is_file():
+    row, ep_file = _episode_row(root, episode)
+    info_src = repr(str(root / "meta" / "info.json"))
+    data_path = dataset_file(root, info, info_src, row["data/chunk_index"],
+                             row["data/file_index"])
+    try:
+        found = data_path.is_file()
+    except OSError as exc:
+        raise FileFormatError(f"{str(data_path)!r} (episode {episode}'s data) cannot be read "
+                              f"({os_error_message(exc)})") from exc
+    if not found:
         raise FileFormatError(f"{str(data_path)!r} (episode {episode}'s data) is missing")
-    table = pq.read_table(data_path)
-    mask = np.asarray(table["episode_index"].to_numpy()) == episode
+    what = f"episode {episode}'s data"
+    index_cols = ("episode_index", "frame_index")
+    table = read_columns(data_path, what, [*index_cols, *features], required=index_cols,
+                         max_rows=MAX_DATA_FILE_ROWS)
+    mask = int_column(table, "episode_index", data_path, what) == episode
     table = table.filter(pa.array(mask))
-    if table.num_rows != int(row["length"]):
+    if table.num_rows != row["length"]:
         raise FileFormatError(f"episode {episode} has {table.num_rows} frames in "
-                              f"{str(data_path)!r}, meta/episodes says {row['length']}")
-    order = np.argsort(np.asarray(table["frame_index"].to_numpy()), kind="stable")
-    return table.take(pa.array(order)), int(info["fps"])
+                              f"{str(data_path)!r}, {str(ep_file)!r} says {row['length']}; "
+                              "fix or export the dataset again")
+    frames = int_column(table, "frame_index", data_path, what)
+    if frames.size and int(frames.min()) < 0:
+        raise FileFormatError(f"{str(data_path)!r} ({what}): frame_index is {int(frames.min())}"
+                              "; frame indices count from 0")
+    order = np.argsort(frames, kind="stable")
+    frames = frames[order]
+    dup = np.flatnonzero(np.diff(frames) == 0)
+    if dup.size:
+        raise FileFormatError(f"{str(data_path)!r} ({what}): frame_index {int(frames[dup[0]])} "
+                              "appears more than once; each frame has one row")
+    return table.take(pa.array(order)), frames, data_path
 
 
-def _select(table: Any, info: Mapping[str, Any], cols: Columns, where: str) -> FloatArray:
-    feats = info.get("features", {})
-    if cols.feature not in feats or cols.feature not in table.column_names:
+def _select(table: Any, info: Mapping[str, Any], cols: Columns, where: str,
+            data_path: Path) -> FloatArray:
+    """The columns ``cols`` of the episode's frames, checked: numbers of the declared
+    width, no nulls, finite, |value| <= MAX_MAGNITUDE."""
+    feats = info["features"]
+    if cols.feature not in feats:
         raise ValidationError(
             f"{where}: feature {cols.feature!r} is not in the dataset (it has "
             f"{sorted(k for k in feats if feats[k].get('dtype') != 'video')})")
-    col = table[cols.feature]
-    values = np.asarray(col.to_pylist(), dtype=np.float64)
-    if values.ndim == 1:
-        values = values[:, None]
+    if cols.feature not in table.column_names:
+        raise FileFormatError(f"{str(data_path)!r} has no column {cols.feature!r}, which "
+                              "meta/info.json declares; fix or export the dataset again")
+    values = numeric_rows(table[cols.feature], cols.feature, data_path)
+    width = values.shape[1]
+    shape = feats[cols.feature]["shape"]
+    declared = math.prod(int(s) for s in shape)
+    if width != declared:
+        raise FileFormatError(f"{str(data_path)!r}: feature {cols.feature!r} has rows of "
+                              f"{width} values; meta/info.json declares shape {shape}")
     names = feats[cols.feature].get("names")
     if isinstance(names, Mapping):  # LeRobot v2 style {"motors": [...]}
         names = next(iter(names.values()), None)
     picks = []
     for c in cols.columns:
         if isinstance(c, int):
-            if not (0 <= c < values.shape[1]):
+            if not (0 <= c < width):
                 raise ValidationError(f"{where}: column {c} is out of range for "
-                                      f"{cols.feature!r} of width {values.shape[1]}")
+                                      f"{cols.feature!r} of width {width}")
             picks.append(c)
         else:
             if not names or c not in names:
                 raise ValidationError(
-                    f"{where}: {cols.feature!r} has no column named {c!r} (names: {names}); "
-                    "name a column of the feature or give its index")
-            picks.append(list(names).index(c))
-    return values[:, picks]
+                    f"{where}: {cols.feature!r} has no column named {c!r} (names: "
+                    f"{seen(names)}); name a column of the feature or give its index")
+            k = list(names).index(c)
+            if k >= width:
+                raise FileFormatError(f"{str(data_path)!r}: feature {cols.feature!r} names "
+                                      f"{c!r} as column {k}, but its rows have {width} values")
+            picks.append(k)
+    out = values[:, picks]
+    check_finite_rows(out, f"{where} ({cols.feature!r} in {str(data_path)!r})",
+                      [str(c) for c in cols.columns])
+    return out
+
+
+def _unit_quaternions(quat: FloatArray, where: str, what: str) -> FloatArray:
+    from tooluse.errors import DemonstrationError
+
+    norms = np.linalg.norm(quat, axis=1, keepdims=True)
+    if np.any(np.abs(norms - 1.0) > 1e-3):
+        k = int(np.argmax(np.abs(norms[:, 0] - 1.0) > 1e-3))
+        raise DemonstrationError(
+            f"{where}: the {what} quaternion at frame {k} has norm {norms[k, 0]:.4g}; map "
+            "the pose's 7 columns as x, y, z and a unit quaternion (set quaternion = "
+            "\"wxyz\" if w comes first)")
+    return np.asarray(quat / np.where(np.abs(norms - 1) > 1e-12, norms, 1.0))
+
+
+def _features_of(mapping: DatasetMapping) -> list[str]:
+    cols = [c for am in mapping.arms.values()
+            for c in (am.pose, am.joints, am.gripper, am.gripper_command, am.activation)]
+    cols.append(mapping.action_point)
+    return list(dict.fromkeys(c.feature for c in cols if c is not None))
 
 
 def read_episode(
@@ -981,77 +1230,77 @@ def read_episode(
 
     A dataset written by :func:`export_dataset` is read without ``mapping`` (its
     ``meta/tooluse.json`` says the tool, the tool arm and the layout); any other needs one.
-    Times are ``frame_index / fps``.
+    Times are ``frame_index / fps``. What the dataset says about itself is checked
+    (``meta/info.json``, ``meta/tooluse.json``, the episode rows, the data columns): a
+    defect is a FileFormatError naming the file and the key or column; a bad argument a
+    ValidationError.
     """
     from tooluse.errors import DemonstrationError
 
-    r = Path(root)
+    r, _ = _dataset_root(root)
+    if mapping is not None:
+        check_instance("mapping", mapping, DatasetMapping,
+                       "build one with DatasetMapping.from_file(path) or from_dict(...)")
     info = dataset_info(r)
-    own = _load_json(r / TOOLUSE_META) if (r / TOOLUSE_META).is_file() else None
+    ep = _check_episode(r, episode, info)
     if mapping is None:
-        if own is None:
+        meta_path = r / TOOLUSE_META
+        try:
+            own_found = meta_path.is_file()
+        except OSError:
+            own_found = False
+        if not own_found:
             raise ValidationError(
                 f"{str(r)!r} was not written by tooluse; pass a mapping (--mapping map.toml) "
                 "that says which features hold the poses, grippers and activation "
                 "(docs/lerobot.md)")
-        if own.get("schema_version") != TOOLUSE_META_SCHEMA_VERSION:
-            raise FileFormatError(f"{str(r / TOOLUSE_META)!r} has schema_version "
-                                  f"{own.get('schema_version')!r}; this tooluse reads "
-                                  f"{TOOLUSE_META_SCHEMA_VERSION}")
-        meta = own["episodes"][episode] if 0 <= episode < len(own["episodes"]) else None
-        if meta is None:
-            raise ValidationError(f"episode {episode} is out of range: {str(r)!r} has "
-                                  f"{len(own['episodes'])} episodes")
-        mapping = _own_mapping(own["state"], meta["tool"], meta["tool_arm"],
-                               meta.get("metadata", {}))
-        source = f"lerobot:{r.name}/{episode}:{meta.get('source', '')}"
+        state, meta = check_tooluse_meta(_load_json(meta_path), repr(str(meta_path)), ep,
+                                         TOOLUSE_META_SCHEMA_VERSION)
+        mapping = _own_mapping(state, meta["tool"], meta["tool_arm"], meta["metadata"])
+        source = f"lerobot:{r.name}/{ep}:{meta['source']}"
     else:
-        source = f"lerobot:{r.name}/{episode}"
-    table, fps = _episode_rows(r, episode, info)
+        source = f"lerobot:{r.name}/{ep}"
+    table, frames, data_path = _episode_rows(r, ep, info, _features_of(mapping))
     n = table.num_rows
-    times = np.asarray(table["frame_index"].to_numpy(), dtype=np.float64) / fps
-    where = f"{str(r)!r} episode {episode}"
+    where = f"{str(r)!r} episode {ep}"
+    if n < 2:
+        raise DemonstrationError(f"{where} has {n} frame(s); a demonstration needs 2")
+    times = frames.astype(np.float64) / float(info["fps"])
+
+    def select(cols: Columns, what: str) -> FloatArray:
+        return _select(table, info, cols, f"{where} {what}", data_path)
+
     arms: dict[str, ArmRecording] = {}
     for arm in ARMS:
         am = mapping.arms[arm]
         if mapping.pose_from == "fk":
             assert am.joints is not None
-            q = _select(table, info, am.joints, f"{where} {arm}.joints")
-            pos, quat = _fk(arm, q)
+            pos, quat = _fk(arm, select(am.joints, f"{arm}.joints"))
         else:
             assert am.pose is not None
-            pose = _select(table, info, am.pose, f"{where} {arm}.pose")
+            pose = select(am.pose, f"{arm}.pose")
             pos = pose[:, :3]
             quat = pose[:, [4, 5, 6, 3]] if mapping.quaternion == "wxyz" else pose[:, 3:]
         assert am.gripper is not None
-        grip = mapping.gripper_scale * _select(table, info, am.gripper,
-                                               f"{where} {arm}.gripper")[:, 0]
+        grip = mapping.gripper_scale * select(am.gripper, f"{arm}.gripper")[:, 0]
         grip = grip + mapping.gripper_offset
         cmd = grip.copy()
         if am.gripper_command is not None:
-            cmd = mapping.gripper_scale * _select(table, info, am.gripper_command,
-                                                  f"{where} {arm}.gripper_command")[:, 0]
+            cmd = mapping.gripper_scale * select(am.gripper_command,
+                                                 f"{arm}.gripper_command")[:, 0]
             cmd = cmd + mapping.gripper_offset
         if mapping.activation_rule == "moving":
             speed = np.linalg.norm(np.gradient(pos, times, axis=0), axis=1)
             act = speed > mapping.moving_speed
         else:
             assert am.activation is not None
-            act = _select(table, info, am.activation, f"{where} {arm}.activation")[:, 0] > 0.5
-        norms = np.linalg.norm(quat, axis=1, keepdims=True)
-        if np.any(np.abs(norms - 1.0) > 1e-3):
-            k = int(np.argmax(np.abs(norms[:, 0] - 1.0) > 1e-3))
-            raise DemonstrationError(
-                f"{where}: the {arm} quaternion at frame {k} has norm {norms[k, 0]:.4g}; map "
-                "the pose's 7 columns as x, y, z and a unit quaternion (set quaternion = "
-                "\"wxyz\" if w comes first)")
-        arms[arm] = ArmRecording(pos, quat / np.where(np.abs(norms - 1) > 1e-12, norms, 1.0),
-                                 grip, cmd, act)
+            act = select(am.activation, f"{arm}.activation")[:, 0] > 0.5
+        arms[arm] = ArmRecording(pos, _unit_quaternions(quat, where, arm), grip, cmd, act)
     if mapping.action_point is not None:
-        ap = _select(table, info, mapping.action_point, f"{where} action_point")
+        ap = select(mapping.action_point, "action_point")
         ap_p = ap[:, :3]
         ap_q = ap[:, [4, 5, 6, 3]] if mapping.quaternion == "wxyz" else ap[:, 3:]
-        ap_q = ap_q / np.linalg.norm(ap_q, axis=1, keepdims=True)
+        ap_q = _unit_quaternions(ap_q, where, "action point")
     else:
         assert mapping.action_point_pose is not None
         ap_p = np.asarray(mapping.action_point_pose[:3])
@@ -1064,11 +1313,9 @@ def read_episode(
         for arm in ARMS:
             cols = mapping.arms[arm].joints
             assert cols is not None
-            blocks.append(_select(table, info, cols, f"{where} {arm}.joints"))
+            blocks.append(select(cols, f"{arm}.joints"))
         joints = np.hstack(blocks)
         joint_names = tuple(f"{a}_{j}" for a in ARMS for j in JOINT_SUFFIXES)
-    if n < 2:
-        raise DemonstrationError(f"{where} has {n} frame(s); a demonstration needs 2")
     return Demonstration(
         times=times, arms=arms, action_point_positions=ap_p, action_point_quaternions=ap_q,
         tool=mapping.tool, tool_arm=mapping.tool_arm, source=source,
@@ -1090,10 +1337,11 @@ def _fk(arm: str, q: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def dataset_summary(root: str | os.PathLike[str]) -> dict[str, Any]:
-    """fps, episode count, frames and feature names of a LeRobot v3 dataset."""
+    """fps, episode count, frames and feature names of a LeRobot v3 dataset (checked as
+    :func:`dataset_info` checks it)."""
     info = dataset_info(root)
-    return {"fps": info.get("fps"), "episodes": info.get("total_episodes"),
-            "frames": info.get("total_frames"), "features": sorted(info.get("features", {}))}
+    return {"fps": info["fps"], "episodes": info["total_episodes"],
+            "frames": info.get("total_frames"), "features": sorted(info["features"])}
 
 
 __all__ = [
