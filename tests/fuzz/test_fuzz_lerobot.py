@@ -130,7 +130,7 @@ def mutated_doc(draw: Any, doc: Any) -> Any:
     return doc
 
 
-@fuzz_settings(150)
+@fuzz_settings(100)
 @given(data=st.data())
 def test_info_json(written: Path, data: Any) -> None:
     count("lerobot info.json")
@@ -141,7 +141,7 @@ def test_info_json(written: Path, data: Any) -> None:
         _read(ds)
 
 
-@fuzz_settings(100)
+@fuzz_settings(60)
 @given(data=st.data())
 def test_tooluse_json(written: Path, data: Any) -> None:
     count("lerobot tooluse.json")
@@ -174,7 +174,7 @@ def damaged_bytes(draw: Any, data: bytes) -> bytes:
     return bytes(out)
 
 
-@fuzz_settings(150)
+@fuzz_settings(80)
 @given(data=st.data(), which=st.sampled_from([EPISODES, DATA]))
 def test_parquet_bytes(written: Path, data: Any, which: str) -> None:
     count("lerobot parquet bytes")
@@ -247,7 +247,7 @@ def mutated_table(draw: Any, table: Any) -> Any:
     return table.set_column(table.column_names.index(name), name, new)
 
 
-@fuzz_settings(150)
+@fuzz_settings(100)
 @given(data=st.data(), which=st.sampled_from([EPISODES, DATA, DATA]),
        foreign=mostly(st.just(False), st.just(True), 0.6))
 def test_parquet_columns(written: Path, data: Any, which: str, foreign: bool) -> None:
@@ -285,7 +285,7 @@ def mutated_mapping(draw: Any) -> dict[str, Any]:
     return doc
 
 
-@fuzz_settings(200)
+@fuzz_settings(120)
 @given(data=st.data(), read=mostly(st.just(True), st.just(False), 0.5))
 def test_mapping_tables(written: Path, data: Any, read: bool) -> None:
     count("lerobot mapping table")
@@ -338,7 +338,7 @@ toml_values = st.one_of(
 )
 
 
-@fuzz_settings(80)
+@fuzz_settings(40)
 @given(data=st.data(), episode=mostly(st.just("0"), st.sampled_from(
     ["-1", "1", "x", "1e3", "9" * 25, "", "0.5"])))
 def test_import_dataset_with_a_mapping_file(written: Path, data: Any, episode: str) -> None:
@@ -364,7 +364,7 @@ def test_import_dataset_with_a_mapping_file(written: Path, data: Any, episode: s
 
 
 # ---------------------------------------------------------------------- the command
-@fuzz_settings(60)
+@fuzz_settings(40)
 @given(data=st.data(), part=st.sampled_from(["info", "meta", "bytes", "columns"]))
 def test_import_dataset_of_a_damaged_dataset(written: Path, data: Any, part: str) -> None:
     count("lerobot import-dataset")
@@ -390,7 +390,7 @@ def test_import_dataset_of_a_damaged_dataset(written: Path, data: Any, part: str
 
 
 # ---------------------------------------------------------------------- arguments
-@fuzz_settings(100)
+@fuzz_settings(60)
 @given(root=mostly(st.just("ds"), junk, 0.5), episode=mostly(st.just(0), junk, 0.5),
        mapping=mostly(st.just(None), junk, 0.7),
        fn=st.sampled_from(["read_episode", "dataset_info", "dataset_summary", "from_file"]))

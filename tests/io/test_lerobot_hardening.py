@@ -253,6 +253,12 @@ def test_links_inside_the_dataset_are_followed(ds: Path) -> None:
     assert read_episode(ds, 0).n_samples > 2
 
 
+def test_a_whole_number_fps_written_as_a_float_is_read(ds: Path) -> None:
+    _edit_json(ds / INFO, _info_set("fps", 20.0))
+    assert dataset_info(ds)["fps"] == 20 and isinstance(dataset_info(ds)["fps"], int)
+    np.testing.assert_allclose(np.diff(read_episode(ds, 0).times), 0.05)
+
+
 def test_a_zero_padded_template_of_our_own_is_accepted(ds: Path) -> None:
     info = dataset_info(ds)
     assert info["data_path"] == "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
@@ -642,6 +648,18 @@ def test_a_hand_built_mapping_is_checked_too() -> None:
                           ({"action_point": None}, "exactly one of action_point"),
                           ({"metadata": {"t": datetime.time(1)}}, "DatasetMapping.metadata.t")]:
         _refused(lambda c=change: dataclasses.replace(good, **c), ValidationError, named)
+
+
+def test_columns_built_by_hand_are_checked_and_numpy_positions_kept(foreign: Path) -> None:
+    from tooluse.io.lerobot import Columns
+
+    assert Columns("observation.state", [np.int64(15)]).columns == (15,)
+    assert type(Columns("observation.state", (np.int64(15),)).columns[0]) is int
+    for bad in [("", (0,)), (5, (0,)), ("observation.state", ()),
+                ("observation.state", (True,)), ("observation.state", (-1,)),
+                ("observation.state", "left_x")]:
+        _refused(lambda b=bad: Columns(*b), ValidationError, "Columns.")
+    _refused(lambda: Columns.parse("m.x", {"feature": "a"}, "7"), ValidationError, "width")
 
 
 def test_a_non_unit_action_point_feature_is_refused(foreign: Path) -> None:

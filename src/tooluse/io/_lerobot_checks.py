@@ -65,7 +65,10 @@ def check_info(info: Any, source: str, root: str) -> dict[str, Any]:
         raise FileFormatError(
             f"{root!r} is a LeRobot {seen(version) if version else 'unknown-version'} dataset; "
             "tooluse reads v3.x (convert it with LeRobot's convert_dataset_v21_to_v30 first)")
-    f.integer("fps", f.get("", d, "fps"), low=1, high=MAX_FPS)
+    fps = f.get("", d, "fps")
+    if isinstance(fps, float) and fps.is_integer():  # 30.0: a whole number written as float
+        fps = int(fps)
+    fps = f.integer("fps", fps, low=1, high=MAX_FPS)
     f.integer("total_episodes", f.get("", d, "total_episodes"), low=0, high=MAX_EPISODES)
     if d.get("total_frames") is not None:
         f.integer("total_frames", d["total_frames"], low=0)
@@ -76,7 +79,7 @@ def check_info(info: Any, source: str, root: str) -> dict[str, Any]:
     if d.get("video_path") is not None:
         check_template(f, "video_path", d["video_path"],
                        ("video_key", "chunk_index", "file_index"))
-    return dict(d)
+    return {**d, "fps": fps}
 
 
 def check_feature(f: Fields, name: Any, feat: Any) -> None:

@@ -770,16 +770,18 @@ class Columns:
         if not isinstance(self.feature, str) or not self.feature:
             raise ValidationError(f"Columns.feature must be a feature name (a non-empty "
                                   f"string), got {seen(self.feature)}")
-        if not isinstance(self.columns, tuple) or not self.columns:
+        if not isinstance(self.columns, tuple | list) or not self.columns:
             raise ValidationError(f"Columns.columns must be a non-empty tuple of column names "
                                   f"or positions, got {seen(self.columns)}")
-        for k, c in enumerate(self.columns):
-            check_column_ref(f"Columns.columns[{k}]", c)
+        object.__setattr__(self, "columns", tuple(
+            check_column_ref(f"Columns.columns[{k}]", c) for k, c in enumerate(self.columns)))
 
     @classmethod
     def parse(cls, where: str, data: Any, width: int) -> Columns:
         """``{ feature = "...", columns = [...] }`` of ``width`` columns (default: the
         feature's first ``width``); ``where`` names the table in messages."""
+        width = as_int("width", width, low=1, high=64)
+        where = where if isinstance(where, str) and where.isprintable() else seen(where)
         if not isinstance(data, Mapping) or "feature" not in data:
             raise ValidationError(
                 f"{where} must be a table {{ feature = \"...\", columns = [...] }}, got "
