@@ -249,9 +249,9 @@ def test_executor_option_overrides_are_parsed_by_the_fields_types() -> None:
     (["time_scaling"], "NAME=VALUE"),
     (["=saturation"], "NAME=VALUE"),
     (["bogus=1"], "not an ExecutorOptions field"),
-    (["hold_settled=yes"], "must be a bool"),
-    (["ik_iterations=1.5"], "must be a int"),
-    (["settle_time=nan"], "must be a float"),
+    (["hold_settled=yes"], "must be true or false"),
+    (["ik_iterations=1.5"], "must be an integer in"),
+    (["settle_time=nan"], r"settle_time must be a number in \[0, 60\] s, got nan"),
     (["margins=0.01"], "set it from Python"),
     (["transit=none", "transit=joint"], "given twice"),
 ])

@@ -32,15 +32,17 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from tooluse._schema import ARMS, other_arm
+from tooluse._validate import as_float, as_int, seen
 from tooluse.errors import UnreachableError, ValidationError
 from tooluse.frames import FloatArray, Pose
 from tooluse.plan import Plan
-from tooluse.sim.collision import CollisionModel, build_collision_model
+from tooluse.sim.collision import MARGINS, CollisionModel, build_collision_model
 from tooluse.sim.episode import Collision, Episode
 from tooluse.sim.ik import VELOCITY_LIMITS, ArmIK, shared_solver
 from tooluse.sim.plan_check import (
@@ -79,6 +81,140 @@ TIME_SCALINGS: tuple[str, ...] = ("none", "saturation")
 #: first, and the options' own values only where they leave the plan refused.
 RULES_BEFORE: dict[str, str] = {"replan_on": "unreachable", "transit_goals": "aware",
                                 "transit_close": "fingers"}
+
+
+@dataclass(frozen=True)
+class OptionRange:
+    """The values one :class:`ExecutorOptions` field allows (a row of :data:`OPTION_RANGES`).
+
+    ``kind``: ``"float"`` (a finite number in ``[low, high]``, ``(low, high]`` with
+    ``low_open``; ints are taken, bools are not), ``"int"`` (an integer in ``[low, high]``),
+    ``"bool"``, ``"choice"`` (one of ``choices``), ``"rate"`` (a control rate in Hz in
+    ``[low, high]`` that divides the physics rate) or ``"margins"`` ((name, metres) pairs
+    with names of :data:`tooluse.sim.collision.MARGINS`, each in ``[low, high]``).
+    """
+
+    kind: str
+    low: float = 0.0
+    high: float = 0.0
+    low_open: bool = False
+    unit: str = ""
+    choices: tuple[str, ...] = ()
+
+    def describe(self) -> str:
+        """The allowed values in words (the docs' table and the error messages)."""
+        u = f" {self.unit}" if self.unit else ""
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "choice":
+            return "one of " + ", ".join(self.choices)
+        if self.kind == "int":
+            return f"an integer in [{self.low:g}, {self.high:g}]"
+        if self.kind == "rate":
+            return (f"a rate in [{self.low:g}, {self.high:g}] Hz that divides the physics rate "
+                    f"{1 / TIMESTEP:g} Hz (500, 250, 125, 100, 50, ...)")
+        if self.kind == "margins":
+            return (f"(name, metres) pairs, names among {sorted(MARGINS)}, each in "
+                    f"[{self.low:g}, {self.high:g}] m")
+        return f"a number in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}]{u}"
+
+
+#: The allowed values of every :class:`ExecutorOptions` field, checked in one place
+#: (:func:`check_option`, by ``ExecutorOptions.__post_init__`` and :func:`parse_overrides`,
+#: so ``tooluse experiment --executor-option`` is refused before anything is taught). The
+#: bounds are far outside any useful setting and keep a run finite: the time budget
+#: (plan duration + ``settle_time``) and the ticks per second bound the episode's size.
+OPTION_RANGES: Mapping[str, OptionRange] = {
+    "control_rate": OptionRange("rate", 1.0, 1.0 / TIMESTEP, unit="Hz"),
+    "settle_time": OptionRange("float", 0.0, 60.0, unit="s"),
+    "ik_iterations": OptionRange("int", 1, 100),
+    "reach_position_tolerance": OptionRange("float", 0.0, 0.1, low_open=True, unit="m"),
+    "reach_orientation_tolerance": OptionRange("float", 0.0, math.pi, low_open=True,
+                                               unit="rad"),
+    "settle_position_tolerance": OptionRange("float", 0.0, 0.1, low_open=True, unit="m"),
+    "settle_orientation_tolerance": OptionRange("float", 0.0, math.pi, low_open=True,
+                                                unit="rad"),
+    "settle_joint_speed": OptionRange("float", 0.0, 10.0, low_open=True, unit="rad/s"),
+    "initial_joint_noise": OptionRange("float", 0.0, 0.5, unit="rad"),
+    "collision_avoidance": OptionRange("bool"),
+    "posture": OptionRange("choice", choices=("demonstration", "neutral")),
+    "check_plan": OptionRange("bool"),
+    "margins": OptionRange("margins", -0.01, 0.2, unit="m"),
+    "joint_limit_margin": OptionRange("float", 0.0, 0.4, unit="rad"),
+    "arrival": OptionRange("choice", choices=ARRIVALS),
+    "transit": OptionRange("choice", choices=("joint", "none")),
+    "stop_at_collision": OptionRange("bool"),
+    "hold_settled": OptionRange("bool"),
+    "transit_goals": OptionRange("choice", choices=TRANSIT_GOALS),
+    "replan_on": OptionRange("choice", choices=REPLAN_ON),
+    "transit_close": OptionRange("choice", choices=TRANSIT_CLOSE),
+    "time_scaling": OptionRange("choice", choices=TIME_SCALINGS),
+}
+
+
+def check_option(what: str, name: str, value: object) -> object:
+    """``value`` of the :class:`ExecutorOptions` field ``name`` as it is stored, else a
+    one-line :class:`~tooluse.errors.ValidationError` naming ``what``, the value and the
+    range of :data:`OPTION_RANGES`."""
+    if name not in OPTION_RANGES:
+        raise ValidationError(
+            f"{seen(name)} is not an ExecutorOptions field; use one of {sorted(OPTION_RANGES)}"
+        )
+    r = OPTION_RANGES[name]
+    if r.kind == "float":
+        return as_float(what, value, low=r.low, high=r.high, low_open=r.low_open,
+                        unit=r.unit)
+    if r.kind == "int":
+        return as_int(what, value, low=int(r.low), high=int(r.high))
+    if r.kind == "bool":
+        if not isinstance(value, bool | np.bool_):
+            raise ValidationError(f"{what} must be true or false, got {seen(value)}")
+        return bool(value)
+    if r.kind == "choice":
+        if not isinstance(value, str) or value not in r.choices:
+            raise ValidationError(f"{what} must be one of {list(r.choices)}, got {seen(value)}")
+        return value
+    if r.kind == "rate":
+        rate = as_float(what, value, low=r.low, high=r.high, unit=r.unit,
+                        fix=f"pick one that divides the physics rate {1 / TIMESTEP:g} Hz, "
+                        "e.g. 100")
+        n_sub = round(1.0 / rate / TIMESTEP)
+        if n_sub < 1 or abs(n_sub * TIMESTEP - 1.0 / rate) > 1e-9:
+            raise ValidationError(f"{what} must be {r.describe()}, got {seen(value)}")
+        return rate
+    return _check_margins(what, value, r)
+
+
+def _check_margins(what: str, value: object, r: OptionRange) -> tuple[tuple[str, float], ...]:
+    pairs: list[Any]
+    if isinstance(value, Mapping):
+        pairs = list(value.items())
+    elif isinstance(value, tuple | list) and len(value) <= len(MARGINS):
+        pairs = list(value)
+    else:
+        raise ValidationError(f"{what} must be {r.describe()} (at most {len(MARGINS)}), got "
+                              f"{seen(value)}")
+    out: dict[str, float] = {}
+    for pair in pairs:
+        if not isinstance(pair, tuple | list) or len(pair) != 2:
+            raise ValidationError(f"{what} must be {r.describe()}, got the item {seen(pair)}")
+        name, metres = pair
+        if not isinstance(name, str) or name not in MARGINS:
+            raise ValidationError(f"{what} names the margin {seen(name)}; use some of "
+                                  f"{sorted(MARGINS)}")
+        if name in out:
+            raise ValidationError(f"{what} gives the margin {name!r} twice")
+        out[name] = as_float(f"{what} {name!r}", metres, low=r.low, high=r.high, unit="m")
+    return tuple(out.items())
+
+
+def _check_names(overrides: Mapping[str, object]) -> None:
+    unknown = sorted(str(k) for k in overrides if k not in OPTION_RANGES)
+    if unknown:
+        raise ValidationError(
+            f"executor options {seen(unknown)} are not ExecutorOptions fields; use some of "
+            f"{sorted(OPTION_RANGES)}"
+        )
 
 
 @dataclass(frozen=True)
@@ -155,25 +291,16 @@ class ExecutorOptions:
     time_scaling: str = "saturation"
 
     def __post_init__(self) -> None:
-        choices: tuple[tuple[str, tuple[str, ...]], ...] = (
-            ("posture", ("demonstration", "neutral")),
-            ("arrival", ARRIVALS),
-            ("transit", ("joint", "none")),
-            ("transit_goals", TRANSIT_GOALS),
-            ("transit_close", TRANSIT_CLOSE),
-            ("time_scaling", TIME_SCALINGS),
-            ("replan_on", REPLAN_ON),
-        )
-        for name, allowed in choices:
-            value = getattr(self, name)
-            if value not in allowed:
-                raise ValidationError(
-                    f"ExecutorOptions.{name} must be one of {list(allowed)}, got {value!r}"
-                )
+        # every field against :data:`OPTION_RANGES` (one place, before any work); numbers
+        # are stored as the field's type (an int 100 for control_rate becomes 100.0)
+        for f in dataclasses.fields(self):
+            value = check_option(f"ExecutorOptions.{f.name}", f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
 
     @classmethod
     def paper(cls, **overrides: object) -> ExecutorOptions:
         """The paper-faithful execution: plain IK towards neutral, no plan check."""
+        _check_names(overrides)
         base: dict[str, object] = {"collision_avoidance": False, "posture": "neutral",
                                    "check_plan": False}
         base.update(overrides)
@@ -184,6 +311,7 @@ class ExecutorOptions:
         """The collision-aware execution as it was before replanning (issue 10's): every
         motion step judged at its end, no joint-space transit, no time scaling, every arm's
         IK solved every tick until it reaches its target."""
+        _check_names(overrides)
         base: dict[str, object] = {"arrival": "step-end", "transit": "none",
                                    "time_scaling": "none"}
         base.update(overrides)
@@ -193,13 +321,7 @@ class ExecutorOptions:
     def for_execution(cls, execution: str, **overrides: object) -> ExecutorOptions:
         """Options of a named execution (:data:`EXECUTIONS`), with ``overrides`` of its
         fields (an unknown name is a :class:`~tooluse.errors.ValidationError`)."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(overrides) - names)
-        if unknown:
-            raise ValidationError(
-                f"executor options {unknown} are not ExecutorOptions fields; use some of "
-                f"{sorted(names)}"
-            )
+        _check_names(overrides)
         if execution == "paper":
             return cls.paper(**overrides)
         if execution == "aware":
@@ -211,22 +333,32 @@ class ExecutorOptions:
         )
 
 
+_KIND_WORDS: dict[type, str] = {bool: "a flag", int: "an integer", float: "a number",
+                                str: "a name"}
+
+
 def parse_overrides(items: Sequence[str]) -> dict[str, object]:
     """``NAME=VALUE`` strings (e.g. from the command line) as :class:`ExecutorOptions`
     overrides, each value converted to the type of the field's default (``true``/``false``
-    for a flag); fields that hold tuples are not settable this way."""
+    for a flag) and checked against :data:`OPTION_RANGES`; fields that hold tuples are not
+    settable this way."""
+    if isinstance(items, str | bytes) or not isinstance(items, Sequence):
+        raise ValidationError(f"executor options must be a list of NAME=VALUE strings, got "
+                              f"{seen(items)}")
     defaults = {f.name: f.default for f in dataclasses.fields(ExecutorOptions)}
     out: dict[str, object] = {}
     for item in items:
+        if not isinstance(item, str):
+            raise ValidationError(f"executor option {seen(item)} must be a NAME=VALUE string")
         name, sep, text = item.partition("=")
         name, text = name.strip(), text.strip()
         if not sep or not name or not text:
             raise ValidationError(
-                f"executor option {item!r} must be NAME=VALUE, e.g. time_scaling=saturation"
+                f"executor option {seen(item)} must be NAME=VALUE, e.g. time_scaling=saturation"
             )
         if name not in defaults:
             raise ValidationError(
-                f"executor option {name!r} is not an ExecutorOptions field; use one of "
+                f"executor option {seen(name)} is not an ExecutorOptions field; use one of "
                 f"{sorted(defaults)}"
             )
         default = defaults[name]
@@ -235,6 +367,7 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
                 f"executor option {name!r} holds a {type(default).__name__}; set it from "
                 "Python (ExecutorOptions) instead"
             )
+        allowed = OPTION_RANGES[name].describe()
         value: object
         try:
             if isinstance(default, bool):
@@ -245,18 +378,16 @@ def parse_overrides(items: Sequence[str]) -> dict[str, object]:
                 value = int(text)
             elif isinstance(default, float):
                 value = float(text)
-                if not math.isfinite(value):
-                    raise ValueError(text)
             else:
                 value = text
         except ValueError:
             raise ValidationError(
-                f"executor option {name}={text!r} must be a {type(default).__name__} "
-                f"(default {default!r})"
+                f"executor option {name}={seen(text)} must be {allowed} (the field is "
+                f"{_KIND_WORDS[type(default)]}, default {default!r})"
             ) from None
         if name in out:
             raise ValidationError(f"executor option {name!r} is given twice")
-        out[name] = value
+        out[name] = check_option(f"executor option {name}", name, value)
     return out
 
 
