@@ -210,8 +210,8 @@ def teach(
     speed: Annotated[float, typer.Option(help="Teacher speed factor.")] = 1.0,
     execution: Execution = "aware",
     demos: Annotated[int, typer.Option(
-        help="Several demonstrations (different action points, seeds, speeds): -o is a "
-             "directory, demonstration 0 is the one of --demos 1.")] = 1,
+        help="Several demonstrations (different action points, seeds, speeds; 1 to 50): -o "
+             "is a directory, demonstration 0 is the one of --demos 1.")] = 1,
 ) -> None:
     """Record a scripted kinesthetic demonstration on the simulated Baxter."""
     from tooluse._schema import check_arm
@@ -244,12 +244,17 @@ def teach(
 
 def _teach_many(tool: Any, output: Path, action_point: Any, yaw: float, tool_arm: str,
                 seed: int, execution: str, demos: int) -> None:
-    from tooluse.sim.teach_many import teach_many_to
+    from tooluse.sim.teach_many import MAX_SEED, check_demo_count, teach_many_to
 
-    if demos < 1:
-        raise ValidationError(f"--demos must be >= 1, got {demos}")
+    check_demo_count("--demos", demos)
+    if not 0 <= seed <= MAX_SEED:
+        raise ValidationError(f"--seed must be an integer in [0, {MAX_SEED}], got {seed}")
     if output.suffix.lower() == ".parquet":
         raise ValidationError(f"with --demos {demos}, -o is a directory, got {str(output)!r}")
+    check_output_path(output, what="-o", folder=True)
+    if output.exists() and not output.is_dir():
+        raise ValidationError(f"with --demos {demos}, -o is a directory, but {str(output)!r} is "
+                              "a file; pass a folder (it is created if missing)")
     seen = None if action_point is None else _pose(action_point, yaw)
     paths = teach_many_to(output, tool, demos, tool_arm=tool_arm, seed=seed,
                           execution=execution, seen=seen)

@@ -19,12 +19,14 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tooluse._schema import check_arm
+from tooluse._validate import as_int
+from tooluse._validate import seen as _seen
 from tooluse.demo import Demonstration
 from tooluse.errors import DemonstrationError, ValidationError
 from tooluse.frames import Pose
@@ -48,6 +50,33 @@ DEMO_OFFSETS: tuple[tuple[float, float, float], ...] = (
 PRIMARY = 4
 #: Speed factors of demonstrations 1, 2, ... are uniform in this range.
 SPEED_RANGE = (0.85, 1.15)
+#: Most demonstrations of one tool (``n``; ``tooluse sim teach --demos``, ``tooluse
+#: experiment --demos``): past the offsets (and their spares) the points repeat with other
+#: seeds and speeds, and each one is a teacher's run of some seconds of simulation.
+MAX_DEMOS = 50
+#: Largest teacher seed (demonstration ``k`` uses ``seed + k``, which stays a 64-bit integer).
+MAX_SEED = 2**63 - 1 - MAX_DEMOS
+
+
+def check_demo_count(name: str, n: object) -> int:
+    """``n`` as a count of demonstrations in ``[1, MAX_DEMOS]``, else a ValidationError."""
+    return as_int(name, n, low=1, high=MAX_DEMOS,
+                  fix="1 is the paper's setting; a few (3 to 5) cover the points")
+
+
+def _check_teaching(tool_arm: object, seed: object, execution: object,
+                    seen: object) -> None:
+    """The teaching arguments shared by :func:`teach_one`, :func:`teach_many` and
+    :func:`teach_many_to` (checked before anything is taught)."""
+    from tooluse.sim.executor import EXECUTIONS
+
+    check_arm("tool_arm", tool_arm)
+    as_int("seed", seed, low=0, high=MAX_SEED)
+    if not isinstance(execution, str) or execution not in EXECUTIONS:
+        raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got "
+                              f"{_seen(execution)}")
+    if seen is not None and not isinstance(seen, Pose):
+        raise ValidationError(f"seen must be a tooluse.frames.Pose or None, got {_seen(seen)}")
 
 
 def demo_action_point(seen: Pose, offset: tuple[float, float, float], tool_arm: str) -> Pose:
@@ -71,8 +100,8 @@ def teach_one(
     ``teacher.teach(tool, seen, seed=seed)``."""
     from tooluse.sim import teacher
 
-    if k < 0:
-        raise ValidationError(f"demonstration index must be >= 0, got {k}")
+    as_int("demonstration index k", k, low=0, high=MAX_DEMOS - 1)
+    _check_teaching(tool_arm, seed, execution, seen)
     p0 = seen if seen is not None else teacher.seen_action_point(tool, tool_arm)
     if k == 0:
         return teacher.teach(tool, p0, tool_arm=tool_arm, seed=seed, execution=execution)
@@ -118,9 +147,10 @@ def teach_many(
     execution: str = "aware",
     seen: Pose | None = None,
 ) -> list[Demonstration]:
-    """``n`` demonstrations of ``tool`` (see the module doc); the first is the paper's one."""
-    if not isinstance(n, int) or n < 1:
-        raise ValidationError(f"n (demonstrations) must be an integer >= 1, got {n!r}")
+    """``n`` demonstrations of ``tool`` (see the module doc); the first is the paper's one.
+    ``n`` is at most :data:`MAX_DEMOS`."""
+    check_demo_count("n (demonstrations)", n)
+    _check_teaching(tool_arm, seed, execution, seen)
     return [teach_one(tool, k, tool_arm=tool_arm, seed=seed, execution=execution, seen=seen)
             for k in range(n)]
 
@@ -132,17 +162,39 @@ def demo_file(directory: str | os.PathLike[str], tool: str, k: int) -> Path:
 
 
 def teach_many_to(
-    directory: str | os.PathLike[str], tool: str | ToolSpec, n: int, **options: Any
+    directory: str | os.PathLike[str],
+    tool: str | ToolSpec,
+    n: int,
+    *,
+    tool_arm: str = "right",
+    seed: int = 0,
+    execution: str = "aware",
+    seen: Pose | None = None,
 ) -> list[Path]:
     """Teach ``n`` demonstrations of ``tool`` (a built-in name or a spec) into ``directory``
-    (files of :func:`demo_file`); files that exist are kept (resume)."""
-    out = Path(directory)
+    (files of :func:`demo_file`); files that exist are kept (resume). Every argument is
+    checked before the folder is made or anything is taught."""
+    from tooluse._paths import input_path
+    from tooluse._schema import TOOLS, check_tool
+
+    check_demo_count("n (demonstrations)", n)
+    _check_teaching(tool_arm, seed, execution, seen)
+    name = getattr(tool, "name", None) if not isinstance(tool, str) else tool
+    if not isinstance(name, str) or (not isinstance(tool, str)
+                                     and not hasattr(tool, "grip_from_tool")):
+        raise ValidationError(f"tool must be a tool name or a ToolSpec (load_tool_spec), got "
+                              f"{_seen(tool)}")
+    check_tool("tool", name)
+    if isinstance(tool, str) and tool not in TOOLS:
+        raise ValidationError(f"tool {tool!r} is not a built-in tool ({list(TOOLS)}); pass its "
+                              "ToolSpec (load_tool_spec)")
+    out = input_path(directory, "directory")
     out.mkdir(parents=True, exist_ok=True)
-    name = tool if isinstance(tool, str) else tool.name
     paths = []
     for k in range(n):
         path = demo_file(out, name, k)
         if not path.exists():
-            teach_one(tool, k, **options).to_parquet(path)
+            teach_one(tool, k, tool_arm=tool_arm, seed=seed, execution=execution,
+                      seen=seen).to_parquet(path)
         paths.append(path)
     return paths
