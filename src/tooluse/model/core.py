@@ -204,33 +204,17 @@ class ToolUseModel:
                 else :data:`~tooluse.model.return_rule.DEFAULT_RELEASE_CLEARANCE` (0.06).
         """
         if not isinstance(demo, Demonstration):
-            if isinstance(demo, str | bytes | Mapping) or not isinstance(demo, Sequence):
-                raise ValidationError(
-                    "demo must be a tooluse.demo.Demonstration or a non-empty sequence of them "
-                    f"(load a file with Demonstration.from_parquet), got {seen(demo)}"
-                )
-            demos = list(demo)
-            if not demos:
-                raise ModelError(
-                    "learn() needs a Demonstration or a non-empty sequence of them, got "
-                    f"{type(demo).__name__ if demos is None else 'an empty sequence'}"
-                )
-            if isinstance(segmentation, Segmentation):
-                segmentation = [segmentation]
+            # a sequence: every demonstration and segmentation checked before any work
+            demos, segs = _multi.check_inputs(demo, segmentation)
             if len(demos) > 1:
                 return _multi.learn_many(
-                    cls, demos, method=method, segmentation=segmentation,
+                    cls, demos, method=method, segmentation=segs,
                     segment_options=segment_options, frames=frames,
                     return_tolerance=return_tolerance, n_basis=n_basis,
                     fit_tolerance=fit_tolerance, basis=basis, K=K, alpha=alpha,
                     release_clearance=release_clearance,
                 )
-            demo = demos[0]
-            if not isinstance(demo, Demonstration):
-                raise ValidationError(f"demos[0] must be a tooluse.demo.Demonstration, got "
-                                      f"{type(demo).__name__}")
-            if segmentation is not None and not isinstance(segmentation, Segmentation):
-                segmentation = next(iter(segmentation))
+            demo, segmentation = demos[0], None if segs is None else segs[0]
         if segmentation is not None and not isinstance(segmentation, Segmentation):
             raise ValidationError("segmentation must be a Segmentation (one demonstration) "
                                   f"or None, got {type(segmentation).__name__}")

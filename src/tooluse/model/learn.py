@@ -32,7 +32,7 @@ from tooluse.model.joints import arm_joint_columns, segment_joints
 from tooluse.model.methods import check_method
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
 from tooluse.model.segments import LearnedSegment, ReturnFollow
-from tooluse.segment import Segmentation, SegmentOptions, segment
+from tooluse.segment import Segment, Segmentation, SegmentOptions, segment
 
 if TYPE_CHECKING:
     from tooluse.model.core import ToolUseModel
@@ -160,6 +160,38 @@ def check_learn_arguments(
     return return_tolerance, fit_tolerance, n_basis
 
 
+def check_segmentation(name: str, seg: object, demo: Demonstration) -> Segmentation:
+    """``seg`` if it is a :class:`~tooluse.segment.Segmentation` of ``demo``: a sequence of
+    segments whose samples lie inside the demonstration at the demonstration's own times.
+    A segmentation of another recording is a :class:`ValidationError` here, not an
+    ``IndexError`` (or a silently wrong model) later."""
+    fix = "pass tooluse.segment.segment(demo) of this demonstration, or None"
+    _validate.check_instance(name, seg, Segmentation, fix)
+    segments = seg.segments
+    if isinstance(segments, str | bytes) or not isinstance(segments, Sequence):
+        raise ValidationError(f"{name}.segments must be a sequence of tooluse.segment.Segment, "
+                              f"got {_validate.seen(segments)}; {fix}")
+    times = demo.times
+    n = len(times)
+    for i, s in enumerate(segments):
+        _validate.check_instance(f"{name}.segments[{i}]", s, Segment, fix)
+        i0, i1 = s.start_index, s.end_index
+        if not all(isinstance(v, int | np.integer) and not isinstance(v, bool)
+                   for v in (i0, i1)) or not 0 <= i0 <= i1 < n:
+            raise ValidationError(
+                f"{name}.segments[{i}] spans the samples {_validate.seen(i0)}.."
+                f"{_validate.seen(i1)}, but the demonstration has {n} (0..{n - 1}); {fix}"
+            )
+        for which, t, k in (("starts", s.t_start, i0), ("ends", s.t_end, i1)):
+            if not _validate.is_number(t) or not abs(float(t) - float(times[k])) <= 1e-9:
+                raise ValidationError(
+                    f"{name} is not a segmentation of this demonstration: its segment {i} "
+                    f"{which} at {_validate.seen(t)} s, the demonstration's sample {k} is at "
+                    f"{float(times[k]):.6g} s; {fix}"
+                )
+    return seg
+
+
 def learn_model(
     cls: type[ToolUseModel],
     demo: Demonstration,
@@ -180,8 +212,7 @@ def learn_model(
     _validate.check_instance("demo", demo, Demonstration,
                              "load one with tooluse.demo.load_demonstration(path)")
     if segmentation is not None:
-        _validate.check_instance("segmentation", segmentation, Segmentation,
-                                 "pass tooluse.segment.segment(demo) or None")
+        check_segmentation("segmentation", segmentation, demo)
     return_tolerance, fit_tolerance, n_basis = check_learn_arguments(
         method, segment_options, return_tolerance, fit_tolerance, n_basis, basis, K, alpha)
     clearance = resolve_release_clearance(release_clearance, demo.metadata)

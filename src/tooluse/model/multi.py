@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tooluse._schema import ARMS, other_arm
+from tooluse._validate import seen
 from tooluse.demo import Demonstration
 from tooluse.dmp import PoseDMP
 from tooluse.dmp._linear import FIT_SAMPLES
@@ -46,7 +47,12 @@ from tooluse.model._kernels import _CONJ, _compose, _compose_rows, _rotation_mat
 from tooluse.model.frame_choice import FrameChoice, choose, mean_quaternion, spread
 from tooluse.model.frames import FRAMES, check_overrides, choose_frame, follows_tool
 from tooluse.model.joints import arm_joint_columns, segment_joints
-from tooluse.model.learn import AUTO_N_BASIS, check_learn_arguments, reproduction_error
+from tooluse.model.learn import (
+    AUTO_N_BASIS,
+    check_learn_arguments,
+    check_segmentation,
+    reproduction_error,
+)
 from tooluse.model.methods import check_method
 from tooluse.model.phase import PHASE_SAMPLES, phase_grid
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
@@ -55,6 +61,55 @@ from tooluse.segment import Segmentation, SegmentOptions, segment
 
 if TYPE_CHECKING:
     from tooluse.model.core import ToolUseModel
+
+
+#: Most demonstrations one model is learned from (each is segmented and resampled on the
+#: phase grid; a few to a few tens are what the method is for).
+MAX_DEMONSTRATIONS = 1000
+
+
+def check_inputs(
+    demo: object, segmentation: object
+) -> tuple[list[Demonstration], list[Segmentation] | None]:
+    """The demonstrations of :meth:`ToolUseModel.learn` given a sequence of them, and their
+    segmentations (None: each is segmented): a non-empty sequence of at most
+    :data:`MAX_DEMONSTRATIONS` Demonstrations, and None, one Segmentation (one
+    demonstration) or a sequence of Segmentations, one per demonstration and of it;
+    anything else is a :class:`ValidationError` (an empty sequence a :class:`ModelError`)
+    before any work."""
+    if isinstance(demo, str | bytes | Mapping) or not isinstance(demo, Sequence):
+        raise ValidationError(
+            "demo must be a tooluse.demo.Demonstration or a non-empty sequence of them "
+            f"(load a file with Demonstration.from_parquet), got {seen(demo)}"
+        )
+    if not len(demo):
+        raise ModelError("learn() needs a Demonstration or a non-empty sequence of them, got "
+                         "an empty sequence")
+    if len(demo) > MAX_DEMONSTRATIONS:
+        raise ValidationError(f"demo holds {len(demo)} demonstrations, more than the limit of "
+                              f"{MAX_DEMONSTRATIONS}; learn from fewer")
+    demos = list(demo)
+    for k, d in enumerate(demos):
+        if not isinstance(d, Demonstration):
+            raise ValidationError(f"demos[{k}] must be a tooluse.demo.Demonstration, got "
+                                  f"{type(d).__name__} {seen(d)}")
+    if segmentation is None:
+        return demos, None
+    if isinstance(segmentation, Segmentation):
+        segmentation = [segmentation]
+    if isinstance(segmentation, str | bytes | Mapping) or not isinstance(segmentation, Sequence):
+        raise ValidationError(
+            "segmentation must be None, a Segmentation or a sequence of them (one per "
+            f"demonstration), got {seen(segmentation)}"
+        )
+    if len(segmentation) != len(demos):
+        raise ValidationError(
+            f"segmentation gives {len(segmentation)} segmentations for {len(demos)} "
+            "demonstrations; give one per demonstration (in the same order) or None"
+        )
+    segs = [check_segmentation(f"segmentation[{k}]", s, d)
+            for k, (s, d) in enumerate(zip(segmentation, demos, strict=True))]
+    return demos, segs
 
 
 def _signature(seg: Segmentation) -> list[tuple[str, str, str, str, str]]:
@@ -82,10 +137,15 @@ def check_structure(demos: Sequence[Demonstration], segs: Sequence[Segmentation]
             f"difference is segment {i}: {b} in demonstration {k}, {a} in demonstration 0 "
             f"({len(sig)} vs {len(ref)} segments). All "
             "demonstrations must show the same primitives (arm, kind, press cycles) in the same "
-            "order; drop or re-record that one, or adjust the segmentation options.\n"
-            f"--- {_name(0, demos[0])}:\n{segs[0].summary()}\n"
-            f"--- {_name(k, demos[k])}:\n{segs[k].summary()}"
+            "order; drop or re-record that one, or adjust the segmentation options. "
+            f"--- {_name(0, demos[0])}: {_one_line(segs[0].summary())} "
+            f"--- {_name(k, demos[k])}: {_one_line(segs[k].summary())}"
         )
+
+
+def _one_line(table: str) -> str:
+    """A plain-text table in one line (a message stays one line): rows joined by " | "."""
+    return " | ".join(" ".join(row.split()) for row in table.splitlines())
 
 
 def _inverse(pose: Pose) -> tuple[FloatArray, FloatArray]:
@@ -214,10 +274,8 @@ def learn_many(
 ) -> ToolUseModel:
     """:meth:`ToolUseModel.learn` for two or more demonstrations (see the module doc)."""
     check_method(method)
+    demos, checked = check_inputs(demos, segmentation)
     for k, d in enumerate(demos):
-        if not isinstance(d, Demonstration):
-            raise ValidationError(f"demos[{k}] must be a tooluse.demo.Demonstration, got "
-                                  f"{type(d).__name__}")
         if (d.tool, d.tool_arm) != (demos[0].tool, demos[0].tool_arm):
             raise ModelError(
                 f"{_name(k, d)} shows the {d.tool} with the tool in the {d.tool_arm} arm, "
@@ -226,12 +284,8 @@ def learn_many(
             )
     return_tolerance, fit_tolerance, n_basis = check_learn_arguments(
         method, segment_options, return_tolerance, fit_tolerance, n_basis, basis, K, alpha)
-    if segmentation is not None and len(segmentation) != len(demos):
-        raise ValidationError(f"segmentation gives {len(segmentation)} segmentations for "
-                              f"{len(demos)} demonstrations; give one per demonstration or None")
     clearance = resolve_release_clearance(release_clearance, demos[0].metadata)
-    segs = list(segmentation) if segmentation is not None else [
-        segment(d, segment_options) for d in demos]
+    segs = checked if checked is not None else [segment(d, segment_options) for d in demos]
     check_structure(demos, segs)
     overrides = check_overrides(frames, segs[0], FRAMES)
     tool_arm = demos[0].tool_arm
