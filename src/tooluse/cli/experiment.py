@@ -9,7 +9,20 @@ from typing import Annotated
 import typer
 
 from tooluse._schema import TOOLS
+from tooluse._validate import seen
 from tooluse.errors import OutputPathError, ValidationError
+
+
+def _list_option(option: str, text: str) -> list[str] | None:
+    """A comma-separated option: None when not given, else its non-empty items (a value that
+    names nothing, such as ``,``, is refused)."""
+    if not text.strip():
+        return None
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise ValidationError(f"{option} {seen(text)} names nothing; give comma-separated names "
+                              "or leave it out for all")
+    return items
 
 
 def register(app: typer.Typer) -> None:
@@ -32,8 +45,12 @@ def experiment(
         typer.Option("--tool-spec", metavar="FILE",
                      help="Tool spec file of a tool of your own (repeatable; docs/tools.md)."),
     ] = None,
-    seed: Annotated[int, typer.Option(help="Master seed; every run's seed derives from it.")] = 0,
-    workers: Annotated[int, typer.Option(help="Worker processes (0 = all cores).")] = 0,
+    seed: Annotated[
+        int, typer.Option(help="Master seed (0 to 2**32 - 1); every run's seed derives from it.")
+    ] = 0,
+    workers: Annotated[
+        int, typer.Option(help="Worker processes (0 = all cores; at most 4 per core, 256).")
+    ] = 0,
     backend: Annotated[str, typer.Option(help="'process' (local pool) or 'ray'.")] = "process",
     ray_address: Annotated[
         str, typer.Option(help="Ray cluster address (empty: start a local Ray).")
@@ -49,7 +66,8 @@ def experiment(
         str, typer.Option(help="Only these configuration ids, comma-separated (e.g. c05,c06).")
     ] = "",
     points: Annotated[
-        int, typer.Option(help="Extended: action points per tool (0 = the default, 40).")
+        int, typer.Option(help="Extended: action points per tool (0 = the default, 40; at most "
+                          "1000).")
     ] = 0,
     nominal_only: Annotated[
         bool,
@@ -88,8 +106,9 @@ def experiment(
     demos: Annotated[
         int,
         typer.Option(
-            help="Demonstrations per tool the models learn from (1 = the paper's setting; "
-            "more: frames chosen by the data; results go to <results>/<protocol>-demos-N/)."
+            help="Demonstrations per tool the models learn from, 1 to 50 (1 = the paper's "
+            "setting; more: frames chosen by the data; results go to "
+            "<results>/<protocol>-demos-N/)."
         ),
     ] = 1,
     executor_option: Annotated[
@@ -107,21 +126,49 @@ def experiment(
     from rich.markup import escape
 
     from tooluse.experiment import ExtendedDesign, run_protocol
+    from tooluse.experiment.arguments import MAX_SEED, PROTOCOLS, max_workers
     from tooluse.experiment.report import extended_markdown, table_i_rich
+    from tooluse.experiment.scenarios import MAX_POINTS
+    from tooluse.sim.teach_many import MAX_DEMOS
 
-    if protocol not in ("paper", "extended"):
-        raise ValidationError(f"--protocol must be 'paper' or 'extended', got {protocol!r}")
+    # the options a user types, named as typed; run_protocol checks the rest (and these
+    # again) before anything is taught or written
+    if protocol not in PROTOCOLS:
+        raise ValidationError(f"--protocol must be 'paper' or 'extended', got {seen(protocol)}")
     if results.exists() and not results.is_dir():
         raise OutputPathError(
             f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
         )
+    limit = max_workers(backend if backend in ("process", "ray") else "process")
+    if not 0 <= workers <= limit:
+        raise ValidationError(
+            f"--workers must be 0 (one per core) or 1 to {limit}, got {seen(workers)}"
+            + (" (at most 4 per core of this machine)" if backend == "process" else "")
+        )
+    if not 1 <= demos <= MAX_DEMOS:
+        raise ValidationError(f"--demos must be 1 to {MAX_DEMOS} (1: the paper's setting), got "
+                              f"{seen(demos)}")
+    if not 0 <= seed <= MAX_SEED:
+        raise ValidationError(f"--seed must be 0 to {MAX_SEED}, got {seen(seed)}")
+    if not 0 <= points <= MAX_POINTS:
+        raise ValidationError(f"--points must be 0 (the default, 40) to {MAX_POINTS}, got "
+                              f"{seen(points)}")
+    if protocol != "extended" and (points or nominal_only):
+        raise ValidationError(
+            f"--points and --nominal-only are options of --protocol extended; the {protocol} "
+            "protocol has its fixed configurations"
+        )
+    if ray_address and backend != "ray":
+        raise ValidationError(f"--ray-address is for --backend ray, got --backend {seen(backend)}")
+    picked_tools = _list_option("--tools", tools)
+    picked_configs = _list_option("--configs", configs)
     console = Console()
     from tooluse.sim.executor import parse_overrides
     from tooluse.sim.toolspec import load_tool_spec
 
+    overrides = parse_overrides(executor_option or ())
     specs = [load_tool_spec(p) for p in tool_spec or ()]
-    chosen = [t.strip() for t in tools.split(",") if t.strip()] or [
-        *TOOLS, *(s.name for s in specs if s.name not in TOOLS)]
+    chosen = picked_tools or [*TOOLS, *(s.name for s in specs if s.name not in TOOLS)]
     design = ExtendedDesign().scaled(points) if points > 0 else None
     if nominal_only:
         design = (design or ExtendedDesign()).nominal_only()
@@ -136,7 +183,7 @@ def experiment(
         workers=workers or None,
         backend=backend,
         trial=trial,
-        configs=[c.strip() for c in configs.split(",") if c.strip()] or None,
+        configs=picked_configs,
         design=design,
         video=video,
         progress=progress,
@@ -147,7 +194,7 @@ def experiment(
         execution=execution,
         rrd=rrd,
         demos=demos,
-        executor_options=parse_overrides(executor_option or ()),
+        executor_options=overrides,
     )
     elapsed = time.perf_counter() - start
     for note in result.notes:

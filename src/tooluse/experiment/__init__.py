@@ -24,20 +24,19 @@ from typing import Any
 
 from tooluse._schema import TOOLS
 from tooluse.errors import ToolUseError, ValidationError
+from tooluse.experiment.arguments import PROTOCOLS, ProtocolArguments, check_protocol_arguments
 from tooluse.experiment.runner import load_results, run_experiment, write_combined
 from tooluse.experiment.scenarios import (
     PAPER_BASELINE,
     PERCEPTION_MODES,
     ExtendedDesign,
     RunSpec,
-    check_perception,
+    check_configs,
     extended_protocol,
     paper_protocol,
     run_seed_sequence,
 )
-from tooluse.experiment.trial import EXECUTIONS, TRIALS, TrialFn, TrialSetup, sim_available
-
-PROTOCOLS = ("paper", "extended")
+from tooluse.experiment.trial import TRIALS, TrialFn, TrialSetup, sim_available
 
 
 @dataclass
@@ -189,7 +188,10 @@ def build_specs(
     perception: str | None = None,
 ) -> list[RunSpec]:
     """The runs of ``protocol``; ``perception`` None means the protocol's default
-    (``truth`` for the paper, ``noise`` for the extended study)."""
+    (``truth`` for the paper, ``noise`` for the extended study). ``configs``: None (all),
+    or ids of the protocol's configurations (an unknown one is a ValidationError)."""
+    if protocol in PROTOCOLS:
+        configs = check_configs(configs, protocol, design)
     if protocol == "paper":
         return paper_protocol(
             tools, methods, tool_arm=tool_arm, master_seed=master_seed, configs=configs,
@@ -270,34 +272,31 @@ def run_protocol(
     extra) one Rerun recording per tool of the same kept run: its demonstration, plan
     and episode.
     """
+    args = check_protocol_arguments(
+        protocol, results_dir, tools=tools, baseline=baseline, tool_arm=tool_arm,
+        master_seed=master_seed, workers=workers, backend=backend, trial=trial,
+        configs=configs, design=design, timelines=timelines, video=video, progress=progress,
+        max_runs=max_runs, ray_address=ray_address, perception=perception, look=look,
+        execution=execution, tool_specs=tool_specs, rrd=rrd, demos=demos,
+        executor_options=executor_options,
+    )
+    return _run_checked(args, console)
+
+
+def _run_checked(args: ProtocolArguments, console: Any = None) -> ProtocolResult:
+    """:func:`run_protocol` after :func:`~tooluse.experiment.arguments.check_protocol_arguments`:
+    the teaching, the runs and the report."""
     from tooluse.experiment import report
 
-    given = _given_tools(tool_specs)
-    for tool in tools:
-        if tool not in TOOLS and tool not in given:
-            raise ValidationError(
-                f"tools must be among {list(TOOLS)} or the tools of tool_specs "
-                f"{sorted(given)}, got {tool!r}; pass a tool spec for it"
-            )
-    if perception is not None:
-        check_perception(perception)
-    if look not in ("simulated", "kinematic", "none"):
-        raise ValidationError(f"look must be 'simulated', 'kinematic' or 'none', got {look!r}")
-    if execution not in EXECUTIONS:
-        raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got {execution!r}")
-    if isinstance(demos, bool) or not isinstance(demos, int) or demos < 1:
-        raise ValidationError(f"demos must be an integer >= 1, got {demos!r}")
-    name, trial_fn, notes = resolve_trial(trial)
-    out = Path(results_dir) / (protocol if execution == "aware"
-                               else f"{protocol}-{execution}-execution")
-    if demos > 1:
-        out = out.with_name(f"{out.name}-demos-{demos}")
-    overrides = tuple(sorted(dict(executor_options or {}).items()))
-    if overrides:
-        from tooluse.sim.executor import ExecutorOptions
-
-        ExecutorOptions.for_execution(execution, **dict(overrides))  # checked here, not per run
-        out = out.with_name(out.name + "".join(f"-{k}-{v}" for k, v in overrides))
+    protocol, out, tools, baseline = args.protocol, args.out, args.tools, args.baseline
+    tool_arm, master_seed, workers, backend = (args.tool_arm, args.master_seed, args.workers,
+                                               args.backend)
+    configs, design, timelines, video = args.configs, args.design, args.timelines, args.video
+    progress, max_runs, ray_address = args.progress, args.max_runs, args.ray_address
+    perception, look, execution, rrd = args.perception, args.look, args.execution, args.rrd
+    demos, overrides = args.demos, args.overrides
+    given = _given_tools(tuple(args.tool_specs.values()))
+    name, trial_fn, notes = resolve_trial(args.trial)
     methods = (baseline, "dmp")
     trial_options: dict[str, Any] = {"look": look, "execution": execution}
     if overrides:
@@ -385,22 +384,10 @@ def run_protocol(
 
 def _given_tools(tool_specs: Sequence[Any]) -> dict[str, Any]:
     """The experiment's tool specs by name (registered so that runs may name them)."""
+    from tooluse.experiment.arguments import check_tool_specs
     from tooluse.experiment.scenarios import register_tool_names
 
-    given: dict[str, Any] = {}
-    for spec in tool_specs:
-        name = getattr(spec, "name", None)
-        if not isinstance(name, str) or not hasattr(spec, "grip_from_tool"):
-            raise ValidationError(
-                f"tool_specs must hold tool specs (tooluse.sim.toolspec.load_tool_spec), got "
-                f"{spec!r}"
-            )
-        if name in TOOLS:
-            raise ValidationError(
-                f"tool_specs holds a spec named {name!r}, a built-in tool; rename the tool "
-                "in its spec file"
-            )
-        given[name] = spec
+    given = check_tool_specs(tool_specs)
     register_tool_names(list(given))
     return given
 

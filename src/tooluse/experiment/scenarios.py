@@ -18,8 +18,9 @@ reach of the arm holding the tool (see ``docs/experiment.md``), never from outco
 from __future__ import annotations
 
 import hashlib
+import itertools
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
@@ -27,6 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from tooluse._schema import TOOLS, check_arm
+from tooluse._validate import MAX_DURATION_SCALE, MIN_DURATION_SCALE, as_float, as_int, seen
 from tooluse.errors import ValidationError
 from tooluse.frames import Pose
 
@@ -50,6 +52,12 @@ GRID_DY_RIGHT_ARM: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20)
 #: (m) on every side, yaw of P uniform in +-YAW_RANGE about the seen yaw.
 EXTENDED_MARGIN = 0.05
 YAW_RANGE = math.radians(30.0)
+
+#: Most action points per tool of the extended study (``ExtendedDesign.n_points``,
+#: ``tooluse experiment --points``); the default study has 40.
+MAX_POINTS = 1000
+#: Most noise levels and most temporal scalings of an extended design.
+MAX_LEVELS = 20
 
 #: Tools besides the built-in ones that runs may name: those an experiment was given a
 #: tool spec for (:func:`tooluse.experiment.run_protocol` registers them).
@@ -463,8 +471,21 @@ class ExtendedDesign:
     yaw_range: float = YAW_RANGE
 
     def __post_init__(self) -> None:
-        if self.n_points < 1:
-            raise ValidationError(f"ExtendedDesign.n_points must be >= 1, got {self.n_points}")
+        as_int("ExtendedDesign.n_points", self.n_points, low=1, high=MAX_POINTS,
+               fix="the default study has 40 points per tool")
+        for name in ("n_noise_points", "n_tau_points", "n_moving_points"):
+            as_int(f"ExtendedDesign.{name}", getattr(self, name))
+        _check_pairs("ExtendedDesign.noise_levels", self.noise_levels,
+                     ((0.0, 0.1, "m"), (0.0, math.pi, "rad")))
+        if not isinstance(self.taus, tuple | list) or len(self.taus) > MAX_LEVELS:
+            raise ValidationError(f"ExtendedDesign.taus must be a tuple of at most {MAX_LEVELS} "
+                                  f"temporal scalings, got {seen(self.taus)}")
+        for i, tau in enumerate(self.taus):
+            as_float(f"ExtendedDesign.taus[{i}]", tau, low=MIN_DURATION_SCALE,
+                     high=MAX_DURATION_SCALE, fix="1 is the demonstrated speed, 2 twice as slow")
+        as_float("ExtendedDesign.move_distance", self.move_distance, low=0.0, high=0.5, unit="m")
+        as_float("ExtendedDesign.margin", self.margin, low=0.0, high=0.5, unit="m")
+        as_float("ExtendedDesign.yaw_range", self.yaw_range, low=0.0, high=math.pi, unit="rad")
         subsets = (self.n_noise_points, self.n_tau_points, self.n_moving_points)
         if max(subsets) > self.n_points or min(subsets) < 0:
             raise ValidationError(
@@ -479,6 +500,8 @@ class ExtendedDesign:
 
     def scaled(self, n_points: int) -> ExtendedDesign:
         """The same design with ``n_points`` points (the subsets scaled alike)."""
+        as_int("n_points", n_points, low=1, high=MAX_POINTS,
+               fix="the default study has 40 points per tool")
         f = n_points / self.n_points
         return replace(
             self,
@@ -487,6 +510,56 @@ class ExtendedDesign:
             n_tau_points=round(f * self.n_tau_points),
             n_moving_points=round(f * self.n_moving_points),
         )
+
+
+def _check_pairs(name: str, value: object,
+                 ranges: tuple[tuple[float, float, str], tuple[float, float, str]]) -> None:
+    """``value``: 1 to :data:`MAX_LEVELS` (a, b) pairs, each number in its range."""
+    if not isinstance(value, tuple | list) or not 1 <= len(value) <= MAX_LEVELS:
+        raise ValidationError(f"{name} must be a tuple of 1 to {MAX_LEVELS} (position sigma m, "
+                              f"orientation sigma rad) pairs, got {seen(value)}")
+    for i, pair in enumerate(value):
+        if not isinstance(pair, tuple | list) or len(pair) != 2:
+            raise ValidationError(f"{name}[{i}] must be a (position sigma m, orientation "
+                                  f"sigma rad) pair, got {seen(pair)}")
+        for x, (low, high, unit) in zip(pair, ranges, strict=True):
+            as_float(f"{name}[{i}]", x, low=low, high=high, unit=unit)
+
+
+def config_ids(protocol: str, design: ExtendedDesign | None = None) -> tuple[str, ...]:
+    """The configuration ids of ``protocol``: ``c00``..``c11`` (the paper grid) or
+    ``p000``.. (one per action point of the extended ``design``)."""
+    if protocol == "paper":
+        return tuple(f"c{i:02d}" for i in range(len(GRID_DX) * len(GRID_DY_RIGHT_ARM)))
+    return tuple(f"p{i:03d}" for i in range((design or ExtendedDesign()).n_points))
+
+
+def check_configs(
+    configs: object, protocol: str, design: ExtendedDesign | None = None
+) -> tuple[str, ...] | None:
+    """``configs`` (None: all) as a tuple of configuration ids of ``protocol``; an unknown
+    id, a repeated one or an empty selection is a ValidationError listing the valid ids."""
+    if configs is None:
+        return None
+    valid = config_ids(protocol, design)
+    listed = (f"{valid[0]}..{valid[-1]}" if len(valid) > 12 else ", ".join(valid))
+    if isinstance(configs, str | bytes | Mapping) or not isinstance(configs, Iterable):
+        raise ValidationError(f"configs must be a list of configuration ids ({listed}) or "
+                              f"None, got {seen(configs)}")
+    chosen = list(itertools.islice(configs, len(valid) + 1))
+    if not chosen:
+        raise ValidationError(f"configs selects no configuration; pass some of {listed} "
+                              "(or None for all)")
+    known = set(valid)
+    picked: list[str] = []
+    for c in chosen:
+        if not isinstance(c, str) or c not in known:
+            raise ValidationError(f"configs names the unknown configuration {seen(c)}; the "
+                                  f"{protocol} protocol's are {listed}")
+        if c in picked:
+            raise ValidationError(f"configs names the configuration {c!r} twice")
+        picked.append(c)
+    return tuple(picked)
 
 
 def noise_condition(sigma_p: float, sigma_r: float) -> str:
@@ -569,6 +642,7 @@ def extended_protocol(
 __all__ = [
     "GRID_DX",
     "GRID_DY_RIGHT_ARM",
+    "MAX_POINTS",
     "METHODS",
     "PAPER_BASELINE",
     "PAPER_METHODS",
@@ -576,7 +650,9 @@ __all__ = [
     "Configuration",
     "ExtendedDesign",
     "RunSpec",
+    "check_configs",
     "check_perception",
+    "config_ids",
     "extended_protocol",
     "grid_hull",
     "grid_offsets",
