@@ -16,8 +16,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from tooluse._schema import TOOLS
-from tooluse.experiment.scenarios import ExtendedDesign
+from tooluse._schema import TOOLS, check_arm
+from tooluse._validate import as_int, seen
+from tooluse.errors import ValidationError
+from tooluse.experiment.arguments import check_workers
+from tooluse.experiment.scenarios import ExtendedDesign, check_perception
 from tooluse.experiment.stats import paired_counts, wilson_interval
 from tooluse.experiment.trial import TrialSetup, learn_model
 
@@ -34,13 +37,19 @@ def compare_demos(
     perception: str = "truth",
     progress: bool = False,
 ) -> dict[str, Any]:
-    """Run and compare (see the module doc); returns the summary (JSON-able)."""
+    """Run and compare (see the module doc); returns the summary (JSON-able). Every argument
+    is checked before anything is taught: ``counts`` are 1 to
+    :data:`~tooluse.sim.teach_many.MAX_DEMOS`, distinct, at least one."""
     from tooluse.experiment import teach_seed
     from tooluse.experiment.runner import run_experiment
     from tooluse.experiment.trial import sim_trial
     from tooluse.sim.teach_many import teach_many_to
 
-    out = Path(results_dir)
+    counts = check_counts(counts)
+    out = _check_common(results_dir, tools, design, tool_arm, master_seed, perception)
+    check_workers(workers, "process")
+    if not isinstance(progress, bool):
+        raise ValidationError(f"progress must be True or False, got {seen(progress)}")
     for tool in tools:
         teach_many_to(out / "demos", tool, max(counts), tool_arm=tool_arm,
                       seed=teach_seed(master_seed, tool), execution="aware")
@@ -50,6 +59,40 @@ def compare_demos(
         run_experiment(specs, out / f"demos-{n}", trial=sim_trial, setup=_setup(base, n),
                        workers=workers, progress=progress)
     return summarise(out, counts, specs, base, perception)
+
+
+def check_counts(counts: object) -> tuple[int, ...]:
+    """The demonstration counts of :func:`compare_demos`: 1 to ``MAX_DEMOS`` each, distinct."""
+    from tooluse.sim.teach_many import check_demo_count
+
+    if isinstance(counts, str | bytes) or not isinstance(counts, Sequence) or not counts:
+        raise ValidationError(f"counts must be a non-empty list of demonstration counts such "
+                              f"as (1, 3, 5), got {seen(counts)}")
+    out = tuple(check_demo_count(f"counts[{i}]", n) for i, n in enumerate(counts))
+    if len(set(out)) != len(out):
+        raise ValidationError(f"counts names a count twice, got {seen(counts)}")
+    return out
+
+
+def _check_common(results_dir: object, tools: object, design: object, tool_arm: object,
+                  master_seed: object, perception: object) -> Path:
+    """The arguments :func:`compare_demos` and :func:`held_out_specs` share."""
+    from tooluse.experiment.arguments import MAX_SEED, check_tools
+
+    try:
+        out = Path(os.fspath(results_dir))  # type: ignore[call-overload]
+    except TypeError as exc:
+        raise ValidationError(f"results_dir must be a path, got {seen(results_dir)}") from exc
+    check_tools(tools, {})
+    check_arm("tool_arm", tool_arm)
+    as_int("master_seed", master_seed, low=0, high=MAX_SEED)
+    if not isinstance(perception, str):
+        raise ValidationError(f"perception must be a name, got {seen(perception)}")
+    check_perception(perception)
+    if design is not None and not isinstance(design, ExtendedDesign):
+        raise ValidationError(f"design must be a tooluse.experiment.ExtendedDesign or None, got "
+                              f"{seen(design)}")
+    return out
 
 
 def _setup(base: TrialSetup, n: int) -> TrialSetup:
@@ -118,6 +161,7 @@ def held_out_specs(
     from tooluse.experiment import build_specs
     from tooluse.experiment.trial import goals_reachable
 
+    _check_common(results_dir, tools, design, tool_arm, master_seed, perception)
     base = TrialSetup(demo_dir=str(Path(results_dir) / "demos"), teach_seed=master_seed,
                       options={"look": "simulated", "execution": "aware"})
 

@@ -242,10 +242,9 @@ def load_demonstration_for(spec: RunSpec, setup: TrialSetup) -> Any:
 
 def n_demos(setup: TrialSetup) -> int:
     """How many demonstrations the models learn from (``setup.options["demos"]``, 1)."""
-    n = setup.options.get("demos", 1)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValidationError(f"demos must be an integer >= 1, got {n!r}")
-    return n
+    from tooluse.sim.teach_many import check_demo_count
+
+    return check_demo_count("demos", setup.options.get("demos", 1))
 
 
 def load_demonstrations_for(spec: RunSpec, setup: TrialSetup) -> list[Any]:
