@@ -21,7 +21,7 @@ from tooluse.experiment.scenarios import MAX_POINTS, config_ids
 from tooluse.sim.teach_many import MAX_DEMOS
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "fuzz"))
-from fuzz_helpers import run_cli  # noqa: E402
+from fuzz_helpers import run_cli
 
 STAPLER = Path(__file__).parents[1] / "sim" / "data" / "stapler.toml"
 
@@ -242,7 +242,7 @@ def test_an_extended_design_is_bounded_and_checked() -> None:
 
 def test_the_extended_configs_follow_the_design(tmp_path: Path, no_work: None) -> None:
     design = ExtendedDesign(n_points=4, n_noise_points=4, n_tau_points=1, n_moving_points=1)
-    with pytest.raises(ValidationError, match="p000..p003|p000, p001, p002, p003"):
+    with pytest.raises(ValidationError, match=r"p000, p001, p002, p003"):
         run_protocol("extended", tmp_path, tools=["drill"], design=design, configs=["p004"],
                      trial="synthetic", progress=False)
     with pytest.raises(Reached) as got:

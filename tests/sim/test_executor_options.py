@@ -24,7 +24,7 @@ from tooluse.sim.teach_many import MAX_DEMOS, teach_many, teach_many_to, teach_o
 from tooluse.sim.teacher import TEACHER_JOINT_LIMIT_MARGIN, TEACHER_MARGINS
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "fuzz"))
-from fuzz_helpers import run_cli  # noqa: E402
+from fuzz_helpers import run_cli
 
 
 def test_the_table_has_one_row_per_field() -> None:

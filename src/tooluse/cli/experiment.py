@@ -10,7 +10,7 @@ import typer
 
 from tooluse._schema import TOOLS
 from tooluse._validate import seen
-from tooluse.errors import OutputPathError, ValidationError
+from tooluse.errors import ValidationError
 
 
 def _list_option(option: str, text: str) -> list[str] | None:
@@ -135,10 +135,6 @@ def experiment(
     # again) before anything is taught or written
     if protocol not in PROTOCOLS:
         raise ValidationError(f"--protocol must be 'paper' or 'extended', got {seen(protocol)}")
-    if results.exists() and not results.is_dir():
-        raise OutputPathError(
-            f"--results {str(results)!r} is a file; pass a folder (it is created if missing)"
-        )
     limit = max_workers(backend if backend in ("process", "ray") else "process")
     if not 0 <= workers <= limit:
         raise ValidationError(

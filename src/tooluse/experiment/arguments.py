@@ -219,7 +219,7 @@ def check_protocol_arguments(
     protocol = _choice("protocol", protocol, PROTOCOLS)
     flags = {name: _flag(name, value) for name, value in
              (("timelines", timelines), ("video", video), ("progress", progress), ("rrd", rrd))}
-    tool_arm = check_arm("tool_arm", tool_arm)
+    tool_arm = check_arm("tool_arm", tool_arm)  # type: ignore[arg-type]
     given = check_tool_specs(tool_specs)
     chosen = check_tools(tools, given)
     baseline = _choice("baseline", baseline, BASELINES)

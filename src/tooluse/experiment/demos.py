@@ -84,7 +84,7 @@ def _check_common(results_dir: object, tools: object, design: object, tool_arm: 
     except TypeError as exc:
         raise ValidationError(f"results_dir must be a path, got {seen(results_dir)}") from exc
     check_tools(tools, {})
-    check_arm("tool_arm", tool_arm)
+    check_arm("tool_arm", tool_arm)  # type: ignore[arg-type]
     as_int("master_seed", master_seed, low=0, high=MAX_SEED)
     if not isinstance(perception, str):
         raise ValidationError(f"perception must be a name, got {seen(perception)}")

@@ -166,8 +166,8 @@ def check_segmentation(name: str, seg: object, demo: Demonstration) -> Segmentat
     A segmentation of another recording is a :class:`ValidationError` here, not an
     ``IndexError`` (or a silently wrong model) later."""
     fix = "pass tooluse.segment.segment(demo) of this demonstration, or None"
-    _validate.check_instance(name, seg, Segmentation, fix)
-    segments = seg.segments
+    checked: Segmentation = _validate.check_instance(name, seg, Segmentation, fix)
+    segments = checked.segments
     if isinstance(segments, str | bytes) or not isinstance(segments, Sequence):
         raise ValidationError(f"{name}.segments must be a sequence of tooluse.segment.Segment, "
                               f"got {_validate.seen(segments)}; {fix}")
@@ -189,7 +189,7 @@ def check_segmentation(name: str, seg: object, demo: Demonstration) -> Segmentat
                     f"{which} at {_validate.seen(t)} s, the demonstration's sample {k} is at "
                     f"{float(times[k]):.6g} s; {fix}"
                 )
-    return seg
+    return checked
 
 
 def learn_model(

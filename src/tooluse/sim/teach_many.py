@@ -70,7 +70,7 @@ def _check_teaching(tool_arm: object, seed: object, execution: object,
     :func:`teach_many_to` (checked before anything is taught)."""
     from tooluse.sim.executor import EXECUTIONS
 
-    check_arm("tool_arm", tool_arm)
+    check_arm("tool_arm", tool_arm)  # type: ignore[arg-type]
     as_int("seed", seed, low=0, high=MAX_SEED)
     if not isinstance(execution, str) or execution not in EXECUTIONS:
         raise ValidationError(f"execution must be one of {list(EXECUTIONS)}, got "
