@@ -189,3 +189,14 @@ def test_sim_teach_demos_is_refused_before_teaching(
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2 and len(lines) == 1 and re.search(match, lines[0]), err
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("output", ["afile", "afile/d", "x" * 300, "d.parquet"])
+def test_sim_teach_demos_refuses_outputs_that_are_no_folder(tmp_path: Path, output: str) -> None:
+    (tmp_path / "afile").write_text("mine\n")
+    code, _, err = run_cli(["sim", "teach", "--tool", "drill", "--demos", "2",
+                            "-o", str(tmp_path / output)])
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2 and len(lines) == 1 and "-o" in lines[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+    assert (tmp_path / "afile").read_text() == "mine\n"

@@ -251,10 +251,9 @@ def _teach_many(tool: Any, output: Path, action_point: Any, yaw: float, tool_arm
         raise ValidationError(f"--seed must be an integer in [0, {MAX_SEED}], got {seed}")
     if output.suffix.lower() == ".parquet":
         raise ValidationError(f"with --demos {demos}, -o is a directory, got {str(output)!r}")
-    check_output_path(output, what="-o", folder=True)
-    if output.exists() and not output.is_dir():
-        raise ValidationError(f"with --demos {demos}, -o is a directory, but {str(output)!r} is "
-                              "a file; pass a folder (it is created if missing)")
+    # the folder's path (not a file, nor under one) and the longest file name it gets;
+    # demonstrations are only added to it, none replaced
+    check_output_path(output / f"{tool.name}-{demos - 1}.parquet", what=f"-o (--demos {demos})")
     seen = None if action_point is None else _pose(action_point, yaw)
     paths = teach_many_to(output, tool, demos, tool_arm=tool_arm, seed=seed,
                           execution=execution, seen=seen)
