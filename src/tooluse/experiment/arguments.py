@@ -227,6 +227,8 @@ def check_protocol_arguments(
                   fix="every run's seed derives from it")
     backend = _choice("backend", backend, BACKENDS)
     n_workers = check_workers(workers, backend)
+    if ray_address == "":
+        ray_address = None  # as the command line's default: start a local Ray
     if ray_address is not None:
         if backend != "ray":
             raise ValidationError(f"ray_address {seen(ray_address)} is for backend='ray'; "
