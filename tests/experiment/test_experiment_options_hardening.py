@@ -86,7 +86,6 @@ def _cli(tmp_path: Path, *extra: str) -> tuple[int, str]:
     (["--executor-option", "joint_limit_margin=2"], "joint_limit_margin must be"),
     (["--executor-option", "ik_iterations=" + "9" * 5000], "ik_iterations"),
     (["--executor-option", "bogus=1"], "not an ExecutorOptions field"),
-    (["--tool-spec", str(STAPLER), "--tool-spec", str(STAPLER)], "two specs named 'stapler'"),
 ])
 def test_bad_options_are_refused_before_any_work(
     tmp_path: Path, no_work: None, extra: list[str], match: str
@@ -209,7 +208,16 @@ def test_two_tool_specs_of_one_name_are_refused(tmp_path: Path, no_work: None) -
     from tooluse.sim.toolspec import load_tool_spec
 
     spec = load_tool_spec(STAPLER)
-    with pytest.raises(ValidationError, match="two specs named 'stapler'"):
+    text = STAPLER.read_text(encoding="utf-8")
+    other = tmp_path.parent / f"{tmp_path.name}-stapler.toml"
+    other.write_text(text.replace("mass = 0.25", "mass = 0.26", 1), encoding="utf-8")
+    heavier = load_tool_spec(other)
+    assert heavier.name == "stapler" and heavier.mass != spec.mass
+    with pytest.raises(ValidationError, match="two different specs name the tool 'stapler'"):
+        run_protocol("paper", tmp_path, tools=["stapler"], tool_specs=[spec, heavier],
+                     trial="synthetic", progress=False)
+    # the same spec twice (two copies of one file) is one tool
+    with pytest.raises(Reached):
         run_protocol("paper", tmp_path, tools=["stapler"], tool_specs=[spec, spec],
                      trial="synthetic", progress=False)
 
