@@ -85,8 +85,14 @@ def export_trajectory(
     """``tooluse export --ros2 --trajectory``: the plan as ROS 2 joint trajectories."""
     from rich.console import Console
 
+    from tooluse._validate import as_float
     from tooluse.cli.io import _progress
-    from tooluse.io.ros2_trajectory import JointLimits
+    from tooluse.io.ros2_trajectory import (
+        MAX_ACCELERATION_LIMIT,
+        JointLimits,
+        check_joint_template,
+        output_paths,
+    )
     from tooluse.io.ros2_trajectory import export_trajectory as export
 
     if not ros2:
@@ -100,11 +106,21 @@ def export_trajectory(
         if len(names) != 7 or not all("{arm}" in n for n in names):
             raise ValidationError(
                 f"--joint-names must be 7 comma-separated names containing '{{arm}}' (e.g. "
-                f"'{{arm}}_s0,...'), got {joint_names!r}")
+                f"'{{arm}}_s0,...'), got {joint_names[:200]!r}")
+        for n in names:
+            check_joint_template(n, "--joint-names template")
+    acceleration = None
+    if max_acceleration is not None:
+        acceleration = as_float("--max-acceleration", max_acceleration, low=0.0, low_open=True,
+                                high=MAX_ACCELERATION_LIMIT, unit="rad/s^2",
+                                fix="e.g. --max-acceleration 20")
+    limits = JointLimits.baxter(acceleration)
+    output_paths(output, [plan_file], storage)  # the bag and the goal files, before the IK
     with _progress("solving IK", progress) as update:
         bag, yamls = export(plan, output, storage=storage, rate=rate, start_time=start_time,
-                            joint_names=names, limits=JointLimits.baxter(max_acceleration),
-                            progress=update)
-    Console().print(f"{plan_file} -> {bag} (JointTrajectory + FollowJointTrajectory goals, "
-                    f"{plan.duration:.2f} s); goals: {', '.join(str(y) for y in yamls.values())}",
-                    highlight=False)
+                            joint_names=names, limits=limits, progress=update,
+                            inputs=[plan_file])
+    Console(markup=False).print(
+        f"{plan_file} -> {bag} (JointTrajectory + FollowJointTrajectory goals, "
+        f"{plan.duration:.2f} s); goals: {', '.join(str(y) for y in yamls.values())}",
+        highlight=False, soft_wrap=True)

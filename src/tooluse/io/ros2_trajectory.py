@@ -32,7 +32,9 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Mapping, Sequence
+import re
+import string
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -40,12 +42,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from tooluse._atomic import atomic_write_text
+from tooluse._atomic import atomic_outputs, check_outputs
+from tooluse._paths import check_output_path, input_path, os_error_message
 from tooluse._schema import ARMS, check_arm
-from tooluse.errors import ValidationError
+from tooluse._validate import as_array, as_float, check_instance, seen
+from tooluse.errors import BagError, OutputPathError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray
 from tooluse.io import baxter
-from tooluse.io.export import JointSolver, _bag_path, _start_ns, joint_trajectory
+from tooluse.io.export import (
+    MAX_EXPORT_SAMPLES,
+    JointSolver,
+    _start_ns,
+    check_rate,
+    joint_trajectory,
+)
 from tooluse.plan import Plan
 
 if TYPE_CHECKING:
@@ -72,6 +82,23 @@ BAXTER_POSITION_LIMITS = np.array([
 DEFAULT_ACCELERATION_LIMITS = np.full(7, 20.0)
 #: How far (m/s, rad/s) the hand velocity of the joint motion may differ from the plan's.
 DEFAULT_PLAN_TOLERANCE = (0.05, 0.3)
+#: Largest acceleration bound (rad/s^2) ``JointLimits``/``--max-acceleration`` take.
+MAX_ACCELERATION_LIMIT = 1e6
+#: Largest ``goal_time_tolerance`` (s): how late the controller may reach the goal.
+MAX_GOAL_TIME_TOLERANCE = 3600.0
+#: Largest plan tolerance (m/s, rad/s) of :func:`check_against_plan`.
+MAX_PLAN_TOLERANCE = 100.0
+#: Longest bag folder name (bytes): the goal YAML files beside it add ``.right.goal.yaml``
+#: (16 bytes) and their temporary names 16 more; sqlite3 adds ``.db3-journal`` inside.
+MAX_BAG_NAME = 200
+#: Longest path (bytes) of a sqlite3 bag's storage file while it is written (in the
+#: temporary folder beside the bag): SQLite opens paths below 512 bytes with the
+#: ``-journal`` suffix added.
+MAX_SQLITE_PATH = 500
+#: Longest controller name and joint name (characters).
+MAX_NAME_LENGTH = 200
+#: The storage plugins a trajectory bag can be written with.
+STORAGES = ("sqlite3", "mcap")
 
 _TOLERANCE = """\
 string name
@@ -133,14 +160,42 @@ class JointLimits:
     velocity: FloatArray
     acceleration: FloatArray
 
+    def __post_init__(self) -> None:
+        fix = "pass 7 finite numbers per field (JointLimits.baxter() gives Baxter's)"
+        arrays = {name: as_array(f"JointLimits.{name}", getattr(self, name), (7,), fix=fix)
+                  for name in ("lower", "upper", "velocity", "acceleration")}
+        if not np.all(arrays["lower"] < arrays["upper"]):
+            raise ValidationError(
+                f"JointLimits.lower must be below JointLimits.upper for every joint, got "
+                f"{seen(arrays['lower'])} and {seen(arrays['upper'])}")
+        for name in ("velocity", "acceleration"):
+            a = arrays[name]
+            if not np.all((a > 0) & (a <= MAX_ACCELERATION_LIMIT)):
+                raise ValidationError(
+                    f"JointLimits.{name} must be numbers in (0, {MAX_ACCELERATION_LIMIT:g}], "
+                    f"got {seen(a)}")
+        for name, a in arrays.items():
+            object.__setattr__(self, name, a)
+
     @classmethod
-    def baxter(cls, acceleration: FloatArray | float | None = None) -> JointLimits:
-        acc = (DEFAULT_ACCELERATION_LIMITS if acceleration is None
-               else np.broadcast_to(np.asarray(acceleration, dtype=np.float64), (7,)))
-        if not np.all(np.asarray(acc) > 0):
-            raise ValidationError(f"acceleration limits must be positive, got {acc!r}")
+    def baxter(cls, acceleration: object = None) -> JointLimits:
+        """Baxter's position and velocity limits; ``acceleration`` (rad/s^2, one number or 7,
+        in (0, :data:`MAX_ACCELERATION_LIMIT`]) defaults to :data:`DEFAULT_ACCELERATION_LIMITS`."""
+        if acceleration is None:
+            acc = DEFAULT_ACCELERATION_LIMITS.copy()
+        elif isinstance(acceleration, np.ndarray | list | tuple):
+            acc = as_array("acceleration limits", acceleration, (7,),
+                           fix="pass one number or 7 (rad/s^2)")
+        else:
+            acc = np.full(7, as_float("acceleration limit", acceleration, low=0.0,
+                                      low_open=True, high=MAX_ACCELERATION_LIMIT,
+                                      unit="rad/s^2", fix="e.g. --max-acceleration 20"))
+        if not np.all((acc > 0) & (acc <= MAX_ACCELERATION_LIMIT)):
+            raise ValidationError(
+                f"acceleration limits must be in (0, {MAX_ACCELERATION_LIMIT:g}] rad/s^2, got "
+                f"{seen(acc)}")
         return cls(BAXTER_POSITION_LIMITS[:, 0].copy(), BAXTER_POSITION_LIMITS[:, 1].copy(),
-                   BAXTER_VELOCITY_LIMITS.copy(), np.array(acc, dtype=np.float64))
+                   BAXTER_VELOCITY_LIMITS.copy(), acc)
 
 
 @dataclass(frozen=True)
@@ -174,19 +229,187 @@ def derivatives(times: FloatArray, q: FloatArray, rest: tuple[bool, bool] = (Tru
     return v, a
 
 
+_FORMATTER = string.Formatter()
+
+
+def check_joint_template(template: object, what: str = "joint name template") -> str:
+    """A joint name template: a string whose only field is ``{arm}`` (no format spec, no
+    conversion; ``{{``/``}}`` for braces), else a ValidationError."""
+    if not isinstance(template, str):
+        raise ValidationError(f"{what} must be a string, got {type(template).__name__} "
+                              f"{seen(template)}")
+    fix = "use '{arm}' for the arm's name and nothing else in braces, e.g. '{arm}_s0'"
+    try:
+        fields = [(f, spec, conv) for _, f, spec, conv in _FORMATTER.parse(template)
+                  if f is not None]
+    except ValueError as exc:  # an unmatched brace
+        raise ValidationError(f"{what} {seen(template)} is not a valid template ({exc}); "
+                              f"{fix}") from exc
+    for field, spec, conv in fields:
+        if field != "arm" or spec or conv:
+            shown = "{" + field + (f"!{conv}" if conv else "") + (f":{spec}" if spec else "") + "}"
+            raise ValidationError(f"{what} {seen(template)} has the field {shown!r}; {fix}")
+    return template
+
+
+def _check_joint_name(arm: str, name: object) -> str:
+    if not isinstance(name, str):
+        raise ValidationError(f"joint names of the {arm} arm must be strings, got "
+                              f"{type(name).__name__} {seen(name)}")
+    if not name.strip() or len(name) > MAX_NAME_LENGTH or not name.isprintable():
+        raise ValidationError(
+            f"joint name {seen(name)} of the {arm} arm must be 1 to {MAX_NAME_LENGTH} "
+            "printable characters, not blank; pass the names of the robot's URDF")
+    return name
+
+
 def joint_names_for(arm: str, names: Sequence[str] | Mapping[str, Sequence[str]] | None
                     ) -> tuple[str, ...]:
     """The 7 joint names of ``arm``: Baxter's by default, else from ``names`` (a mapping
-    arm -> 7 names, or a pattern list of 7 containing ``{arm}``)."""
+    of both arms -> 7 names, or a list of 7 templates in which ``{arm}`` is the arm)."""
     check_arm("arm", arm)
     if names is None:
         return baxter.joint_names(arm)
-    chosen = names[arm] if isinstance(names, Mapping) else [n.format(arm=arm) for n in names]
-    out = tuple(str(n) for n in chosen)
+    fix = ("pass 7 names per arm ({'left': [...], 'right': [...]}) or 7 templates with "
+           "'{arm}'")
+    if isinstance(names, Mapping):
+        extra = sorted(str(k) for k in names if k not in ARMS)
+        missing = [a for a in ARMS if a not in names]
+        if extra or missing:
+            raise ValidationError(
+                f"joint_names must name the arms {list(ARMS)}, got the keys "
+                f"{seen(sorted(map(str, names)))}; {fix}")
+        chosen = names[arm]
+        if isinstance(chosen, str | bytes) or not isinstance(chosen, Sequence):
+            raise ValidationError(f"joint names of the {arm} arm must be a list of 7 names, "
+                                  f"got {seen(chosen)}; {fix}")
+        out = tuple(_check_joint_name(arm, n) for n in chosen)
+    else:
+        if isinstance(names, str | bytes) or not isinstance(names, Sequence):
+            raise ValidationError(f"joint_names must be a list of 7 templates or a mapping "
+                                  f"arm -> 7 names, got {seen(names)}; {fix}")
+        if len(names) != 7:
+            raise ValidationError(f"joint names of the {arm} arm must be 7 distinct names, "
+                                  f"got {len(names)}: {seen(list(names))}")
+        out = tuple(_check_joint_name(arm, check_joint_template(n).format(arm=arm))
+                    for n in names)
     if len(out) != 7 or len(set(out)) != 7:
         raise ValidationError(f"joint names of the {arm} arm must be 7 distinct names, got "
-                              f"{list(out)}")
+                              f"{seen(list(out))}")
     return out
+
+
+_ROS_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def check_controller_name(arm: str, name: object) -> str:
+    """A controller name (relative ROS 2 name): tokens of letters, digits and underscores,
+    not starting with a digit, separated by single ``/``, no ``/`` at either end."""
+    rule = ("a relative ROS 2 name: letters, digits and underscores, tokens not starting "
+            "with a digit, separated by single '/' (none leading or trailing), e.g. "
+            f"'{arm}_arm_controller'")
+    if not isinstance(name, str):
+        raise ValidationError(f"controller of the {arm} arm must be {rule}; got "
+                              f"{type(name).__name__} {seen(name)}")
+    if len(name) > MAX_NAME_LENGTH or not all(_ROS_TOKEN.match(t) for t in name.split("/")):
+        raise ValidationError(f"controller of the {arm} arm must be {rule}; got {seen(name)}")
+    return name
+
+
+def check_controllers(controllers: object) -> dict[str, str]:
+    """The controller name of each arm (defaults for arms not given), validated."""
+    out = default_controllers()
+    if controllers is None:
+        return out
+    if not isinstance(controllers, Mapping):
+        raise ValidationError(f"controllers must be a mapping arm -> controller name, got "
+                              f"{seen(controllers)}")
+    for arm, name in controllers.items():
+        if arm not in ARMS:
+            raise ValidationError(f"controllers has the arm {seen(arm)}; the arms are "
+                                  f"{list(ARMS)}")
+        out[arm] = check_controller_name(arm, name)
+    return out
+
+
+def check_storage(storage: object) -> str:
+    if not isinstance(storage, str) or storage not in STORAGES:
+        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {seen(storage)}")
+    return storage
+
+
+def check_goal_time_tolerance(value: object) -> float:
+    return as_float("goal_time_tolerance", value, low=0.0, low_open=True,
+                    high=MAX_GOAL_TIME_TOLERANCE, unit="s",
+                    fix="how late (s) the controller may reach the goal, e.g. 0.5")
+
+
+def _check_plan_tolerance(value: object) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence) or len(value) != 2:
+        raise ValidationError(f"plan_tolerance must be None or (m/s, rad/s), got {seen(value)}")
+    lin, ang = (as_float(f"plan_tolerance[{k}]", v, low=0.0, low_open=True,
+                         high=MAX_PLAN_TOLERANCE, fix="e.g. (0.05, 0.3)")
+                for k, v in enumerate(value))
+    return lin, ang
+
+
+def _check_callable(name: str, value: object) -> None:
+    if value is not None and not callable(value):
+        raise ValidationError(f"{name} must be a function or None, got {seen(value)}")
+
+
+def _input_list(inputs: object) -> list[str | os.PathLike[str]]:
+    if isinstance(inputs, str | os.PathLike):
+        return [inputs]
+    if not isinstance(inputs, Iterable):
+        raise ValidationError(f"inputs must be a list of paths, got {seen(inputs)}")
+    out = list(inputs)
+    for item in out:
+        input_path(item, "inputs")
+    return out
+
+
+def _check_sqlite_path(bag: Path) -> None:
+    """SQLite (as rosbags opens it, a ``file:`` URI) needs short paths without ``?#%``."""
+    where = os.fsencode(os.path.abspath(bag.parent))
+    name = len(os.fsencode(bag.name))
+    holder = len(os.fsencode(bag.name[:16])) + 14  # .<name[:16]>.XXXXXXXX.tmp
+    longest = len(where) + 1 + holder + 1 + name + 1 + name + len(".db3-journal")
+    if longest > MAX_SQLITE_PATH:
+        raise OutputPathError(
+            f"bag folder {seen(str(bag))} is too long for sqlite3 storage (its storage file "
+            f"would have a path of {longest} bytes while written; SQLite takes at most "
+            f"{MAX_SQLITE_PATH}): pass a shorter path, or --storage mcap")
+    bad = sorted({c for c in os.fsdecode(where) + bag.name if c in "?#%"})
+    if bad:
+        raise OutputPathError(
+            f"bag folder {seen(str(bag))} has {' '.join(repr(c) for c in bad)} in its path, "
+            "which SQLite reads as part of a URI: pass a path without them, or --storage mcap")
+
+
+def output_paths(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLike[str]] = (),
+                 storage: str = "sqlite3") -> tuple[Path, dict[str, Path]]:
+    """The bag folder and the goal YAML file of each arm for ``path``, checked as outputs
+    (against each other and every input) before any work; raises OutputPathError."""
+    sources = _input_list(inputs)
+    storage = check_storage(storage)
+    bag = check_output_path(path, what="bag folder", inputs=sources, folder=True)
+    n = len(os.fsencode(bag.name))
+    if n > MAX_BAG_NAME:
+        raise OutputPathError(
+            f"bag folder {seen(str(bag))} has a name of {n} bytes; at most {MAX_BAG_NAME} fit "
+            "(the goal files beside it add '.right.goal.yaml'): pass a shorter name")
+    if bag.is_dir() and not (bag / "metadata.yaml").is_file():
+        raise OutputPathError(
+            f"bag folder {str(bag)!r} exists and is not a ROS 2 bag (no metadata.yaml); "
+            "refusing to replace it: pass a new folder name")
+    if storage == "sqlite3":
+        _check_sqlite_path(bag)
+    yamls = {arm: goal_yaml_path(bag, arm) for arm in ARMS}
+    check_outputs([bag, *yamls.values()], what="output", inputs=sources, folders=[bag])
+    return bag, yamls
 
 
 def _at_rest(plan: Plan, arm: str, index: int) -> bool:
@@ -204,6 +427,10 @@ def plan_trajectories(
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, ArmTrajectory]:
     """Joint positions (IK), velocities and accelerations of both arms (not yet checked)."""
+    check_instance("plan", plan, Plan, "load it with Plan.from_parquet")
+    _check_callable("joint_solver", joint_solver)
+    _check_callable("progress", progress)
+    names = {arm: joint_names_for(arm, joint_names) for arm in ARMS}
     times, joints, _ = joint_trajectory(plan, joint_solver, rate=rate, progress=progress)
     rel = np.asarray(times, dtype=np.float64) - float(times[0])
     out = {}
@@ -212,7 +439,7 @@ def plan_trajectories(
         rest = (_at_rest(plan, arm, 0) if at_plan else True,
                 _at_rest(plan, arm, -1) if at_plan else True)
         v, a = derivatives(rel, joints[arm], rest)
-        out[arm] = ArmTrajectory(arm, joint_names_for(arm, joint_names), rel, joints[arm], v, a)
+        out[arm] = ArmTrajectory(arm, names[arm], rel, joints[arm], v, a)
     return out
 
 
@@ -381,6 +608,47 @@ def goal_yaml_path(bag: Path, arm: str) -> Path:
     return bag.with_name(f"{bag.name}.{arm}.goal.yaml")
 
 
+def _check_trajectories(trajectories: object) -> dict[str, ArmTrajectory]:
+    if not isinstance(trajectories, Mapping) or sorted(map(str, trajectories)) != sorted(ARMS):
+        raise ValidationError(
+            f"trajectories must be a mapping of both arms {list(ARMS)} -> ArmTrajectory "
+            f"(from plan_trajectories), got {seen(trajectories)}")
+    out = {}
+    for arm in ARMS:
+        traj = check_instance(f"trajectories[{arm!r}]", trajectories[arm], ArmTrajectory,
+                              "pass what plan_trajectories returns")
+        times = as_array(f"{arm} trajectory times", traj.times, (None,))
+        m = len(times)
+        if not 1 <= m <= MAX_EXPORT_SAMPLES or np.any(np.diff(times) <= 0) or times[0] < 0:
+            raise ValidationError(
+                f"the {arm} trajectory must have 1 to {MAX_EXPORT_SAMPLES} samples at "
+                f"increasing times >= 0 s, got {m} samples ({seen(times)})")
+        if times[-1] > 1e6:
+            raise ValidationError(f"the {arm} trajectory lasts {times[-1]:g} s, beyond the "
+                                  "limit of 1e6 s")
+        arrays = {name: as_array(f"{arm} trajectory {name}", getattr(traj, name), (m, 7),
+                                 max_abs=1e6)
+                  for name in ("positions", "velocities", "accelerations")}
+        names = traj.joint_names
+        if isinstance(names, str) or not isinstance(names, Sequence):
+            raise ValidationError(f"{arm} trajectory joint_names must be 7 names, got "
+                                  f"{seen(names)}")
+        joints = joint_names_for(arm, {a: names for a in ARMS})
+        out[arm] = ArmTrajectory(arm, joints, times, arrays["positions"], arrays["velocities"],
+                                 arrays["accelerations"])
+    return out
+
+
+def _check_custom(custom: object) -> dict[str, str]:
+    if custom is None:
+        return {}
+    if not isinstance(custom, Mapping) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in custom.items()):
+        raise ValidationError(f"custom must be a mapping of strings to strings, got "
+                              f"{seen(custom)}")
+    return dict(custom)
+
+
 def write_trajectory_bag(
     trajectories: Mapping[str, ArmTrajectory],
     path: str | os.PathLike[str],
@@ -390,38 +658,62 @@ def write_trajectory_bag(
     controllers: Mapping[str, str] | None = None,
     goal_time_tolerance: float = 0.5,
     custom: Mapping[str, str] | None = None,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> tuple[Path, dict[str, Path]]:
-    """Write checked trajectories: the bag folder and the per-arm goal YAML files."""
+    """Write checked trajectories: the bag folder and the per-arm goal YAML files, all
+    together or none (``inputs``: files the outputs may not be; see :func:`output_paths`)."""
+    trajs = _check_trajectories(trajectories)
+    storage = check_storage(storage)
+    ctrl = check_controllers(controllers)
+    tolerance = check_goal_time_tolerance(goal_time_tolerance)
+    meta = _check_custom(custom)
+    t0 = _start_ns(start_time)
+    sources = _input_list(inputs)
+    bag, yamls = output_paths(path, sources, storage)
+    import sqlite3
+
+    from rosbags.rosbag2 import WriterError
+
+    try:
+        _write_outputs(trajs, bag, yamls, sources, storage, ctrl, tolerance, meta, t0)
+    except OSError as exc:  # a full disk, a vanished folder: nothing was changed
+        raise OutputPathError(
+            f"bag folder {str(bag)!r} cannot be written ({os_error_message(exc)}); nothing "
+            "was changed") from exc
+    except (WriterError, sqlite3.Error) as exc:
+        text = " ".join(str(exc).split())[:200]
+        raise OutputPathError(
+            f"bag folder {str(bag)!r} cannot be written ({type(exc).__name__}: {text}); "
+            "nothing was changed") from exc
+    return bag, yamls
+
+
+def _write_outputs(trajs: Mapping[str, ArmTrajectory], bag: Path, yamls: Mapping[str, Path],
+                   sources: list[str | os.PathLike[str]], storage: str,
+                   ctrl: Mapping[str, str], tolerance: float, meta: Mapping[str, str],
+                   t0: int) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    if storage not in ("sqlite3", "mcap"):
-        raise ValidationError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
-    ctrl = {**default_controllers(), **dict(controllers or {})}
     store = typestore()
-    t0 = _start_ns(start_time)
-    p = Path(path)
-    with _bag_path(p, True) as tmp:
-        writer = Writer(tmp, version=9, storage_plugin=StoragePlugin[storage.upper()])
-        for key, value in (custom or {}).items():
+    with atomic_outputs([bag, *yamls.values()], inputs=sources, folders=[bag]) as temps:
+        tmp_bag, tmp_yamls = temps[0], dict(zip(ARMS, temps[1:], strict=True))
+        writer = Writer(tmp_bag, version=9, storage_plugin=StoragePlugin[storage.upper()])
+        for key, value in meta.items():
             writer.set_custom_data(key, value)
         with writer:
             for arm in ARMS:
-                msg = trajectory_message(store, trajectories[arm])
+                msg = trajectory_message(store, trajs[arm])
                 topic = f"/{ctrl[arm]}/joint_trajectory"
                 conn = writer.add_connection(topic, JointTrajectory, typestore=store)
                 writer.write(conn, t0, store.serialize_cdr(msg, JointTrajectory))
-                goal = goal_message(store, msg, goal_time_tolerance)
+                goal = goal_message(store, msg, tolerance)
                 gconn = writer.add_connection(f"/{ctrl[arm]}/follow_joint_trajectory/goal",
                                               FollowJointTrajectoryGoal, typestore=store)
                 writer.write(gconn, t0, store.serialize_cdr(goal, FollowJointTrajectoryGoal))
-    yamls = {}
-    for arm in ARMS:
-        y = goal_yaml_path(p, arm)
-        atomic_write_text(y, goal_yaml(trajectories[arm],
-                                       f"/{ctrl[arm]}/follow_joint_trajectory",
-                                       goal_time_tolerance, y.name))
-        yamls[arm] = y
-    return p, yamls
+        for arm in ARMS:
+            tmp_yamls[arm].write_text(
+                goal_yaml(trajs[arm], f"/{ctrl[arm]}/follow_joint_trajectory", tolerance,
+                          yamls[arm].name), encoding="utf-8")
 
 
 def export_trajectory(
@@ -438,33 +730,64 @@ def export_trajectory(
     plan_tolerance: tuple[float, float] | None = DEFAULT_PLAN_TOLERANCE,
     goal_time_tolerance: float = 0.5,
     progress: Callable[[int, int], None] | None = None,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> tuple[Path, dict[str, Path]]:
     """Solve, check and write ``plan`` as ROS 2 joint trajectories (see the module).
 
-    ``plan_tolerance=None`` skips the comparison with the plan's velocities (for a
-    ``joint_solver`` that is not Baxter's kinematics). Returns the bag folder and the goal
-    YAML file of each arm.
+    Every argument and every output path (the bag, ``<bag>.<arm>.goal.yaml``; none may be
+    one of ``inputs``, e.g. the plan's file) is checked before the IK. ``rate``: Hz in
+    (0, 1000]; ``goal_time_tolerance``: s in (0, 3600]; ``controllers``: relative ROS 2
+    names per arm. ``plan_tolerance=None`` skips the comparison with the plan's velocities
+    (for a ``joint_solver`` that is not Baxter's kinematics). The bag and the YAML files
+    are written together or not at all. Returns the bag folder and each arm's goal file.
     """
-    if rate is not None and not (rate > 0 and np.isfinite(rate)):
-        raise ValidationError(f"rate must be a positive number of Hz, got {rate!r}")
-    trajs = plan_trajectories(plan, joint_solver, rate=rate, joint_names=joint_names,
+    check_instance("plan", plan, Plan, "load it with Plan.from_parquet")
+    storage = check_storage(storage)
+    if rate is not None:
+        rate = check_rate(rate, plan.duration)
+    _check_callable("joint_solver", joint_solver)
+    _check_callable("progress", progress)
+    names = {arm: joint_names_for(arm, joint_names) for arm in ARMS}
+    ctrl = check_controllers(controllers)
+    if start_time is not None:
+        _start_ns(start_time)
+    if limits is not None:
+        check_instance("limits", limits, JointLimits, "e.g. JointLimits.baxter(acceleration=20)")
+    tolerance = _check_plan_tolerance(plan_tolerance)
+    goal_tolerance = check_goal_time_tolerance(goal_time_tolerance)
+    sources = _input_list(inputs)
+    output_paths(path, sources, storage)
+    trajs = plan_trajectories(plan, joint_solver, rate=rate, joint_names=names,
                               progress=progress)
-    check_trajectory(plan, trajs, limits=limits, plan_tolerance=plan_tolerance)
+    check_trajectory(plan, trajs, limits=limits, plan_tolerance=tolerance)
     meta = {"tooluse": json.dumps({"kind": "plan-trajectory", "tool": plan.tool,
                                    "tool_arm": plan.tool_arm, "method": plan.method})}
     return write_trajectory_bag(trajs, path, storage=storage, start_time=start_time,
-                                controllers=controllers, goal_time_tolerance=goal_time_tolerance,
-                                custom=meta)
+                                controllers=ctrl, goal_time_tolerance=goal_tolerance,
+                                custom=meta, inputs=sources)
 
 
 def read_trajectories(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The ``JointTrajectory`` messages of a bag written here, by topic (for checks)."""
+    """The messages of a bag written here, by topic (for checks); a missing or unreadable
+    bag is a :class:`~tooluse.errors.BagError` naming it."""
     from rosbags.highlevel import AnyReader
 
+    p = input_path(path, "bag")
+    if not p.is_dir():
+        why = "is a file" if p.exists() else "does not exist"
+        raise BagError(f"bag {str(p)!r} {why}; pass the ROS 2 bag folder tooluse export "
+                       "--ros2 --trajectory wrote")
     out: dict[str, Any] = {}
-    with AnyReader([Path(path)], default_typestore=typestore()) as reader:
-        for conn, _, raw in reader.messages():
-            out[conn.topic] = reader.deserialize(raw, conn.msgtype)
+    try:
+        with AnyReader([p], default_typestore=typestore()) as reader:
+            for conn, _, raw in reader.messages():
+                out[conn.topic] = reader.deserialize(raw, conn.msgtype)
+    except ToolUseError:
+        raise
+    except Exception as exc:
+        text = " ".join(str(exc).split())[:200]
+        raise BagError(f"bag {str(p)!r} cannot be read ({type(exc).__name__}: {text}); it "
+                       "may be truncated or not a bag") from exc
     return out
 
 
@@ -472,16 +795,24 @@ __all__ = [
     "BAXTER_POSITION_LIMITS",
     "BAXTER_VELOCITY_LIMITS",
     "DEFAULT_ACCELERATION_LIMITS",
+    "MAX_ACCELERATION_LIMIT",
+    "MAX_BAG_NAME",
+    "MAX_GOAL_TIME_TOLERANCE",
+    "STORAGES",
     "ArmTrajectory",
     "JointLimits",
     "TrajectoryError",
     "check_against_plan",
+    "check_controller_name",
+    "check_controllers",
+    "check_joint_template",
     "check_limits",
     "check_trajectory",
     "derivatives",
     "export_trajectory",
     "goal_yaml",
     "joint_names_for",
+    "output_paths",
     "plan_trajectories",
     "read_trajectories",
     "typestore",
