@@ -36,7 +36,8 @@ def view(
         bool, typer.Option(help="Show the simulator's tool, table and workpiece geometry.")
     ] = True,
     camera_fps: Annotated[
-        float, typer.Option(help="Head-camera frames per second of episodes (0: none).")
+        float, typer.Option(help="Head-camera frames per second of episodes, 0 to 30 "
+                            "(0: none; at most 5000 frames per episode).")
     ] = 2.0,
     browser: Annotated[
         bool, typer.Option(help="With --serve, open the web viewer in a browser.")
@@ -47,13 +48,21 @@ def view(
     Open a written file with the Rerun viewer (``rerun out.rrd``) or at app.rerun.io.
     """
     from rich.console import Console
+    from rich.markup import escape
 
+    from tooluse._paths import check_output_path
+    from tooluse._validate import as_float, as_int
     from tooluse.viz import ViewOptions, import_rerun, serve_recording, write_recording
+    from tooluse.viz.log import MAX_CAMERA_FPS
 
     if (output is None) == (not serve):
         raise ValidationError("pass exactly one of -o out.rrd (write a file) or --serve")
-    if camera_fps < 0 or camera_fps != camera_fps:
-        raise ValidationError(f"--camera-fps must be >= 0, got {camera_fps}")
+    as_float("--camera-fps", camera_fps, low=0.0, high=MAX_CAMERA_FPS, unit="frames/s",
+             fix="0 shows no head-camera images")
+    if serve:
+        as_int("--web-port", web_port, low=0, high=65535, fix="0 picks a free port")
+    if output is not None:  # before any file is read: .rrd, not one of the inputs
+        check_output_path(output, what="-o", inputs=files, suffixes=[".rrd"])
     import_rerun()  # a missing SDK is reported before any work
     options = ViewOptions(robot=robot, geometry=geometry, camera_fps=camera_fps)
     console = Console()
@@ -63,12 +72,12 @@ def view(
         report, uri = serve_recording(files, options=options, web_port=web_port,
                                       open_browser=browser, block=False)
     for note in report.notes:
-        console.print(f"[yellow]note:[/] {note}", highlight=False)
+        console.print(f"[yellow]note:[/] {escape(note)}", highlight=False, soft_wrap=True)
     for root, paths in report.entities.items():
-        console.print(f"{root}: {len(paths)} entities", highlight=False)
+        console.print(f"{root}: {len(paths)} entities", highlight=False, markup=False)
     if output is not None:
         console.print(f"recording written to {output} (open it with: rerun {output})",
-                      highlight=False)
+                      highlight=False, markup=False, soft_wrap=True)
         return
     console.print(f"serving: web viewer on port {web_port}, data at {uri} (a native viewer: "
                   f"rerun --connect {uri}); press Ctrl-C to stop", highlight=False)

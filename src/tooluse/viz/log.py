@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 from tooluse._schema import ARMS
-from tooluse.errors import ToolUseError
+from tooluse._validate import as_float, as_int, check_instance, seen
+from tooluse.errors import ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, compose, invert
 from tooluse.viz.sources import Source, clean_name
 
@@ -28,17 +29,74 @@ _TOOL_AXES = 0.05
 _GRIP_AXES = 0.08
 
 
+#: Most head-camera frames per second of an episode (``--camera-fps``; the head camera of
+#: the simulator is rendered per frame, so this also bounds the rendering work).
+MAX_CAMERA_FPS = 30.0
+#: Most head-camera frames one episode may get (duration x fps), checked before rendering.
+MAX_CAMERA_FRAMES = 5000
+#: Range of the head-camera image width and height (px); the simulator's offscreen buffer
+#: is 1280 x 960.
+IMAGE_WIDTH_RANGE = (16, 1280)
+IMAGE_HEIGHT_RANGE = (16, 960)
+
+
 @dataclass(frozen=True)
 class ViewOptions:
-    """What to add to a recording beyond the signals."""
+    """What to add to a recording beyond the signals (checked when made: a bad value is a
+    :class:`~tooluse.errors.ValidationError`)."""
 
     robot: bool = True  #: Baxter's meshes posed per sample (episodes, demos with joints)
     geometry: bool = True  #: the simulator's tool, table and workpiece geometry
-    camera_fps: float = 2.0  #: head-camera frames per second of an episode (0 = none)
-    image_size: tuple[int, int] = (320, 240)  #: width, height of those frames (px)
+    #: head-camera frames per second of an episode (0 = none), at most :data:`MAX_CAMERA_FPS`
+    camera_fps: float = 2.0
+    #: width, height of those frames (px), within :data:`IMAGE_WIDTH_RANGE` /
+    #: :data:`IMAGE_HEIGHT_RANGE`
+    image_size: tuple[int, int] = (320, 240)
     #: render those frames with the offscreen multisampling (False: jagged edges, about
     #: half the rendering time on a software OpenGL)
     antialias: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("robot", "geometry", "antialias"):
+            value = getattr(self, name)
+            if not isinstance(value, bool | np.bool_):
+                raise ValidationError(f"ViewOptions.{name} must be True or False, got "
+                                      f"{seen(value)}")
+            object.__setattr__(self, name, bool(value))
+        fps = as_float("ViewOptions.camera_fps", self.camera_fps, low=0.0, high=MAX_CAMERA_FPS,
+                       unit="frames/s", fix="0 shows no head-camera images")
+        object.__setattr__(self, "camera_fps", fps)
+        size = self.image_size
+        if isinstance(size, str | bytes) or not isinstance(size, Sequence) or len(size) != 2:
+            raise ValidationError(f"ViewOptions.image_size must be (width, height) in px, got "
+                                  f"{seen(size)}")
+        w = as_int("ViewOptions.image_size width", size[0], low=IMAGE_WIDTH_RANGE[0],
+                   high=IMAGE_WIDTH_RANGE[1])
+        h = as_int("ViewOptions.image_size height", size[1], low=IMAGE_HEIGHT_RANGE[0],
+                   high=IMAGE_HEIGHT_RANGE[1])
+        object.__setattr__(self, "image_size", (w, h))
+
+
+def camera_frames(times: FloatArray, fps: float) -> int:
+    """How many head-camera frames an episode over ``times`` gets at ``fps`` (0: none)."""
+    t = np.asarray(times, dtype=np.float64)
+    if fps <= 0 or len(t) == 0:
+        return 0
+    return int(np.floor((float(t[-1]) - float(t[0])) * fps + 1e-9)) + 1
+
+
+def check_camera_frames(sources: Sequence[Source], options: ViewOptions) -> None:
+    """Refuse, before anything is rendered, an episode that would get more than
+    :data:`MAX_CAMERA_FRAMES` head-camera frames."""
+    for src in sources:
+        if src.kind != "episode":
+            continue
+        n = camera_frames(src.obj.times, options.camera_fps)
+        if n > MAX_CAMERA_FRAMES:
+            raise ValidationError(
+                f"the episode {src.name!r} ({src.obj.duration:.1f} s) at --camera-fps "
+                f"{options.camera_fps:g} would get {n} head-camera frames, more than the "
+                f"limit of {MAX_CAMERA_FRAMES}; pass a lower --camera-fps (0: none)")
 
 
 @dataclass
@@ -662,7 +720,8 @@ def _camera(lg: _Logger, scene: Any, episode: Any) -> None:
         return
     width, height = lg.options.image_size
     t = np.asarray(episode.times)
-    frame_times = np.arange(t[0], t[-1] + 1e-9, 1.0 / lg.options.camera_fps)
+    n = camera_frames(t, lg.options.camera_fps)  # bounded by check_camera_frames
+    frame_times = t[0] + np.arange(n) / lg.options.camera_fps
     idx = np.searchsorted(t, frame_times - 1e-9).clip(0, len(t) - 1)
     try:
         renderer = _renderer(scene, width, height, lg.options.antialias)
@@ -710,7 +769,13 @@ def log_model(lg: _Logger, model: Any) -> None:
 def log_sources(rr: Any, rec: Any, sources: Sequence[Source],
                 options: ViewOptions | None = None) -> LogReport:
     """Log every source under its root into ``rec``; returns the entity paths and notes."""
-    opts = options or ViewOptions()
+    opts = ViewOptions() if options is None else check_instance(
+        "options", options, ViewOptions, "pass ViewOptions(...) or None")
+    if isinstance(sources, str | bytes) or not isinstance(sources, Sequence) or not all(
+            isinstance(s, Source) for s in sources):
+        raise ValidationError(f"sources must be a list of Source (load_sources), got "
+                              f"{seen(sources)}")
+    check_camera_frames(sources, opts)
     report = LogReport()
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     plans = [s.obj for s in sources if s.kind == "plan"]
@@ -731,4 +796,16 @@ def log_sources(rr: Any, rec: Any, sources: Sequence[Source],
     return report
 
 
-__all__ = ["ARM_COLORS", "TIMELINES", "LogReport", "ViewOptions", "log_sources"]
+__all__ = [
+    "ARM_COLORS",
+    "IMAGE_HEIGHT_RANGE",
+    "IMAGE_WIDTH_RANGE",
+    "MAX_CAMERA_FPS",
+    "MAX_CAMERA_FRAMES",
+    "TIMELINES",
+    "LogReport",
+    "ViewOptions",
+    "camera_frames",
+    "check_camera_frames",
+    "log_sources",
+]

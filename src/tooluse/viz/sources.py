@@ -16,10 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tooluse.errors import FileFormatError
+from tooluse._paths import input_path, os_error_message
+from tooluse._validate import seen
+from tooluse.errors import FileFormatError, ToolUseError, ValidationError
 
 #: The file kinds ``tooluse view`` shows, in the order they are documented.
 KINDS = ("demonstration", "plan", "episode", "model")
+#: Most files one recording shows.
+MAX_FILES = 1000
 
 
 @dataclass(frozen=True)
@@ -43,38 +47,51 @@ def _parquet_kind(path: Path) -> str | None:
 
     try:
         meta = pq.read_schema(path).metadata or {}
-    except (pa.ArrowException, OSError) as exc:
+    except (pa.ArrowException, OSError, ValueError) as exc:
         raise FileFormatError(
-            f"{str(path)!r} is not a readable Parquet file ({exc}); is it truncated?"
+            f"{str(path)!r} is not a readable Parquet file ({_one_line(exc)}); is it "
+            "truncated, or another kind of file?"
         ) from exc
     raw = meta.get(b"tooluse")
     if raw is None:
         return None
     try:
         header = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{str(path)!r} has corrupt tooluse metadata ({exc})") from exc
+    except (ValueError, RecursionError) as exc:  # JSON, UTF-8, huge integers, deep nesting
+        raise FileFormatError(
+            f"{str(path)!r} has corrupt tooluse metadata ({_one_line(exc)})") from exc
     kind = header.get("kind") if isinstance(header, dict) else None
     return str(kind) if kind is not None else None
 
 
 def detect_kind(path: str | os.PathLike[str]) -> str:
     """The kind of a tooluse file (one of :data:`KINDS`), or :class:`FileFormatError`."""
-    p = Path(path)
-    if p.is_dir():
+    p = input_path(path, "file to show")
+    try:
+        is_dir, exists, is_file = p.is_dir(), p.exists(), p.is_file()
+    except OSError as exc:  # a path too long, a loop of links
+        raise FileFormatError(f"file {str(p)!r} cannot be read ({os_error_message(exc)})"
+                              ) from exc
+    if is_dir:
         raise FileFormatError(
             f"{str(p)!r} is a directory; pass the files to show (e.g. "
             f"{str(p / '*.episode.parquet')!r})"
         )
-    if not p.is_file():
+    if not exists:
         raise FileFormatError(f"file {str(p)!r} does not exist")
+    if not is_file:
+        raise FileFormatError(f"{str(p)!r} is not a regular file; pass a .parquet or .json "
+                              "file")
     suffix = p.suffix.lower()
     kind: str | None
     if suffix == ".json":
         try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(f"{str(p)!r} is not valid JSON ({exc})") from exc
+            data = json.loads(p.read_bytes().decode("utf-8"))
+        except (ValueError, RecursionError) as exc:  # JSON, UTF-8, huge integers, nesting
+            raise FileFormatError(f"{str(p)!r} is not valid JSON ({_one_line(exc)})") from exc
+        except OSError as exc:
+            raise FileFormatError(
+                f"{str(p)!r} cannot be read ({os_error_message(exc)})") from exc
         kind = str(data.get("kind")) if isinstance(data, dict) and "kind" in data else None
     elif suffix == ".parquet":
         kind = _parquet_kind(p)
@@ -93,8 +110,31 @@ def detect_kind(path: str | os.PathLike[str]) -> str:
     return kind
 
 
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def load_object(kind: str, path: str | os.PathLike[str]) -> Any:
-    """Load ``path`` as a ``kind`` object (the library's own readers)."""
+    """Load ``path`` as a ``kind`` object (the library's own readers); a file that is not
+    what it claims is a :class:`FileFormatError` naming it."""
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise FileFormatError(f"unknown kind {kind!r}; tooluse view shows {list(KINDS)}")
+    p = input_path(path, f"{kind} file")
+    import pyarrow as pa
+
+    try:
+        return _load(kind, p)
+    except ToolUseError:
+        raise
+    except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError,
+            RecursionError, pa.ArrowException) as exc:  # the readers' gaps: the file is bad
+        raise FileFormatError(
+            f"{str(p)!r} cannot be read as a {kind} ({type(exc).__name__}: {_one_line(exc)}); "
+            "is it truncated, or written by another program?") from exc
+
+
+def _load(kind: str, path: Path) -> Any:
     if kind == "demonstration":
         from tooluse.demo import Demonstration
 
@@ -116,6 +156,8 @@ def load_object(kind: str, path: str | os.PathLike[str]) -> Any:
 
 def clean_name(name: str) -> str:
     """A name usable as one entity path part (letters, digits, ``-``, ``_``)."""
+    if not isinstance(name, str):
+        raise ValidationError(f"name must be a string, got {seen(name)}")
     out = re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_")
     return out or "file"
 
@@ -133,19 +175,38 @@ def _stem(path: Path) -> str:
 
 def unique_names(wanted: Sequence[tuple[str, str]]) -> list[str]:
     """Names made unique per kind: ``(kind, name)`` pairs; repeats get ``_2``, ``_3``."""
-    seen: dict[tuple[str, str], int] = {}
+    if isinstance(wanted, str | bytes) or not isinstance(wanted, Sequence) or not all(
+            isinstance(w, tuple) and len(w) == 2 and all(isinstance(x, str) for x in w)
+            for w in wanted):
+        raise ValidationError(f"wanted must be a list of (kind, name) string pairs, got "
+                              f"{seen(wanted)}")
+    counts: dict[tuple[str, str], int] = {}
+    taken = set(wanted)
     out = []
     for kind, name in wanted:
         key = (kind, name)
-        seen[key] = seen.get(key, 0) + 1
-        out.append(name if seen[key] == 1 else f"{name}_{seen[key]}")
+        counts[key] = counts.get(key, 0) + 1
+        if counts[key] == 1:
+            out.append(name)
+            continue
+        k = counts[key]
+        while (kind, f"{name}_{k}") in taken:  # a file already named like the repeat
+            k += 1
+        taken.add((kind, f"{name}_{k}"))
+        out.append(f"{name}_{k}")
     return out
 
 
 def load_sources(paths: Sequence[str | os.PathLike[str]]) -> list[Source]:
     """Load every file (kinds detected); names are file stems, made unique per kind."""
+    if isinstance(paths, str | bytes | os.PathLike) or not isinstance(paths, Sequence):
+        raise ValidationError(f"paths must be a list of files, got {seen(paths)}; pass "
+                              "[path, ...]")
     if not paths:
         raise FileFormatError("no file given; pass demonstrations, plans, episodes or models")
+    if len(paths) > MAX_FILES:
+        raise ValidationError(f"{len(paths)} files given, more than the limit of {MAX_FILES} "
+                              "in one recording; show fewer at a time")
     loaded = [(detect_kind(p), Path(p)) for p in paths]
     names = unique_names([(k, _stem(p)) for k, p in loaded])
     return [
@@ -154,5 +215,13 @@ def load_sources(paths: Sequence[str | os.PathLike[str]]) -> list[Source]:
     ]
 
 
-__all__ = ["KINDS", "Source", "clean_name", "detect_kind", "load_object", "load_sources",
-           "unique_names"]
+__all__ = [
+    "KINDS",
+    "MAX_FILES",
+    "Source",
+    "clean_name",
+    "detect_kind",
+    "load_object",
+    "load_sources",
+    "unique_names",
+]
