@@ -68,16 +68,39 @@ def test_view_options_are_checked(kwargs: dict[str, Any]) -> None:
         ViewOptions(**kwargs)
 
 
-def test_the_number_of_camera_frames_is_bounded_before_rendering(tmp_path: Path) -> None:
+def test_the_number_of_camera_frames_is_bounded_before_rendering(
+    sim_files: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     long = SimpleNamespace(times=np.linspace(0.0, 3600.0, 11), duration=3600.0)
     src = Source("episode", long, "long")
     assert camera_frames(long.times, 30.0) == 108_001
     with pytest.raises(ValidationError, match=f"more than the limit of {MAX_CAMERA_FRAMES}"):
         check_camera_frames([src], ViewOptions(camera_fps=30.0))
-    with pytest.raises(ValidationError, match="--camera-fps"):
-        write_recording([src], tmp_path / "v.rrd", options=ViewOptions(camera_fps=30.0))
-    assert list(tmp_path.iterdir()) == []
     check_camera_frames([src], ViewOptions(camera_fps=1.0))  # 3601 frames: fine
+    # a real episode, with the limit lowered: refused before anything is rendered
+    from tooluse.viz import log
+
+    monkeypatch.setattr(log, "MAX_CAMERA_FRAMES", 5)
+
+    def no_render(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("rendered before the frame count was checked")
+
+    monkeypatch.setattr(log, "_camera", no_render)
+    with pytest.raises(ValidationError, match="--camera-fps"):
+        write_recording([sim_files["episode"]], tmp_path / "v.rrd",
+                        options=ViewOptions(robot=False, geometry=False, camera_fps=30.0))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sources_must_hold_what_their_kind_says(synthetic_files: dict[str, Path],
+                                                tmp_path: Path) -> None:
+    with pytest.raises(ValidationError, match=r"Source\.kind"):
+        Source("bag", object(), "x")
+    with pytest.raises(ValidationError, match=r"Source\.name"):
+        Source("plan", object(), "a/b")
+    with pytest.raises(ValidationError, match="must hold a Plan"):
+        write_recording([Source("plan", "not a plan", "p")], tmp_path / "v.rrd", options=FAST)
+    assert list(tmp_path.iterdir()) == []
 
 
 # ------------------------------------------------------------------ inputs

@@ -19,7 +19,7 @@ from tooluse._schema import ARMS
 from tooluse._validate import as_float, as_int, check_instance, seen
 from tooluse.errors import ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, compose, invert
-from tooluse.viz.sources import Source, clean_name
+from tooluse.viz.sources import Source, check_source, clean_name
 
 #: Timeline names (both are set on every time-indexed entity).
 TIMELINES = ("time", "sample")
@@ -775,6 +775,8 @@ def log_sources(rr: Any, rec: Any, sources: Sequence[Source],
             isinstance(s, Source) for s in sources):
         raise ValidationError(f"sources must be a list of Source (load_sources), got "
                               f"{seen(sources)}")
+    for src in sources:
+        check_source(src)
     check_camera_frames(sources, opts)
     report = LogReport()
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)

@@ -14,7 +14,7 @@ from tooluse._validate import as_int, check_instance, seen
 from tooluse.errors import ValidationError
 from tooluse.viz._deps import import_rerun
 from tooluse.viz.log import LogReport, ViewOptions, check_camera_frames, log_sources
-from tooluse.viz.sources import Source, load_sources
+from tooluse.viz.sources import Source, check_source, load_sources
 
 APPLICATION_ID = "tooluse"
 
@@ -244,7 +244,7 @@ def _sources(inputs: Sequence[str | os.PathLike[str] | Source]) -> list[Source]:
         raise ValidationError("nothing to show; pass demonstration, plan, episode or model files")
     paths = [x for x in inputs if not isinstance(x, Source)]
     loaded = iter(load_sources(paths)) if paths else iter(())
-    out = [x if isinstance(x, Source) else next(loaded) for x in inputs]
+    out = [check_source(x) if isinstance(x, Source) else next(loaded) for x in inputs]
     roots = [s.root for s in out]
     dup = sorted({r for r in roots if roots.count(r) > 1})
     if dup:

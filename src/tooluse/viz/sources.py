@@ -35,6 +35,17 @@ class Source:
     name: str  #: file stem (or given name), unique within a recording
     path: Path | None = None
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
+            raise ValidationError(f"Source.kind must be one of {list(KINDS)}, got "
+                                  f"{seen(self.kind)}")
+        if not isinstance(self.name, str) or clean_name(self.name) != self.name:
+            raise ValidationError(
+                f"Source.name must be letters, digits, '-' and '_' (one entity path part), "
+                f"got {seen(self.name)}; clean_name() makes one")
+        if self.path is not None and not isinstance(self.path, str | os.PathLike):
+            raise ValidationError(f"Source.path must be a path or None, got {seen(self.path)}")
+
     @property
     def root(self) -> str:
         """Entity path root: ``/<kind>/<name>``."""
@@ -154,6 +165,35 @@ def _load(kind: str, path: Path) -> Any:
     raise FileFormatError(f"unknown kind {kind!r}; tooluse view shows {list(KINDS)}")
 
 
+def source_class(kind: str) -> type:
+    """The class a source of ``kind`` holds (Demonstration, Plan, Episode, ToolUseModel)."""
+    if kind == "demonstration":
+        from tooluse.demo import Demonstration
+
+        return Demonstration
+    if kind == "plan":
+        from tooluse.plan import Plan
+
+        return Plan
+    if kind == "episode":
+        from tooluse.sim.episode import Episode
+
+        return Episode
+    from tooluse.model import ToolUseModel
+
+    return ToolUseModel
+
+
+def check_source(source: Source) -> Source:
+    """``source`` if its object is what its kind says, else a ValidationError."""
+    kind = source_class(source.kind)
+    if not isinstance(source.obj, kind):
+        raise ValidationError(
+            f"Source {source.name!r} of kind {source.kind!r} must hold a {kind.__name__}, got "
+            f"{type(source.obj).__name__}; load files with load_sources")
+    return source
+
+
 def clean_name(name: str) -> str:
     """A name usable as one entity path part (letters, digits, ``-``, ``_``)."""
     if not isinstance(name, str):
@@ -219,9 +259,11 @@ __all__ = [
     "KINDS",
     "MAX_FILES",
     "Source",
+    "check_source",
     "clean_name",
     "detect_kind",
     "load_object",
     "load_sources",
+    "source_class",
     "unique_names",
 ]
