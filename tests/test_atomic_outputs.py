@@ -183,3 +183,17 @@ def test_an_output_not_written_commits_nothing(tmp_path: Path,
             atomic_outputs([bag, a, b], folders=[bag]) as temps:
         temps[1].write_text("only one")
     assert _state(tmp_path) == before
+
+
+def test_folders_made_for_outputs_are_removed_on_failure(tmp_path: Path) -> None:
+    outs = [tmp_path / "a" / "b" / "t", tmp_path / "a" / "b" / "t.left.goal.yaml",
+            tmp_path / "c" / "u.yaml"]
+    with pytest.raises(RuntimeError), atomic_outputs(outs, folders=[outs[0]]) as temps:
+        temps[0].mkdir()
+        raise RuntimeError("the writer failed")
+    assert list(tmp_path.iterdir()) == []
+    with atomic_outputs(outs, folders=[outs[0]]) as temps:
+        temps[0].mkdir()
+        temps[1].write_text("l")
+        temps[2].write_text("u")
+    assert outs[1].read_text() == "l" and outs[2].read_text() == "u" and outs[0].is_dir()

@@ -150,10 +150,15 @@ def atomic_outputs(
     """
     targets = check_outputs(paths, what=what, inputs=inputs, folders=folders)
     holders: list[Path] = []
+    created: list[Path] = []  # folders made for the outputs: removed again on failure
+    done = False
     try:
         for target in targets:
             try:
+                missing = [a for a in [target.parent, *target.parent.parents]
+                           if not os.path.lexists(a)]
                 target.parent.mkdir(parents=True, exist_ok=True)
+                created += reversed(missing)
                 holders.append(Path(tempfile.mkdtemp(prefix=f".{target.name[:16]}.",
                                                      suffix=".tmp", dir=target.parent)))
             except OSError as exc:
@@ -167,12 +172,17 @@ def atomic_outputs(
                 raise OutputPathError(
                     f"{what} {str(target)!r} was not written (nothing was changed)")
         _commit(targets, temps, holders, what)
+        done = True
         for holder in holders:  # the previous outputs, now replaced
             shutil.rmtree(holder, ignore_errors=True)
     finally:
         for holder in holders:
             if not os.path.lexists(holder / ".previous"):  # never drop an unrestored backup
                 shutil.rmtree(holder, ignore_errors=True)
+        if not done:
+            for folder in reversed(created):  # deepest first; only if still empty
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
 
 
 def _commit(targets: list[Path], temps: list[Path], holders: list[Path], what: str) -> None:
