@@ -192,6 +192,42 @@ def test_a_parquet_file_of_another_kind(synthetic_files: dict[str, Path],
         detect_kind(deep)
 
 
+def _episode_variant(src: Path, dst: Path, how: str) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(src)
+    meta = dict(table.schema.metadata)
+    if how == "no-left-target":
+        table = table.remove_column(table.column_names.index("left_target_x"))
+    elif how == "nan-tip-quaternion":
+        col = table.column("tip_qx").to_numpy().copy()
+        col[len(col) // 2] = math.nan
+        table = table.set_column(table.column_names.index("tip_qx"), "tip_qx", pa.array(col))
+    elif how == "nan-time":
+        col = table.column("time").to_numpy().copy()
+        col[3] = math.nan
+        table = table.set_column(table.column_names.index("time"), "time", pa.array(col))
+    elif how == "no-neutral":
+        header = json.loads(meta[b"tooluse"])
+        header["neutral"] = {}
+        meta[b"tooluse"] = json.dumps(header).encode()
+    pq.write_table(table.replace_schema_metadata(meta), dst)
+    return dst
+
+
+@pytest.mark.parametrize("how", ["no-left-target", "nan-tip-quaternion", "nan-time",
+                                 "no-neutral"])
+def test_episodes_the_viewer_cannot_show(sim_files: dict[str, Path], tmp_path: Path,
+                                         how: str) -> None:
+    """Read by Episode.from_parquet, then a KeyError/ValueError deep in the logging."""
+    p = _episode_variant(sim_files["episode"], tmp_path / "e.episode.parquet", how)
+    with pytest.raises(FileFormatError) as exc:
+        write_recording([p], tmp_path / "v.rrd", options=FAST)
+    assert str(p) in str(exc.value) and "\n" not in str(exc.value)
+    assert not (tmp_path / "v.rrd").exists()
+
+
 # ------------------------------------------------------------------ the output
 def test_an_output_that_is_an_input_is_refused(synthetic_files: dict[str, Path],
                                                tmp_path: Path,

@@ -135,7 +135,10 @@ def load_object(kind: str, path: str | os.PathLike[str]) -> Any:
     import pyarrow as pa
 
     try:
-        return _load(kind, p)
+        obj = _load(kind, p)
+        if kind == "episode":
+            _check_episode(obj, p)
+        return obj
     except ToolUseError:
         raise
     except (OSError, ValueError, KeyError, IndexError, TypeError, AttributeError,
@@ -143,6 +146,52 @@ def load_object(kind: str, path: str | os.PathLike[str]) -> Any:
         raise FileFormatError(
             f"{str(p)!r} cannot be read as a {kind} ({type(exc).__name__}: {_one_line(exc)}); "
             "is it truncated, or written by another program?") from exc
+
+
+def _check_episode(ep: Any, path: Path) -> None:
+    """What the viewer needs of an episode (the reader takes more): both arms' signals,
+    finite numbers, increasing times, unit-able quaternions, both neutral poses."""
+    import numpy as np
+
+    def bad(what: str) -> FileFormatError:
+        return FileFormatError(f"{str(path)!r} is not a usable episode: {what}; was it "
+                               "written by tooluse sim run?")
+
+    t = np.asarray(ep.times, dtype=np.float64)
+    n = len(t)
+    if n == 0 or t.ndim != 1:
+        raise bad("it has no samples")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise bad("its times are not finite and increasing")
+    per_arm = {"ee_positions": 3, "ee_quaternions": 4, "joint_positions": 7,
+               "gripper_opening": 0, "gripper_command": 0}
+    arrays: list[tuple[str, Any, int]] = []
+    for name, width in per_arm.items():
+        values = getattr(ep, name)
+        for arm in ("left", "right"):
+            if not isinstance(values, dict) or arm not in values:
+                raise bad(f"{name} has no {arm} arm")
+            arrays.append((f"{name}[{arm}]", values[arm], width))
+    targets = (ep.target_positions, ep.target_quaternions)
+    if any(not isinstance(x, dict) or set(x) not in (set(), {"left", "right"})
+           for x in targets) or set(targets[0]) != set(targets[1]):
+        raise bad("its commanded targets (positions and orientations) are not there for "
+                  "both arms")
+    for arm in targets[0]:
+        arrays += [(f"target_positions[{arm}]", targets[0][arm], 3),
+                   (f"target_quaternions[{arm}]", targets[1][arm], 4)]
+    arrays += [("button_travel", ep.button_travel, 0), ("tool_slip", ep.tool_slip, 0),
+               ("tip_positions", ep.tip_positions, 3), ("tip_quaternions", ep.tip_quaternions, 4),
+               ("step_index", ep.step_index, 0)]
+    for name, value, width in arrays:
+        a = np.asarray(value)
+        shape = (n, width) if width else (n,)
+        if a.shape != shape or a.dtype.kind not in "iuf" or not np.all(np.isfinite(a)):
+            raise bad(f"{name} is not {n} rows of {width or 1} finite number(s)")
+        if "quaternions" in name and np.any(np.linalg.norm(a, axis=1) < 1e-6):
+            raise bad(f"{name} has a zero quaternion")
+    if not isinstance(ep.neutral, dict) or any(arm not in ep.neutral for arm in ("left", "right")):
+        raise bad("its neutral poses do not name both arms")
 
 
 def _load(kind: str, path: Path) -> Any:
