@@ -390,3 +390,18 @@ def test_read_trajectories_of_what_is_not_a_bag(tmp_path: Path, what: Any) -> No
         read_trajectories(path)
     assert isinstance(exc.value, BagError | ValidationError)
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("name", ["t\nfoo: bar", "t\tx", "t\x1b[31m"])
+def test_control_characters_in_the_bag_name_are_refused(tmp_path: Path, name: str) -> None:
+    with pytest.raises(OutputPathError, match="control character"):
+        export_trajectory(_plan(), tmp_path / name, **FAST)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_goal_files_command_line_quotes_the_file_name(tmp_path: Path) -> None:
+    yaml = pytest.importorskip("yaml")
+    _, yamls = export_trajectory(_plan(), tmp_path / "my plan $(x)", storage="mcap", **FAST)
+    first = yamls["left"].read_text().splitlines()[0]
+    assert "cat 'my plan $(x).left.goal.yaml'" in first
+    assert yaml.safe_load(yamls["left"].read_text())["trajectory"]["points"]

@@ -133,7 +133,8 @@ def export(
         help="--trajectory: 7 joint names, '{arm}' for the arm (default left_s0..left_w2).")
     ] = None,
     max_acceleration: Annotated[float | None, typer.Option(
-        help="--trajectory: joint acceleration bound, rad/s^2 (default 20).")] = None,
+        help="--trajectory: joint acceleration bound, rad/s^2 in (0, 1e6] (default 20).")
+    ] = None,
 ) -> None:
     """Write a Plan for a real Baxter: a command bag, or a joint_recorder.py CSV."""
     from rich.console import Console

@@ -33,6 +33,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import string
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -401,6 +402,10 @@ def output_paths(path: str | os.PathLike[str], inputs: Iterable[str | os.PathLik
         raise OutputPathError(
             f"bag folder {seen(str(bag))} has a name of {n} bytes; at most {MAX_BAG_NAME} fit "
             "(the goal files beside it add '.right.goal.yaml'): pass a shorter name")
+    if not bag.name.isprintable():
+        raise OutputPathError(
+            f"bag folder {seen(str(bag))} has a control character (a newline, a tab) in its "
+            "name, which the goal files' ros2 command line cannot carry: pass a plain name")
     if bag.is_dir() and not (bag / "metadata.yaml").is_file():
         raise OutputPathError(
             f"bag folder {str(bag)!r} exists and is not a ROS 2 bag (no metadata.yaml); "
@@ -580,7 +585,7 @@ def goal_yaml(traj: ArmTrajectory, action: str, goal_time_tolerance: float = 0.5
     first line is the command that sends it (``file_name``: this file's name)."""
     lines = [
         f"# ros2 action send_goal {action} control_msgs/action/FollowJointTrajectory "
-        f"\"$(cat {file_name})\"",
+        f"\"$(cat {shlex.quote(' '.join(file_name.split()))})\"",
         "trajectory:",
         "  header: {stamp: {sec: 0, nanosec: 0}, frame_id: ''}",
         "  joint_names: [" + ", ".join(json.dumps(n) for n in traj.joint_names) + "]",
