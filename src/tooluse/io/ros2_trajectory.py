@@ -13,6 +13,10 @@
   /{controller}/follow_joint_trajectory control_msgs/action/FollowJointTrajectory`` takes
   it (the exact command is the file's first line).
 
+The bag and the two YAML files are written together or not at all
+(:func:`tooluse._atomic.atomic_outputs`), and every argument and output path (none may be
+an input) is checked before the IK (:func:`output_paths`, the ``check_*`` functions).
+
 rosbags' type stores do not ship ``control_msgs``; :func:`typestore` adds the
 definitions of ``control_msgs`` 4.x (Humble) ``FollowJointTrajectory`` goal,
 ``JointTolerance`` and ``JointComponentTolerance``, restated field for field.
