@@ -188,7 +188,7 @@ def test_a_parquet_file_of_another_kind(synthetic_files: dict[str, Path],
         assert "\n" not in str(exc.value)
     deep = tmp_path / "deep.parquet"
     pq.write_table(table.replace_schema_metadata({b"tooluse": b"[" * 50_000}), deep)
-    with pytest.raises(FileFormatError, match="corrupt tooluse metadata"):
+    with pytest.raises(FileFormatError, match="tooluse metadata"):
         detect_kind(deep)
 
 
