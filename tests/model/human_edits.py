@@ -210,3 +210,24 @@ def tremor(demo: Demonstration, rms: float = 1e-3, band: tuple[float, float] = (
         noise *= rms / np.sqrt(np.mean(np.sum(noise ** 2, axis=1)))
         arms[arm] = replace(rec, positions=rec.positions + noise)
     return replace(demo, arms=arms)
+
+
+def start_away(demo: Demonstration, offset: tuple[float, float, float] = (0.05, -0.04, 0.03)
+               ) -> Demonstration:
+    """Each arm starts ``offset`` (m) away from where it ends: the hand is moved by
+    ``offset`` until its first motion begins and then blended back (minimum jerk) over
+    that motion, so the first motion starts away from the rest pose and the last one still
+    ends at it (a person who starts a demonstration off the rest pose)."""
+    segs = segments_of(demo)
+    n = len(demo.times)
+    arms = {}
+    for arm in ARMS:
+        first = next((s for s in segs if s.arm == arm and s.kind == "motion"), None)
+        if first is None:
+            continue
+        i0, i1 = first.start_index, first.end_index
+        w = np.zeros(n)
+        w[:i0] = 1.0
+        w[i0:i1 + 1] = 1.0 - _min_jerk(np.linspace(0.0, 1.0, i1 + 1 - i0))
+        arms[arm] = {"positions": demo.arms[arm].positions + w[:, None] * np.asarray(offset)}
+    return _rebuild(demo, np.arange(n), times=demo.times, **arms)

@@ -31,6 +31,7 @@ from human_edits import (
     insert_correction,
     overshoot,
     pause,
+    start_away,
     tremor,
     two_presses,
 )
@@ -451,3 +452,29 @@ def test_clean_checks_its_inputs() -> None:
         R.clean("demo.parquet", segment(d))  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="segmentation must be"):
         R.clean(d, None)  # type: ignore[arg-type]
+
+
+def test_a_demonstration_started_off_the_rest_pose_still_returns_to_rest() -> None:
+    """Rule 6 (each arm's last motion is a return): a person starts 7 cm off the rest pose
+    and ends at it; today the returns are learned in the action frame (their goals are
+    farther than the return tolerance from where the arms started) and at P' the arms end
+    far from where they started; robust returns them."""
+    d = start_away(synthetic_demo("drill", tool_return=True).demo)
+    plain = ToolUseModel.learn(d)
+    rob = ToolUseModel.learn(d, robust=True)
+    last = {s.arm: s for s in plain.segments if s.kind == "motion"}
+    assert {s.frame for s in last.values()} == {"action"}
+    last_rob = {s.arm: s for s in rob.segments if s.kind == "motion"}
+    assert {s.frame for s in last_rob.values()} == {"start"}
+    assert all("last motion" in s.frame_reason for s in last_rob.values())
+    starts = {a: p for a, p in plain.start_poses.items()}
+    for model, ok in ((plain, False), (rob, True)):
+        plan = model.plan(P_NEW, starts)
+        miss = max(float(np.linalg.norm(plan.arms[a].positions[-1] - starts[a].position))
+                   for a in ("left", "right"))
+        assert (miss < 2e-3) is ok, miss
+    # on a demonstration that starts at rest, the rule changes no frame (the tool arm's
+    # only motion, the approach, is no return)
+    for clean in (_demo(), synthetic_demo("drill", tool_return=True).demo):
+        assert ([s.frame for s in ToolUseModel.learn(clean).segments]
+                == [s.frame for s in ToolUseModel.learn(clean, robust=True).segments])

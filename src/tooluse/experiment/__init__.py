@@ -385,8 +385,17 @@ def _run_checked(args: ProtocolArguments, console: Any = None) -> ProtocolResult
 
         # the one-demonstration model accepts the points: the same points for every demos
         # (and the default learning configuration: the same points for robust learning)
-        one = {k: v for k, v in setup.options.items() if k not in ("demos", "learn")}
+        one = {k: v for k, v in setup.options.items()
+               if k not in ("demos", "learn", "teacher")}
         accept_setup = replace(setup, options=one)
+        if human is not None:
+            # and the scripted teacher's demonstration of this seed: the same points for
+            # every teacher, so that a study of a human teacher pairs with the scripted one
+            # point by point (the human model may find some of them out of reach: a failure
+            # of its own, counted)
+            points_dir = prepare_demonstrations(out / "points", tools, tool_arm, master_seed,
+                                                workers, execution, tuple(given.values()))
+            accept_setup = replace(accept_setup, demo_dir=str(points_dir))
 
         def accept(tool: str, pose: Any) -> bool:
             return goals_reachable(tool, tool_arm, pose, accept_setup)

@@ -83,8 +83,16 @@ def choose_frame(
     i1: int,
     return_tolerance: tuple[float, float],
     overrides: Mapping[str | int, str],
+    final_return: bool = False,
 ) -> tuple[str, str]:
-    """(frame, reason) of a segment from its samples ``i0..i1`` of recording ``rec``."""
+    """(frame, reason) of a segment from its samples ``i0..i1`` of recording ``rec``.
+
+    ``final_return`` (the robust configuration of a one-demonstration model, for the arm's
+    last motion when it is not its first; with several demonstrations the data choose):
+    the motion returns the arm to rest (``"start"``) when its goal is within
+    :data:`REST_TOLERANCE` of where the arm started, even if farther than
+    ``return_tolerance``: a person may start a demonstration away from the rest pose
+    (several cm, up to 15 deg) and still end it there."""
     pos_tol, ang_tol = return_tolerance
     if kind == "hold":
         frame, reason = "action", "hold: the arm stays where the previous motion left it"
@@ -98,12 +106,33 @@ def choose_frame(
             frame = "start"
             reason = (f"goal within {dg[0] * 1000:.1f} mm / {math.degrees(dg[1]):.1f} deg "
                       "of the arm's start pose: returns to start (base frame)")
+        elif (final_return and dg[0] <= REST_TOLERANCE[0] and dg[1] <= REST_TOLERANCE[1]):
+            frame = "start"
+            reason = (f"the arm's last motion: returns it to rest (robust; its goal is "
+                      f"{dg[0] * 1000:.1f} mm / {math.degrees(dg[1]):.1f} deg from where the "
+                      "arm started)")
         else:
             frame, reason = "action", "goal relative to the action point"
     for key in (label, index):
         if key in overrides:
             frame, reason = overrides[key], "set by the user"
     return frame, reason
+
+
+#: (m, rad) how far from where an arm started its last motion may end and still be taken
+#: for a return to rest by the robust configuration (rule 6; people start demonstrations
+#: several cm and up to 15 deg off the rest pose: twice that)
+REST_TOLERANCE = (0.15, math.radians(30.0))
+
+
+def last_motions(seg: Segmentation) -> set[int]:
+    """The index of each arm's last motion segment, for arms with two motions or more (the
+    robust configuration's returns: an arm's only motion is not a return)."""
+    motions: dict[str, list[int]] = {}
+    for x in seg.segments:
+        if x.kind == "motion":
+            motions.setdefault(x.arm, []).append(x.index)
+    return {m[-1] for m in motions.values() if len(m) > 1}
 
 
 def in_frame(frame: str, ap_inv: Pose, rec: Any, i: int) -> Pose:

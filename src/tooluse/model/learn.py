@@ -27,7 +27,13 @@ from tooluse.dmp.orientation import unchart_near
 from tooluse.errors import ModelError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose, make_quaternions_continuous
 from tooluse.model._kernels import _CONJ, _compose_rows, _qmul_rows
-from tooluse.model.frames import check_overrides, choose_frame, follows_tool, in_frame
+from tooluse.model.frames import (
+    check_overrides,
+    choose_frame,
+    follows_tool,
+    in_frame,
+    last_motions,
+)
 from tooluse.model.joints import arm_joint_columns, segment_joints
 from tooluse.model.methods import check_method
 from tooluse.model.return_rule import release_profile, resolve_release_clearance
@@ -255,11 +261,13 @@ def learn_model(
     joint_columns = {a: arm_joint_columns(demo, a) for a in ARMS}
     learned: list[LearnedSegment] = []
     fits: dict[str, Any] = {}
+    finals = last_motions(seg) if robust else set()
     for s in seg.segments:
         rec = demo.arms[s.arm]
         i0, i1 = s.start_index, s.end_index
         frame, reason = choose_frame(s.kind, s.label, s.index, start_poses[s.arm], rec, i0, i1,
-                                     return_tolerance, overrides)
+                                     return_tolerance, overrides,
+                                     final_return=s.index in finals)
         dmp, follow = None, None
         start_f, goal_f = None, None
         if s.kind == "motion" and method == "dmp":
