@@ -48,3 +48,14 @@ def test_execute_checks_its_seed() -> None:
     for seed in (-1, 2**70, 1.5, "0", True):
         with pytest.raises(ValidationError, match="seed"):
             execute(scene, plan, seed=seed)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("args", [["sim", "teach", "--tool", "drill", "--seed", "-1"],
+                                  ["sim", "perceive", "--seed", "-1"]])
+def test_negative_seeds_of_teach_and_perceive(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                              args: list[str]) -> None:
+    """`sim teach --seed -1` raised numpy's ValueError inside the teacher's script."""
+    out = tmp_path / ("x.parquet" if args[1] == "teach" else "x.png")
+    flag = "-o" if args[1] == "teach" else "--output"
+    _exit2(capsys, [*args, flag, str(out)], "seed")
+    assert not out.exists()

@@ -15,6 +15,7 @@ import typer
 
 from tooluse._paths import check_output_path
 from tooluse._schema import TOOLS
+from tooluse._validate import check_seed
 from tooluse.errors import ValidationError
 
 
@@ -83,6 +84,7 @@ def perceive(
     held = resolve_tool_option(None if tool == "none" else tool, tool_spec)
     if noise < 0:
         raise ValidationError(f"--noise must be >= 0 grey levels, got {noise!r}")
+    check_seed("--seed", seed)
     pose = yaw_pose(list(action_point), math.radians(yaw))
     scene = build_scene(
         held,

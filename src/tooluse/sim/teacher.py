@@ -38,6 +38,7 @@ from scipy.signal import butter, sosfiltfilt
 from scipy.spatial.transform import Rotation
 
 from tooluse._schema import ARMS, check_arm, other_arm
+from tooluse._validate import check_seed
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import DemonstrationError, ValidationError
 from tooluse.frames import FloatArray, Pose
@@ -210,7 +211,7 @@ def teaching_script(
     for arm in ARMS:
         if arm not in neutral:
             raise ValidationError(f"neutral is missing the {arm!r} arm's pose")
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed("seed", seed))  # a Generator is used as it is
     teacher = _Teacher(rng, float(speed))
     button_arm = other_arm(tool_arm)
     keys = use_poses(spec, action_point, tool_arm)
