@@ -69,6 +69,7 @@ from tooluse.sim.teacher import (
     RATE,
     TeachingScript,
     ToolLike,
+    _Track,
     _tremor,
     use_poses,
 )
@@ -538,32 +539,10 @@ def _perpendicular(rng: np.random.Generator, d: FloatArray) -> FloatArray:
     return np.array([0.0, 0.0, 1.0])
 
 
-class _HumanTrack:
-    """One arm's samples (as the scripted teacher's track) with human time laws and paths."""
+class _HumanTrack(_Track):
+    """One arm's samples (the scripted teacher's track) with human time laws and paths."""
 
-    def __init__(self, start: Pose, gripper: float) -> None:
-        self.pos: list[FloatArray] = [start.position.copy()]
-        self.quat: list[FloatArray] = [start.quaternion.copy()]
-        self.vel: list[FloatArray] = [np.zeros(3)]
-        self.omega: list[FloatArray] = [np.zeros(3)]
-        self.grip: list[float] = [gripper]
-
-    @property
-    def pose(self) -> Pose:
-        return Pose(self.pos[-1], self.quat[-1])
-
-    def __len__(self) -> int:
-        return len(self.pos)
-
-    def hold(self, n: int) -> None:
-        for _ in range(n):
-            self.pos.append(self.pos[-1].copy())
-            self.quat.append(self.quat[-1].copy())
-            self.vel.append(np.zeros(3))
-            self.omega.append(np.zeros(3))
-            self.grip.append(self.grip[-1])
-
-    def move(self, goal: Pose, s: FloatArray, ds: FloatArray, bulge: FloatArray) -> None:
+    def follow(self, goal: Pose, s: FloatArray, ds: FloatArray, bulge: FloatArray) -> None:
         """Follow ``s`` (progress per sample, 0 -> 1) and ``ds`` (its time derivative, 1/s)
         along the path start -> goal bulged by ``bulge * sin(pi s)``."""
         p0, q0 = self.pos[-1].copy(), Rotation.from_quat(self.quat[-1].copy())
@@ -578,9 +557,6 @@ class _HumanTrack:
             self.grip.append(self.grip[-1])
         self.pos[-1] = goal.position.copy()
         self.quat[-1] = goal.quaternion.copy()
-
-    def set_gripper(self, value: float) -> None:
-        self.grip[-1] = float(value)
 
 
 def _offset_pose(rng: np.random.Generator, pose: Pose, dist: tuple[float, float],
@@ -754,7 +730,7 @@ def human_script(
             events.append({"kind": "pause", "arm": arm, "time": (now() + pause_at) / RATE,
                            "duration": pause_n / RATE})
         if pause_at is None:
-            tr.move(err_goal, s, ds, bulge)
+            tr.follow(err_goal, s, ds, bulge)
         else:
             # the time law stops where the hand pauses and resumes from rest
             s_p = float(s[pause_at - 1])
@@ -767,7 +743,7 @@ def human_script(
                                     s_p + (1 - s_p) * second_s])
             ds_all = np.concatenate([s_p * first_ds, np.zeros(pause_n),
                                      (1 - s_p) * second_ds])
-            tr.move(err_goal, s_all, ds_all, bulge)
+            tr.follow(err_goal, s_all, ds_all, bulge)
         tracks[other_arm(arm)].hold(len(tr) - n0)
         step(arm, "motion", label, n0 - 1, len(tr) - 1, segment)
         if miss is not None:
@@ -775,7 +751,7 @@ def human_script(
             n1 = len(tr)
             m = max(round(0.3 * RATE), round(person.u(CORRECTIVE_DURATION) * RATE))
             cs, cds = _profile(np.arange(1, m + 1) / m, 0.45, 7.0)
-            tr.move(goal, cs, cds / (m / RATE), np.zeros(3))
+            tr.follow(goal, cs, cds / (m / RATE), np.zeros(3))
             tracks[other_arm(arm)].hold(len(tr) - n1)
             step(arm, "motion", label + "c", n1 - 1, len(tr) - 1, segment)
 
@@ -823,7 +799,7 @@ def human_script(
         cs, cds = _profile(np.arange(1, n + 1) / n, 0.45, 7.0)
         tr = tracks[arm]
         n1 = len(tr)
-        tr.move(final, cs, cds / (n / RATE), np.zeros(3))
+        tr.follow(final, cs, cds / (n / RATE), np.zeros(3))
         tracks[other_arm(arm)].hold(len(tr) - n1)
         step(arm, "motion", f"{mp_label}.fix", n1 - 1, len(tr) - 1, segment)
         m3 = now()
