@@ -6,10 +6,10 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 
-from tooluse._paths import check_output_path, os_error_message, same_file
+from tooluse._paths import check_output_folder, check_output_path, os_error_message, same_file
 from tooluse.errors import OutputPathError
 
 
@@ -46,12 +46,45 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
             os.replace(tmp, target)
     except BaseException:
         if tmp.is_dir():
-            import shutil
-
             shutil.rmtree(tmp, ignore_errors=True)
         else:
             tmp.unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def atomic_folder(
+    path: str | os.PathLike[str],
+    *,
+    what: str,
+    kind: str,
+    replaceable: Callable[[Path], str | None] | None = None,
+    inputs: Iterable[str | os.PathLike[str] | None] = (),
+) -> Iterator[Path]:
+    """Yield a path (in a hidden folder beside ``path``) where a writer makes a whole
+    folder; on success it replaces ``path`` (:func:`swap_in_folder`), on any failure it is
+    removed and ``path`` is as it was.
+
+    ``path`` is checked first, and again just before the swap (it may have changed while the
+    writer wrote), with :func:`tooluse._paths.check_output_folder` (``what``, ``kind``,
+    ``replaceable``, ``inputs``)."""
+    target = check_output_folder(path, what=what, inputs=inputs, replaceable=replaceable,
+                                 kind=kind)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        holder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    except OSError as exc:
+        raise OutputPathError(
+            f"{what} {str(target)!r} cannot be written ({os_error_message(exc)})"
+        ) from exc
+    try:
+        inner = holder / target.name
+        yield inner
+        check_output_folder(target, what=what, inputs=inputs, replaceable=replaceable,
+                            kind=kind)
+        swap_in_folder(inner, target)
+    finally:
+        shutil.rmtree(holder, ignore_errors=True)
 
 
 def swap_in_folder(new: Path, target: Path) -> None:
@@ -61,8 +94,6 @@ def swap_in_folder(new: Path, target: Path) -> None:
     ``new`` is in place; if moving ``new`` in fails, the old ``target`` is put back, so at
     every moment ``target`` is either the old folder or the whole new one.
     """
-    import shutil
-
     if not target.exists() and not target.is_symlink():
         new.rename(target)
         return

@@ -25,8 +25,6 @@ import contextlib
 import json
 import os
 import re
-import shutil
-import tempfile
 import time as _time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -35,19 +33,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tooluse._atomic import atomic_path, swap_in_folder
+from tooluse._atomic import atomic_folder, atomic_path
 from tooluse._paths import (
-    check_output_folder,
     check_output_path,
     folder_entries,
-    os_error_message,
 )
 from tooluse._schema import ARMS
 from tooluse._validate import as_float, seen
 from tooluse.demo import Demonstration
 from tooluse.errors import (
     MissingDependencyError,
-    OutputPathError,
     UnreachableError,
     ValidationError,
 )
@@ -281,23 +276,9 @@ def _bag_path(path: Path, ros2: bool) -> Iterator[Path]:
         with atomic_path(path) as tmp:
             yield tmp
         return
-    check_output_folder(path, what="bag folder", replaceable=earlier_ros2_bag,
-                        kind="ROS 2 bag")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        holder = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    except OSError as exc:
-        raise OutputPathError(
-            f"bag folder {str(path)!r} cannot be written ({os_error_message(exc)})"
-        ) from exc
-    try:
-        inner = holder / path.name
+    with atomic_folder(path, what="bag folder", kind="ROS 2 bag",
+                       replaceable=earlier_ros2_bag) as inner:
         yield inner
-        check_output_folder(path, what="bag folder", replaceable=earlier_ros2_bag,
-                            kind="ROS 2 bag")
-        swap_in_folder(inner, path)
-    finally:
-        shutil.rmtree(holder, ignore_errors=True)
 
 
 def earlier_ros2_bag(folder: Path) -> str | None:

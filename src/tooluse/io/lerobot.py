@@ -35,8 +35,6 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,12 +44,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from tooluse._atomic import swap_in_folder
+from tooluse._atomic import atomic_folder
 from tooluse._paths import check_output_folder, folder_entries, input_path, os_error_message
 from tooluse._schema import ARMS, TOOLS, check_arm, check_tool
 from tooluse._validate import as_float, as_int, check_instance, seen
 from tooluse.demo import ArmRecording, Demonstration
-from tooluse.errors import FileFormatError, OutputPathError, ValidationError
+from tooluse.errors import FileFormatError, ValidationError
 from tooluse.frames import FloatArray
 from tooluse.io._lerobot_checks import (
     EPISODE_COLUMNS,
@@ -607,17 +605,8 @@ def write_dataset(
     tasks = sorted({e.tool for e in episodes}, key=_tool_order)
     task_index = {t: i for i, t in enumerate(tasks)}
 
-    root = check_output_folder(out_dir, what="dataset folder", replaceable=earlier_export,
-                               kind="export of tooluse export-dataset")
-    try:
-        root.parent.mkdir(parents=True, exist_ok=True)
-        holder = Path(tempfile.mkdtemp(prefix=f".{root.name}.", dir=root.parent))
-    except OSError as exc:
-        raise OutputPathError(
-            f"dataset folder {str(root)!r} cannot be written ({os_error_message(exc)})"
-        ) from exc
-    try:
-        tmp = holder / root.name
+    with atomic_folder(out_dir, what="dataset folder", replaceable=earlier_export,
+                       kind="export of tooluse export-dataset") as tmp:
         rows: list[dict[str, Any]] = []
         ep_stats_all: list[dict[str, dict[str, NDArray[Any]]]] = []
         offset = 0
@@ -697,13 +686,7 @@ def write_dataset(
         }
         (tmp / TOOLUSE_META).write_text(json.dumps(tooluse_meta, indent=2, default=_json),
                                         encoding="utf-8")
-        # checked again just before the swap: the folder may have changed while we wrote
-        check_output_folder(root, what="dataset folder", replaceable=earlier_export,
-                            kind="export of tooluse export-dataset")
-        swap_in_folder(tmp, root)
-    finally:
-        shutil.rmtree(holder, ignore_errors=True)
-    return root
+    return Path(os.fspath(out_dir))
 
 
 #: The files an export writes (relative to the dataset folder), as patterns.
