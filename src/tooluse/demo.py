@@ -605,6 +605,41 @@ def _read_csv(p: Path) -> dict[str, FloatArray]:
     return {name: np.asarray(values, dtype=np.float64) for name, values in cols.items()}
 
 
+#: Metadata key of a demonstration whose teacher's own run failed and that was kept all the
+#: same (``tooluse sim teach --keep-failed``): ``{"reason": ..., "message": ...}``.
+FAILED_DEMONSTRATION_KEY = "failed_demonstration"
+
+
+def demonstration_failure(demo: Demonstration) -> str | None:
+    """Why ``demo`` is a failed demonstration, or None when it is not one: it is marked
+    :data:`FAILED_DEMONSTRATION_KEY`, or the monitor's verdict on the teacher's run that it
+    records (``metadata["monitor"]``) is a failure. A recording without a verdict (a bag,
+    a CSV) is not a failed demonstration."""
+    meta = demo.metadata if isinstance(demo.metadata, Mapping) else {}
+    marked = meta.get(FAILED_DEMONSTRATION_KEY)
+    if marked:
+        reason = marked.get("reason") if isinstance(marked, Mapping) else marked
+        return f"marked a failed demonstration ({str(reason)[:120]})"
+    monitor = meta.get("monitor")
+    if isinstance(monitor, Mapping) and monitor.get("success") is False:
+        return f"the teacher's run failed: {str(monitor.get('failure_reason'))[:80]}"
+    return None
+
+
+def check_not_failed(demo: Demonstration, what: str = "the demonstration",
+                     allow: str = "allow_failed=True") -> Demonstration:
+    """``demo``, unless it is a failed demonstration (:func:`demonstration_failure`): then
+    a DemonstrationError saying so and how to learn from it all the same (``allow``)."""
+    why = demonstration_failure(demo)
+    if why is not None:
+        raise DemonstrationError(
+            f"{what} is a failed demonstration ({why}): a model learned from it does not do "
+            f"the task; teach it again (tooluse sim teach), or pass {allow} to learn from it "
+            "all the same"
+        )
+    return demo
+
+
 def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demonstration:
     """Load a ``.parquet`` (native) or ``.csv`` (needs ``tool=`` and ``tool_arm=``) file."""
     path = input_path(path, "demonstration file")
@@ -615,8 +650,11 @@ def load_demonstration(path: str | os.PathLike[str], **csv_options: Any) -> Demo
 
 __all__ = [
     "DEMO_SCHEMA_VERSION",
+    "FAILED_DEMONSTRATION_KEY",
     "ArmRecording",
     "Demonstration",
+    "check_not_failed",
+    "demonstration_failure",
     "load_demonstration",
     "unit_rows",
 ]

@@ -121,6 +121,13 @@ def learn(
                      "give them: smooth the hand poses, merge correction activations, trim "
                      "still ends, replace an overshoot by a blend (docs/model.md)."),
     ] = False,
+    allow_failed: Annotated[
+        bool,
+        typer.Option("--allow-failed",
+                     help="Learn from a failed demonstration (one whose teacher's run failed, "
+                     "or written by sim teach --keep-failed) all the same; it is refused "
+                     "(exit 2) without this."),
+    ] = False,
 ) -> None:
     """Segment demonstration(s) and learn a tool-use model; prints the segment table.
 
@@ -128,6 +135,7 @@ def learn(
     along which the arm barely moves, a motion much longer than the others); with
     --strict that is an error and no model is written.
     """
+    from tooluse.demo import check_not_failed, demonstration_failure
     from tooluse.model import ToolUseModel, check_method
     from tooluse.segment import SegmentOptions, segment
 
@@ -136,6 +144,15 @@ def learn(
     if overlap not in ("error", "split"):
         raise ValidationError(f"--overlap must be 'error' or 'split', got {overlap!r}")
     demos = [_load_demo(p, tool, tool_arm) for p in demo]
+    failed = []
+    for p, d in zip(demo, demos, strict=True):
+        if allow_failed:
+            if demonstration_failure(d) is not None:
+                failed.append(f"{str(p)!r} is a failed demonstration "
+                              f"({demonstration_failure(d)}); learned from all the same "
+                              "(--allow-failed)")
+        else:
+            check_not_failed(d, f"demonstration {str(p)!r}", allow="--allow-failed")
     options = SegmentOptions(min_duration=min_duration, overlap=overlap)  # type: ignore[arg-type]
     segs = [segment(d, options) for d in demos]
     if n_basis != "auto" and not n_basis.isdigit():
@@ -143,10 +160,10 @@ def learn(
     basis_count: int | Literal["auto"] = "auto" if n_basis == "auto" else int(n_basis)
     if len(demos) == 1:
         model = ToolUseModel.learn(demos[0], method=method, segmentation=segs[0],
-                                   n_basis=basis_count, robust=robust)
+                                   n_basis=basis_count, robust=robust, allow_failed=True)
     else:
         model = ToolUseModel.learn(demos, method=method, segmentation=segs,
-                                   n_basis=basis_count, robust=robust)
+                                   n_basis=basis_count, robust=robust, allow_failed=True)
     from tooluse.model.checks import check_tool_use, fit_issues, raise_for_issues
 
     shown = segs[0]
@@ -165,7 +182,7 @@ def learn(
                                  f"{title} (demonstration 0 of {len(demos)})", model))
     for note in seg.notes:
         console.print(f"note: {note}", highlight=False, soft_wrap=True)
-    for issue in [*issues, *fit_issues(model)]:
+    for issue in [*failed, *issues, *fit_issues(model)]:
         console.print(f"warning: {issue}", highlight=False, soft_wrap=True, markup=False)
     frames = ", ".join(f"{s.label}={s.frame}" for s in model.segments if s.kind == "motion")
     console.print(f"frames: {frames}", highlight=False, soft_wrap=True)

@@ -1,5 +1,5 @@
-"""``tooluse sim run | teach | render | info | tool check``: the simulated Baxter, from the
-command line.
+"""``tooluse sim run | teach | render | info | tool list | show | new | check``: the simulated
+Baxter, from the command line.
 
 Thin commands over :mod:`tooluse.sim`; user errors are
 :class:`~tooluse.errors.ToolUseError` and end in one line (exit 2).
@@ -76,7 +76,8 @@ ToolSpecFile = Annotated[
                  help="Tool spec file (.toml or .json) of a tool of your own (docs/tools.md)."),
 ]
 
-tool_app = typer.Typer(name="tool", help="Tool spec files: check one.", no_args_is_help=True)
+tool_app = typer.Typer(name="tool", help="Tool spec files: list the built-in ones, show one, "
+                       "start a new one, check one.", no_args_is_help=True)
 sim_app.add_typer(tool_app, name="tool")
 
 
@@ -152,6 +153,7 @@ def run(
 
     Exit code 0 when the run succeeds, 1 when a stage fails (2 for bad input).
     """
+    from tooluse._schema import TOOLS
     from tooluse.errors import UnreachableError
     from tooluse.model import ToolUseModel
     from tooluse.sim.executor import ExecutorOptions, execute
@@ -168,7 +170,15 @@ def run(
     if video is not None:
         check_output_path(video, what="--video", inputs=[model_path], suffixes=(".mp4", ".gif"))
     model = ToolUseModel.load(model_path)
+    record = model.metadata.get("tool_spec")
+    if tool_spec is None and isinstance(record, dict) and model.tool not in TOOLS:
+        raise ValidationError(
+            f"the model was made with the tool spec of {model.tool!r} from "
+            f"{str(record.get('source') or '?')[:200]!r}; the simulator needs it: pass it "
+            "with --tool-spec FILE"
+        )
     tool = resolve_tool_option(model.tool, tool_spec, what="the model's tool")
+    check_recorded_spec(model.metadata.get("tool_spec"), tool, tool_spec, "the model")
     scene = build_scene(tool, model.tool_arm, p)
     starts = {arm: scene.neutral_pose(arm) for arm in ("left", "right")}
     plan = model.plan(p, starts, duration_scale, method=method,
@@ -194,6 +204,32 @@ def run(
         console.print(f"video written to {video}", markup=False)
     if not outcome.success:
         raise typer.Exit(1)
+
+
+def check_recorded_spec(record: Any, spec: Any, tool_spec: Path | None, what: str) -> None:
+    """A model or plan that records the tool spec it was made with (``metadata
+    ["tool_spec"]``: name and digest) runs only with that spec: ``spec`` (from --tool-spec,
+    or the built-in tool of that name) must have the recorded digest. Files that record no
+    spec (older ones) are not checked."""
+    from tooluse.sim.toolspec import tool_spec_digest
+
+    if not isinstance(record, dict) or not isinstance(record.get("digest"), str):
+        return
+    digest = tool_spec_digest(spec)
+    if digest == record["digest"]:
+        return
+    source = str(record.get("source") or "?")[:200]
+    taught = (f"{what} was made with the tool spec of {record.get('name')!r} from {source!r} "
+              f"(digest {record['digest'][:12]})")
+    if tool_spec is None:
+        raise ValidationError(
+            f"{taught}, not the built-in {spec.name!r} (digest {digest[:12]}); pass that spec "
+            "with --tool-spec FILE"
+        )
+    raise ValidationError(
+        f"{taught}, but --tool-spec {str(tool_spec)!r} describes another tool (digest "
+        f"{digest[:12]}); pass the spec it was made with (or teach and learn again)"
+    )
 
 
 def _print_outcome(console: Any, outcome: Any, method: str) -> None:
@@ -247,9 +283,20 @@ def teach(
     teacher_name: TeacherName = "scripted",
     level: TeacherLevel = None,
     teacher_config: TeacherConfig = None,
+    keep_failed: Annotated[bool, typer.Option(
+        "--keep-failed",
+        help="Write the demonstration even when the teacher's own run fails (marked a "
+             "failed demonstration in its metadata; tooluse learn refuses it without "
+             "--allow-failed).")] = False,
 ) -> None:
-    """Record a kinesthetic demonstration (scripted or human-like) on the simulated Baxter."""
+    """Record a kinesthetic demonstration (scripted or human-like) on the simulated Baxter.
+
+    Exit code 0 when the teacher's run succeeds (the demonstration is written), 1 when it
+    fails (nothing written unless --keep-failed; the human teacher fails only when every
+    draw up to its max_redraws failed), 2 for bad input.
+    """
     from tooluse._schema import check_arm
+    from tooluse.errors import DemonstrationError, UnreachableError
     from tooluse.sim import teacher
 
     spec = resolve_tool_option(tool, tool_spec)
@@ -263,6 +310,8 @@ def teach(
     if human is not None and (isinstance(seed, bool) or seed < 0):
         raise ValidationError(f"--seed must be >= 0 for the human teacher, got {seed}")
     if demos != 1:
+        if keep_failed:
+            raise ValidationError(f"--keep-failed is for one demonstration, got --demos {demos}")
         _teach_many(spec, output, action_point, yaw, tool_arm, seed, execution, demos, human)
         return
     check_output_path(output, what="-o")
@@ -270,25 +319,63 @@ def teach(
         p = teacher.seen_action_point(spec, tool_arm)
     else:
         p = _pose(action_point, yaw)
-    if human is not None:
-        from tooluse.sim.human_teacher import human_teach
-
-        demo = human_teach(spec, p, tool_arm=tool_arm, seed=seed, params=human,
-                           execution=execution)
-    else:
-        demo = teacher.teach(spec, p, tool_arm=tool_arm, seed=seed, speed=speed,
-                             execution=execution)
-    demo.to_parquet(output)
     console = _console()
+    try:
+        if human is not None:
+            from tooluse.sim.human_teacher import human_teach
+
+            demo = human_teach(spec, p, tool_arm=tool_arm, seed=seed, params=human,
+                               execution=execution, keep_failed=keep_failed)
+        else:
+            demo = teacher.teach(spec, p, tool_arm=tool_arm, seed=seed, speed=speed,
+                                 execution=execution, keep_failed=True)
+    except (DemonstrationError, UnreachableError) as exc:
+        # the teacher's own run failed before there was a demonstration to keep
+        kept = " (nothing to keep with --keep-failed)" if keep_failed else ""
+        console.print(f"teacher run: failed: {' '.join(str(exc).split())}; no demonstration "
+                      f"written{kept}", highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(1) from exc
+    failure = teacher_failure(demo)
+    if failure is not None and not keep_failed:
+        console.print(f"teacher run: failed: {failure}; no demonstration written (pass "
+                      "--keep-failed to write it all the same, marked a failed "
+                      "demonstration)", highlight=False, markup=False, soft_wrap=True)
+        _print_human(console, demo)
+        raise typer.Exit(1)
+    if failure is not None:
+        import dataclasses
+
+        from tooluse.demo import FAILED_DEMONSTRATION_KEY
+
+        demo = dataclasses.replace(demo, metadata={
+            **demo.metadata,
+            FAILED_DEMONSTRATION_KEY: {"reason": failure, "kept": "--keep-failed"}})
+    demo.to_parquet(output)
     duration = float(demo.times[-1] - demo.times[0])
+    marked = " (marked a failed demonstration)" if failure is not None else ""
     console.print(f"demonstration of {spec.name} ({duration:.1f} s, {len(demo.times)} samples) "
-                  f"written to {output}", highlight=False, markup=False)
-    monitor = demo.metadata.get("monitor") if isinstance(demo.metadata, dict) else None
-    if monitor:
-        reason = monitor.get("failure_reason")
-        verdict = "success" if monitor.get("success") else f"failed: {reason}"
-        console.print(f"teacher run: {verdict}", highlight=False)
+                  f"written to {output}{marked}", highlight=False, markup=False)
+    console.print(f"teacher run: {'success' if failure is None else 'failed: ' + failure}",
+                  highlight=False, markup=False, soft_wrap=True)
     _print_human(console, demo)
+    if failure is not None:
+        raise typer.Exit(1)
+
+
+def teacher_failure(demo: Any) -> str | None:
+    """Why the teacher's own run of ``demo`` failed (the monitor's verdict, or the careful
+    teacher's clearances broken under the collision-aware execution), or None."""
+    meta = demo.metadata if isinstance(demo.metadata, dict) else {}
+    monitor = meta.get("monitor") or {}
+    if monitor and not monitor.get("success"):
+        return str(monitor.get("failure_reason"))
+    kept = meta.get("human_clearance") or {}
+    if kept and not kept.get("kept", True) and meta.get("teacher_execution") == "aware":
+        from tooluse.sim.teacher import CLEARANCE_ADVICE
+
+        broken = "; ".join(kept.get("violations") or [])
+        return f"clearance: {broken}. {CLEARANCE_ADVICE}"
+    return None
 
 
 def _print_human(console: Any, demo: Any) -> None:
@@ -390,7 +477,8 @@ def info() -> None:
 
 @tool_app.command("check")
 def tool_check(
-    spec_file: Annotated[Path, typer.Argument(metavar="FILE", help="Tool spec (.toml, .json).")],
+    spec_file: Annotated[Path, typer.Argument(
+        metavar="FILE", help="Tool spec (.toml, .json), or a built-in tool's name.")],
     output: Annotated[
         Path | None,
         typer.Option("-o", "--output", help="Picture of the tool at its grasp (.png); "
@@ -402,16 +490,30 @@ def tool_check(
     """Validate a tool spec, compile it, press its button with a free gripper and render it
     beside the gripper at its grasp.
 
-    Exit code 0 when the spec is sound, 1 when the press check finds a problem, 2 for a spec
-    that does not validate (the message names the field).
+    Beyond the press check it checks that the grasp, the press and the tip lie on the tool,
+    that the two grippers keep the teacher's clearance at the press, the tool's mass against
+    Baxter's payload (2.2 kg) and that Baxter reaches the use and press poses at the seen
+    action point; sizes outside a hand tool's range are warned about. Every finding names
+    the spec's field to change.
+
+    Exit code 0 when the spec is sound (warnings do not count), 1 when a check finds a
+    problem, 2 for a spec that does not validate (the message names the field).
     """
+    from tooluse._textfile import exists
     from tooluse.sim.tool_check import check_tool, render_tool
+    from tooluse.sim.tools import TOOL_SPECS
     from tooluse.sim.toolspec import load_tool_spec
 
-    spec = load_tool_spec(spec_file)
+    name = str(spec_file)
+    if name in TOOL_SPECS and not exists(spec_file):  # a built-in tool by its name
+        spec = TOOL_SPECS[name]
+        default_out = Path(f"{name}.png")
+    else:
+        spec = load_tool_spec(spec_file)
+        default_out = spec_file.with_suffix(".png")
     console = _console()
     result = check_tool(spec)
-    out = output if output is not None else spec_file.with_suffix(".png")
+    out = output if output is not None else default_out
     if out.suffix.lower() != ".png":
         raise ValidationError(f"-o {str(out)!r} must be a .png file")
     render_tool(spec, out, width, height)
@@ -427,14 +529,94 @@ def tool_check(
                   f"{result.approach_contacts} contacts on the way in", highlight=False,
                   soft_wrap=True)
     console.print(f"  tip in use: {math.degrees(result.tip_tilt):.1f} deg from P's -z, "
-                  f"{spec.hover_height * 1000:.0f} mm above P; extent about the button "
-                  f"{result.radius * 1000:.0f} mm", highlight=False, soft_wrap=True)
+                  f"{_length(spec.hover_height)} above P; extent about the button "
+                  f"{_length(result.radius)}", highlight=False, soft_wrap=True)
+    surf = result.surface
+    console.print(f"  on the tool: grasp {_length(surf['grasp'])}, press {_length(surf['press'])}"
+                  f", tip {_length(surf['tip'])} from the nearest part (negative: inside)",
+                  highlight=False, soft_wrap=True)
+    gap = result.gripper_clearance
+    console.print(f"  the two grippers: {_length(gap['press'])} apart at the press, "
+                  f"{_length(gap['approach'])} at the approach via point", highlight=False,
+                  soft_wrap=True)
+    reach = ", ".join(f"{k} {v[0] * 1000:.1f} mm / {math.degrees(v[1]):.1f} deg"
+                      for k, v in result.reach.items())
+    console.print(f"  reach at the seen action point (IK error): {reach}", highlight=False,
+                  soft_wrap=True)
     console.print(f"  picture: {out}", highlight=False)
+    from rich.markup import escape
+
+    for warning in result.warnings:
+        console.print(f"[bold yellow]warning:[/] {escape(warning)}", highlight=False,
+                      soft_wrap=True)
     for problem in result.problems:
-        console.print(f"[bold red]problem:[/] {problem}", highlight=False, soft_wrap=True)
+        console.print(f"[bold red]problem:[/] {escape(problem)}", highlight=False,
+                      soft_wrap=True)
     if not result.ok:
         raise typer.Exit(1)
     console.print("[bold green]ok[/]")
 
 
-__all__ = ["register", "resolve_tool_option", "sim_app", "tool_app"]
+def _length(x: float) -> str:
+    """A length in plausible units: mm below 1 m, m above."""
+    return f"{x * 1000:.0f} mm" if abs(x) < 1.0 else f"{x:.2f} m"
+
+
+@tool_app.command("list")
+def tool_list() -> None:
+    """The built-in tools: name, mass, length, press mode and description."""
+    from tooluse.sim.tools import TOOL_SPECS
+
+    console = _console()
+    for name, spec in TOOL_SPECS.items():
+        console.print(f"{name}: {spec.mass:.2f} kg, {spec.length * 1000:.0f} mm, "
+                      f"{spec.press_mode} to press; {spec.description}", highlight=False,
+                      markup=False, soft_wrap=True)
+
+
+@tool_app.command("show")
+def tool_show(
+    name: Annotated[str, typer.Argument(metavar="NAME", help="A built-in tool.")],
+    output: Annotated[
+        Path | None,
+        typer.Option("-o", "--output", help="Write the spec to this .toml file instead."),
+    ] = None,
+) -> None:
+    """Print a built-in tool's spec file (or write it with -o)."""
+    from tooluse._atomic import atomic_write_text
+    from tooluse.sim.tools import builtin_spec_text
+
+    text = builtin_spec_text(name)
+    if output is None:
+        typer.echo(text, nl=False)
+        return
+    check_output_path(output, what="-o", suffixes=(".toml",))
+    atomic_write_text(output, text)
+    _console().print(f"the spec of {name} written to {output}", highlight=False, markup=False)
+
+
+@tool_app.command("new")
+def tool_new(
+    name: Annotated[str, typer.Argument(metavar="NAME", help="The new tool's name (a slug).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The new spec (.toml).")],
+    like: Annotated[str, typer.Option(
+        "--like", help="The built-in tool to start from (tooluse sim tool list).")] = "drill",
+) -> None:
+    """Write a commented starting point for a tool of your own: a built-in tool's spec under
+    the new name (it validates as it is; edit it, then tooluse sim tool check)."""
+    from tooluse._atomic import atomic_write_text
+    from tooluse.sim.tools import new_spec_text
+
+    text = new_spec_text(name, like)
+    check_output_path(output, what="-o", suffixes=(".toml",))
+    if output.exists():
+        raise ValidationError(f"-o {str(output)!r} exists; tooluse sim tool new does not "
+                              "replace a spec: pass a new file name")
+    atomic_write_text(output, text)
+    _console().print(f"a spec of {name!r} (from the built-in {like}) written to {output}; "
+                     f"edit it, then: tooluse sim tool check {output}", highlight=False,
+                     markup=False, soft_wrap=True)
+
+
+__all__ = ["check_recorded_spec", "register", "resolve_tool_option", "sim_app",
+           "teacher_failure", "tool_app"]

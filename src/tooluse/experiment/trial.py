@@ -321,7 +321,10 @@ def learn_model(spec: RunSpec, setup: TrialSetup) -> Any:
         demo = load_demonstration_for(spec, setup) if n == 1 else \
             load_demonstrations_for(spec, setup)
         kw = {"robust": True} if config == "robust" else {}
-        _CACHE[key] = model_mod.ToolUseModel.learn(demo, method=spec.method, **kw)
+        # the experiment learns from its teacher's demonstration whatever the teacher's own
+        # verdict (recorded beside the results: demonstration_verdicts)
+        _CACHE[key] = model_mod.ToolUseModel.learn(demo, method=spec.method,
+                                                   allow_failed=True, **kw)
     return _CACHE[key]
 
 

@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 from tooluse._schema import ARMS, check_arm, check_tool, other_arm
 from tooluse._validate import as_float, check_instance, check_mapping, seen
-from tooluse.demo import Demonstration
+from tooluse.demo import Demonstration, check_not_failed
 from tooluse.errors import ModelError, ValidationError
 from tooluse.frames import Pose
 from tooluse.model import io as _io
@@ -32,6 +32,23 @@ from tooluse.model.return_rule import ReleaseWeight, check_release_clearance
 from tooluse.model.segments import LearnedSegment
 from tooluse.plan import Plan
 from tooluse.segment import Segmentation, SegmentOptions
+
+
+def _spec_record(demo: Demonstration) -> dict[str, Any] | None:
+    """The tool spec record a demonstration carries (``metadata["tool_spec"]``), checked
+    to be the plain record the teachers write, or None."""
+    meta = demo.metadata if isinstance(demo.metadata, Mapping) else {}
+    rec = meta.get("tool_spec")
+    if not isinstance(rec, Mapping):
+        return None
+    name, digest = rec.get("name"), rec.get("digest")
+    if name != demo.tool or not isinstance(digest, str) or len(digest) != 64:
+        return None
+    doc = rec.get("document")
+    source = rec.get("source")
+    return {"name": name, "digest": digest,
+            "source": source[:300] if isinstance(source, str) else "",
+            "document": dict(doc) if isinstance(doc, Mapping) else None}
 
 
 @dataclass(frozen=True)
@@ -177,6 +194,7 @@ class ToolUseModel:
         alpha: float = 12.0,
         release_clearance: float | None = None,
         robust: bool = False,
+        allow_failed: bool = False,
     ) -> ToolUseModel:
         """Learn a model from one demonstration, or from several.
 
@@ -209,12 +227,60 @@ class ToolUseModel:
                 arrival replaced by a blend to the final pose, and (several demonstrations)
                 a far-off rule frame given up for the best of tied ones. For the DMPs and
                 the baselines alike; False (default): today's model, bit for bit.
+            allow_failed: learn from a failed demonstration (one whose teacher's run the
+                monitor judged a failure, or marked failed by ``sim teach --keep-failed``;
+                :func:`tooluse.demo.demonstration_failure`) all the same; False (default):
+                such a demonstration is a DemonstrationError.
+
+        The model's ``metadata["tool_spec"]`` is the tool spec the (first) demonstration
+        was taught with (``name``, ``digest``, ``source``, ``document``), when it records
+        one (the simulated teachers do).
         """
         if not isinstance(robust, bool):
             raise ValidationError(f"robust must be True or False, got {seen(robust)}")
+        if not isinstance(allow_failed, bool):
+            raise ValidationError(f"allow_failed must be True or False, got {seen(allow_failed)}")
+        model = cls._learn(demo, method=method, segmentation=segmentation,
+                           segment_options=segment_options, frames=frames,
+                           return_tolerance=return_tolerance, n_basis=n_basis,
+                           fit_tolerance=fit_tolerance, basis=basis, K=K, alpha=alpha,
+                           release_clearance=release_clearance, robust=robust,
+                           allow_failed=allow_failed)
+        first = demo if isinstance(demo, Demonstration) else demo[0]
+        record = _spec_record(first)
+        if record is not None and "tool_spec" not in model.metadata:
+            object.__setattr__(model, "metadata", {**model.metadata, "tool_spec": record})
+        return model
+
+    @classmethod
+    def _learn(
+        cls,
+        demo: Demonstration | Sequence[Demonstration],
+        *,
+        method: str,
+        segmentation: Segmentation | Sequence[Segmentation] | None,
+        segment_options: SegmentOptions | None,
+        frames: Mapping[str | int, str] | None,
+        return_tolerance: tuple[float, float],
+        n_basis: int | Literal["auto"],
+        fit_tolerance: tuple[float, float],
+        basis: str,
+        K: float,
+        alpha: float,
+        release_clearance: float | None,
+        robust: bool,
+        allow_failed: bool,
+    ) -> ToolUseModel:
+        if isinstance(demo, Demonstration) and not allow_failed:
+            check_not_failed(demo, f"the demonstration {demo.source!r}" if demo.source
+                             else "the demonstration")
         if not isinstance(demo, Demonstration):
             # a sequence: every demonstration and segmentation checked before any work
             demos, segs = _multi.check_inputs(demo, segmentation)
+            if not allow_failed:
+                for i, d in enumerate(demos):
+                    check_not_failed(d, f"demonstration {i}" + (f" ({d.source!r})"
+                                                                if d.source else ""))
             if len(demos) > 1:
                 return _multi.learn_many(
                     cls, demos, method=method, segmentation=segs,

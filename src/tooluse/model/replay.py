@@ -474,5 +474,8 @@ def _assemble(
             "start_poses": {a: starts[a].to_dict() for a in ARMS},
             "return_rule": rule,
             "release_clearance": model.release_clearance if rule == "follow-tool" else None,
+            # the tool spec the model was taught with (models that record one)
+            **({"tool_spec": model.metadata["tool_spec"]}
+               if isinstance(model.metadata.get("tool_spec"), Mapping) else {}),
         },
     )

@@ -1073,6 +1073,7 @@ def human_teach_run(
     seed: int = 0,
     params: HumanTeacherParams | None = None,
     execution: str = "aware",
+    keep_failed: bool = False,
 ) -> HumanTeachingResult:
     """A human demonstration of ``tool`` at ``action_point`` on the simulated Baxter.
 
@@ -1081,20 +1082,19 @@ def human_teach_run(
     judges the teacher's run a success and the careful person's clearances
     (:data:`~tooluse.sim.teacher.HUMAN_CLEARANCE`) hold, else the next draw is tried, up to
     ``params.max_redraws`` redraws; then :class:`~tooluse.errors.DemonstrationError`. The
-    number of redraws and why are in ``metadata["human_teacher"]``.
+    number of redraws and why are in ``metadata["human_teacher"]``. With ``keep_failed``
+    the last draw that ran is returned instead of raising (its monitor verdict or broken
+    clearances say why it failed; no draw ran at all: still DemonstrationError). The
+    demonstration records the spec it was made with (``metadata["tool_spec"]``).
     """
     from tooluse.sim.scene import build_scene
-    from tooluse.sim.teacher import (
-        HUMAN_CLEARANCE,
-        clearance_violations,
-        episode_to_demonstration,
-        run_teaching_script,
-    )
+    from tooluse.sim.teacher import clearance_violations, run_teaching_script
 
     params = preset("typical") if params is None else params
     spec0 = resolve_tool(tool, tool_arm)
     neutral = _neutral_poses()
     reasons: list[str] = []
+    last: tuple[Any, ...] | None = None
     for k in range(params.max_redraws + 1):
         s = draw_seed(seed, k)
         hs = human_script(spec0, action_point, neutral, tool_arm=tool_arm, seed=s,
@@ -1112,30 +1112,47 @@ def human_teach_run(
             reasons.append(f"seed {s}: {' '.join(str(exc).split())[:200]}")
             continue
         broken = clearance_violations(clearances)
+        failed = None
         if not outcome.success:
-            reasons.append(f"seed {s}: the monitor: {outcome.failure_reason}")
-            continue
-        if broken and used == "aware":
-            reasons.append(f"seed {s}: clearance: {broken[0]}")
-            continue
-        meta = _metadata(hs, draw_seed=s, seed=seed, redraws=k, reasons=reasons,
-                         simulated=True)
-        meta.update({
-            "monitor": outcome.to_dict(),
-            "teacher_execution": used,
-            "release_clearance": spec0.radius_about_button(),
-            "clearances": clearances,
-            "human_clearance": {"kept": not broken, "violations": broken,
-                                "required": dict(HUMAN_CLEARANCE)},
-        })
-        demo = episode_to_demonstration(episode, hs.script, meta, source=SOURCE)
-        return HumanTeachingResult(demo, episode, outcome, hs, k, tuple(reasons))
+            failed = f"seed {s}: the monitor: {outcome.failure_reason}"
+        elif broken and used == "aware":
+            failed = f"seed {s}: clearance: {broken[0]}"
+        if failed is None:
+            return _human_result(hs, s, seed, k, reasons, episode, outcome, clearances, used,
+                                 broken, spec0)
+        reasons.append(failed)
+        last = (hs, s, k, episode, outcome, clearances, used, broken)
+    if keep_failed and last is not None:  # the last draw that ran, failed as it is
+        hs, s, k, episode, outcome, clearances, used, broken = last
+        return _human_result(hs, s, seed, k, reasons, episode, outcome, clearances, used,
+                             broken, spec0)
     raise DemonstrationError(
         f"the human teacher ({params.label()}) gave no correct demonstration of {spec0.name} "
         f"at P = {np.round(action_point.position, 3).tolist()} in {params.max_redraws + 1} "
         f"draws (seeds {seed}..{draw_seed(seed, params.max_redraws)}): "
         + "; ".join(reasons[-3:]) + ". Teach it at another action point or with a lower level"
     )
+
+
+def _human_result(hs: HumanScript, draw: int, seed: int, k: int, reasons: list[str],
+                  episode: Any, outcome: Any, clearances: Any, used: str, broken: list[str],
+                  spec: ToolSpec) -> HumanTeachingResult:
+    """The result of draw ``k`` (seed ``draw``) with its metadata."""
+    from tooluse.sim.teacher import HUMAN_CLEARANCE, episode_to_demonstration
+    from tooluse.sim.toolspec import tool_spec_record
+
+    meta = _metadata(hs, draw_seed=draw, seed=seed, redraws=k, reasons=reasons, simulated=True)
+    meta.update({
+        "monitor": outcome.to_dict(),
+        "teacher_execution": used,
+        "release_clearance": spec.radius_about_button(),
+        "clearances": clearances,
+        "human_clearance": {"kept": not broken, "violations": broken,
+                            "required": dict(HUMAN_CLEARANCE)},
+        "tool_spec": tool_spec_record(spec),
+    })
+    demo = episode_to_demonstration(episode, hs.script, meta, source=SOURCE)
+    return HumanTeachingResult(demo, episode, outcome, hs, k, tuple(reasons))
 
 
 def human_teach(
@@ -1146,10 +1163,11 @@ def human_teach(
     seed: int = 0,
     params: HumanTeacherParams | None = None,
     execution: str = "aware",
+    keep_failed: bool = False,
 ) -> Demonstration:
     """The demonstration of :func:`human_teach_run`."""
     return human_teach_run(tool, action_point, tool_arm=tool_arm, seed=seed, params=params,
-                           execution=execution).demonstration
+                           execution=execution, keep_failed=keep_failed).demonstration
 
 
 def intent_of(demo: Demonstration) -> HumanIntent | None:

@@ -422,21 +422,33 @@ def teach_run(
     seed: int = 0,
     speed: float = 1.0,
     execution: str = "aware",
+    keep_failed: bool = False,
 ) -> TeachingResult:
     """Demonstrate ``tool`` at ``action_point`` on the simulated Baxter (see :func:`teach`).
 
     ``execution``: how the teacher's motions are executed, ``"aware"`` (collision-aware IK)
-    or ``"paper"`` (plain IK, today's demonstrations bit for bit).
+    or ``"paper"`` (plain IK, today's demonstrations bit for bit). ``keep_failed``: a
+    demonstration that breaks the careful teacher's clearances is returned (its
+    ``metadata["human_clearance"]["kept"]`` False) instead of raising DemonstrationError.
+    The demonstration records the spec it was made with (``metadata["tool_spec"]``,
+    :func:`tooluse.sim.toolspec.tool_spec_record`).
     """
+    from tooluse.errors import UnreachableError
     from tooluse.sim.scene import build_scene
+    from tooluse.sim.toolspec import tool_spec_record
 
     spec = resolve_tool(tool, tool_arm)  # loaded once; the scene and the script share it
     scene = build_scene(spec, tool_arm, action_point)
     neutral = {arm: scene.neutral_pose(arm) for arm in ARMS}
     script = teaching_script(spec, action_point, neutral, tool_arm=tool_arm, seed=seed,
                              speed=speed)
-    episode, outcome, clearances, execution = run_teaching_script(
-        scene, spec, script, seed=seed, execution=execution)
+    try:
+        episode, outcome, clearances, execution = run_teaching_script(
+            scene, spec, script, seed=seed, execution=execution)
+    except UnreachableError as exc:
+        err = UnreachableError(f"{exc}. {UNREACHABLE_ADVICE}")
+        err.reason = getattr(exc, "reason", "unreachable")  # type: ignore[attr-defined]
+        raise err from exc
     meta: dict[str, Any] = {
         "teacher_seed": int(seed),
         "teacher_speed": float(speed),
@@ -449,17 +461,36 @@ def teach_run(
         "clearances": clearances,
     }
     broken = clearance_violations(clearances)
-    if broken and execution == "aware":
+    if broken and execution == "aware" and not keep_failed:
         raise DemonstrationError(
             f"the scripted demonstration of {spec.name} at P = "
             f"{np.round(action_point.position, 3).tolist()} (seed {seed}) does not keep a "
-            "careful teacher's clearances: " + "; ".join(broken) + ". Teach it at another "
-            "action point, or with execution='paper' to record it as it is"
+            "careful teacher's clearances: " + "; ".join(broken) + ". " + CLEARANCE_ADVICE
         )
     meta["human_clearance"] = {"kept": not broken, "violations": broken,
                                "required": dict(HUMAN_CLEARANCE)}
+    meta["tool_spec"] = tool_spec_record(spec)
     demo = episode_to_demonstration(episode, script, meta)
     return TeachingResult(demo, episode, outcome, script)
+
+
+#: What to change when the teacher's arms come too close (the message of a refused
+#: demonstration): the spec's poses first, then the action point, then the CLI's spelling.
+CLEARANCE_ADVICE = (
+    "Move the grasp (grasp.position) away from the press pose (press.position), or turn "
+    "the press's approach (press.z_axis) so that the arms stay apart (tooluse sim tool "
+    "check measures the two grippers' clearance); or teach it at another action point "
+    "(--action-point); or record it as it is with --execution paper (execution='paper')"
+)
+#: What to change when a key pose of the teacher's script is out of reach.
+UNREACHABLE_ADVICE = (
+    "The script's poses come from the tool spec: the grasp's orientation (grasp.x_axis, "
+    "grasp.z_axis) and the use pose (use.x_axis, use.z_axis) decide how far the tool arm's "
+    "wrist must turn, the press and its approach (press.position, press.z_axis) the button "
+    "arm's: grasp the tool from another side, turn the press's approach, or move the action "
+    "point towards the robot (--action-point); tooluse sim tool check tries both poses at "
+    "the seen action point"
+)
 
 
 #: Clearances of a demonstration are measured every this many samples (100 Hz).
@@ -554,6 +585,7 @@ def teach(
     seed: int = 0,
     speed: float = 1.0,
     execution: str = "aware",
+    keep_failed: bool = False,
 ) -> Demonstration:
     """A scripted kinesthetic demonstration of ``tool`` at ``action_point`` (100 Hz).
 
@@ -565,7 +597,7 @@ def teach(
     ``demonstration.metadata["monitor"]``.
     """
     return teach_run(tool, action_point, tool_arm=tool_arm, seed=seed, speed=speed,
-                     execution=execution).demonstration
+                     execution=execution, keep_failed=keep_failed).demonstration
 
 
 __all__ = [

@@ -118,18 +118,83 @@ def resolve_tool(tool: str | ToolSpec, tool_arm: str = "right") -> ToolSpec:
 def check_not_builtin(spec: ToolSpec, what: str = "the tool spec") -> ToolSpec:
     """``spec``, unless it is named like a built-in tool but describes another one (it
     would silently stand in for the built-in tool): then a ValidationError. A copy of the
-    built-in spec is accepted."""
+    built-in spec is accepted, and so is a spec that says ``shadows_builtin = true`` (the
+    models and plans made with it record its digest, so ``sim run`` does not take the
+    built-in tool for it)."""
     if not isinstance(spec, ToolSpec):
         raise ValidationError(f"{what} must be a tool spec (load_tool_spec), got "
                               f"{type(spec).__name__}")
     builtin = TOOL_SPECS.get(spec.name)
-    if builtin is not None and not same_tool(builtin.for_arm(spec.arm), spec):
+    if (builtin is not None and not spec.shadows_builtin
+            and not same_tool(builtin.for_arm(spec.arm), spec)):
         raise ValidationError(
             f"{what} {spec.source or ''} names its tool {spec.name!r}, the name of a built-in "
             f"tool, but describes another one; give it its own name (name = ... in the spec "
-            "file)"
+            "file), or say shadows_builtin = true in it to stand in for the built-in tool"
         )
     return spec
+
+
+def builtin_spec_text(name: str) -> str:
+    """The spec file of the built-in tool ``name`` as shipped (TOML, with its comments)."""
+    if not isinstance(name, str) or name not in TOOL_SPECS:
+        raise ValidationError(
+            f"{seen_name(name)} is not a built-in tool; the built-in tools are {list(TOOLS)} "
+            "(tooluse sim tool list)"
+        )
+    return (BUILTIN_DIR / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def seen_name(name: object) -> str:
+    return repr(name[:64]) if isinstance(name, str) else type(name).__name__
+
+
+#: The head of a spec written by :func:`new_spec_text` (``tooluse sim tool new``).
+_NEW_HEAD = """\
+# Tool spec of {name!r}, started from the built-in {like!r} (tooluse sim tool new).
+# Every number is SI (m, kg, N/m); sizes are half sizes (a box) or radius and half length
+# (a cylinder, a capsule): 20 mm across is 0.010. docs/tools.md lists every field.
+# Design checklist (tooluse sim tool check FILE checks each one):
+#   1. parts: the collision shape, measured; mass in kg (Baxter carries 2.2 kg at most)
+#   2. grasp: the grip site on the part the hand holds (closed pads 14 mm apart)
+#   3. button: where a finger pushes, normal pointing out; travel > press > release
+#   4. press: the pressing hand's grip site, fingers across the button (open pads 79 mm
+#      apart), far enough from the grasp that the two grippers keep 10 mm at the press
+#   5. use: the tip's z axis pointing down P's -z, hover_height above P
+#   6. tooluse sim tool check FILE, then tooluse sim teach --tool-spec FILE -o demo.parquet
+# ---------------------------------------------------------------------------------------
+"""
+
+
+def new_spec_text(name: str, like: str = "drill") -> str:
+    """A commented starting point for a spec of the tool ``name``: the built-in ``like``'s
+    spec under the new name (it validates as it is; edit it to describe your tool)."""
+    import tomllib
+
+    from tooluse._schema import check_tool as check_slug
+    from tooluse.sim.toolspec import parse_tool_spec
+
+    check_slug("the new tool's name", name)
+    if name in TOOL_SPECS:
+        raise ValidationError(
+            f"{name!r} is a built-in tool's name; give the new tool its own name (to change "
+            f"the built-in one, tooluse sim tool show {name} -o FILE and say "
+            "shadows_builtin = true in it)"
+        )
+    base = builtin_spec_text(like)
+    out, done = [], False
+    for line in base.splitlines():
+        stripped = line.lstrip()
+        if not done and stripped.startswith("["):
+            done = True
+        if not done and stripped.startswith("name ="):
+            line = f'name = "{name}"'
+        elif not done and stripped.startswith("description ="):
+            line = f'description = "{name} (started from the built-in {like}; describe it)"'
+        out.append(line)
+    text = _NEW_HEAD.format(name=name, like=like) + "\n".join(out) + "\n"
+    parse_tool_spec(tomllib.loads(text), f"(new spec of {name!r})")  # it validates
+    return text
 
 
 def tool_spec(tool: str | ToolSpec, tool_arm: str = "right") -> ToolSpec:
@@ -312,10 +377,12 @@ __all__ = [
     "ToolNames",
     "ToolSpec",
     "add_tool",
+    "builtin_spec_text",
     "button_travel",
     "check_not_builtin",
     "is_pressed",
     "mirror_pose",
+    "new_spec_text",
     "resolve_tool",
     "tool_name",
     "tool_spec",

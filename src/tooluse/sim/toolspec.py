@@ -93,6 +93,52 @@ MAX_TOLERANCE = math.pi
 _BUTTON_RGBA = (0.9, 0.9, 0.1, 1.0)
 _PART_RGBA = (0.35, 0.35, 0.38, 1.0)
 
+_FRAME_KEYS = frozenset({"position", "quat", "x_axis", "y_axis", "z_axis"})
+#: Every key a table of a spec may have (by table; ``parts`` for each ``[[parts]]`` table):
+#: an unknown key near one of these is named as a likely typo.
+KNOWN_KEYS: dict[str, frozenset[str]] = {
+    "": frozenset({"kind", "schema_version", "name", "description", "length", "press_mode",
+                   "shadows_builtin", "parts", "inertial", "license", "tip", "grasp",
+                   "button", "press", "approach", "use", "monitor"}),
+    "parts": frozenset({"name", "shape", "size", "position", "quat", "axis", "mass", "rgba",
+                        "collision", "mesh", "scale"}),
+    "inertial": frozenset({"mass", "position", "diaginertia", "quat"}),
+    "tip": _FRAME_KEYS,
+    "grasp": _FRAME_KEYS,
+    "approach": _FRAME_KEYS,
+    "press": _FRAME_KEYS | {"approach_distance"},
+    "use": frozenset({"quat", "x_axis", "y_axis", "z_axis", "hover_height"}),
+    "button": frozenset({"position", "normal", "tangent", "half_size", "mass", "stiffness",
+                         "damping", "springref", "travel", "press_threshold",
+                         "release_threshold", "rgba"}),
+}
+
+
+def _table_kind(where: str) -> str:
+    return "parts" if where.startswith("parts[") else where
+
+
+def _unknown_keys(data: Mapping[str, Any], where: str, extra: set[str] = frozenset()) -> list[str]:  # type: ignore[assignment]
+    known = KNOWN_KEYS.get(_table_kind(where))
+    if known is None:
+        return []
+    return sorted(k for k in data if isinstance(k, str) and k not in known and k not in extra)
+
+
+def _did_you_mean(key: str, where: str) -> str | None:
+    """The known key of table ``where`` that ``key`` is most likely a typo of."""
+    import difflib
+
+    known = KNOWN_KEYS.get(_table_kind(where))
+    if not known:
+        return None
+    near = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.7)
+    return near[0] if near else None
+
+
+def _show_key(key: str) -> str:
+    return repr(key[:40])
+
 
 @dataclass(frozen=True)
 class GeomPart:
@@ -176,6 +222,11 @@ class ToolSpec:
     source: str = ""
     #: licence of the meshes (``spdx``, ``author``, ``source``, ...), empty without meshes
     license: tuple[tuple[str, str], ...] = ()
+    #: the spec says ``shadows_builtin = true``: it may take a built-in tool's name and
+    #: describe another tool (:func:`tooluse.sim.tools.check_not_builtin`)
+    shadows_builtin: bool = False
+    #: the parsed document the spec was read from (what models and plans embed)
+    document: Mapping[str, Any] | None = field(default=None, repr=False, compare=False)
     #: the right-arm spec this one was mirrored from (None: this is it)
     _right: ToolSpec | None = field(default=None, repr=False, compare=False)
 
@@ -299,6 +350,14 @@ class _Reader:
         self.used.add(key)
         if key not in self.data:
             if default is ...:
+                typo = [k for k in _unknown_keys(self.data, self.where)
+                        if _did_you_mean(k, self.where) == key]
+                if typo:
+                    raise ValidationError(
+                        f"tool spec {self.source}: unknown key {_show_key(typo[0])} in "
+                        f"{self.where or 'the top level'} (did you mean {key!r}?); "
+                        f"{self.path(key)} is missing"
+                    )
                 raise ValidationError(
                     f"tool spec {self.source}: {self.path(key)} is missing; add it "
                     "(docs/tools.md lists every field)"
@@ -326,6 +385,9 @@ class _Reader:
             return x
         if ((positive and x <= 0) or (nonnegative and x < 0)
                 or (low is not None and x < low) or (high is not None and x > high)):
+            if unit == "m" and high is not None and x > high and x / 1000.0 <= high:
+                what += (f" (lengths are in metres: {x:g} mm is {x / 1000.0:g} m; write "
+                         f"{x / 1000.0:g})")
             raise self.fail(key, what, x)
         return x
 
@@ -387,10 +449,13 @@ class _Reader:
         unknown = sorted(set(self.data) - self.used)
         if unknown:
             shown = [k[:40] for k in unknown[:5]] + (["..."] if len(unknown) > 5 else [])
+            near = [(k, _did_you_mean(k, self.where)) for k in unknown[:5]]
+            hint = "; ".join(f"did you mean {m!r} for {_show_key(k)}?" for k, m in near if m)
             raise ValidationError(
                 f"tool spec {self.source}: unknown field(s) {shown} in "
-                f"{self.where or 'the top level'}; check the spelling (docs/tools.md lists "
-                "every field)"
+                f"{self.where or 'the top level'}; "
+                + (f"{hint} " if hint else "")
+                + "check the spelling (docs/tools.md lists every field)"
             )
 
 
@@ -517,6 +582,16 @@ def _part(r: _Reader, index: int, base: Path | None, need_mass: bool) -> GeomPar
                     collision, mesh, scale)
 
 
+def _part_label(part: Any, index: int) -> str:
+    """How errors name a part: by its own name (``parts['bit']``) when it has a plain one,
+    else by its index (``parts[3]``)."""
+    name = part.get("name") if isinstance(part, Mapping) else None
+    if (isinstance(name, str) and 0 < len(name) <= MAX_PART_NAME
+            and all(c.isascii() and (c.isalnum() or c in "_-") for c in name)):
+        return f"parts[{name!r}]"
+    return f"parts[{index}]"
+
+
 def _z_to(a: FloatArray) -> Rotation:
     """The shortest rotation that takes z onto the unit vector ``a``."""
     z = np.array([0.0, 0.0, 1.0])
@@ -568,6 +643,7 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
     name = top.raw("name")
     check_tool(f"tool spec {source}: name", name)
     description = top.text("description", "")
+    shadows_builtin = top.flag("shadows_builtin", False)
     press_mode = top.text("press_mode", choices=("close", "open"))
 
     inertial_r = top.table("inertial", None)
@@ -597,7 +673,7 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
             f"{MAX_PARTS} a tool may have; describe the tool with fewer, larger primitives"
         )
     parts = tuple(
-        _part(_Reader(p, f"parts[{i}]", source), i, base, inertial is None)
+        _part(_Reader(p, _part_label(p, i), source), i, base, inertial is None)
         for i, p in enumerate(raw_parts)
     )
     names = [p.name for p in parts]
@@ -751,6 +827,8 @@ def parse_tool_spec(doc: Mapping[str, Any], source: str = "<tool spec>",
         description=description,
         source=source,
         license=license_items,
+        shadows_builtin=shadows_builtin,
+        document=_plain_document(doc),
     )
     _check_derived(spec)
     return spec
@@ -842,7 +920,7 @@ def _fingerprint(value: Any) -> Any:
         return ("pose", tuple(value.position.tolist()), tuple(value.quaternion.tolist()))
     if isinstance(value, ToolSpec | GeomPart | ButtonSpec | Inertial):
         return tuple((f, _fingerprint(getattr(value, f))) for f in value.__dataclass_fields__
-                     if f not in ("source", "_right"))
+                     if f not in ("source", "_right", "document", "shadows_builtin"))
     if isinstance(value, tuple | list):
         return tuple(_fingerprint(v) for v in value)
     return value
@@ -876,6 +954,47 @@ def distinct_tool_specs(specs: Sequence[Any], what: str = "tool_specs") -> dict[
     return out
 
 
+#: Largest spec document (JSON bytes) that models and plans embed; a larger one is recorded
+#: by name, digest and source only.
+MAX_EMBEDDED_SPEC = 256 * 1024
+
+
+def _plain_document(doc: Mapping[str, Any]) -> dict[str, Any] | None:
+    """``doc`` as plain JSON data (TOML dates and the like as text), or None when it is
+    larger than :data:`MAX_EMBEDDED_SPEC`."""
+    import json
+
+    try:
+        text = json.dumps(doc, sort_keys=True, default=str, allow_nan=False)
+    except (TypeError, ValueError, RecursionError):
+        return None
+    if len(text) > MAX_EMBEDDED_SPEC:
+        return None
+    out = json.loads(text)
+    return out if isinstance(out, dict) else None
+
+
+def tool_spec_digest(spec: ToolSpec) -> str:
+    """A content digest (sha256, hex) of what ``spec`` describes, for its right tool arm:
+    two specs have one digest exactly when :func:`same_tool` holds (comments, key order and
+    where the file lies do not count)."""
+    import hashlib
+    import json
+
+    if not isinstance(spec, ToolSpec):
+        raise ValidationError(f"spec must be a ToolSpec, got {type(spec).__name__}")
+    text = json.dumps(_fingerprint(spec.for_arm("right")), default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def tool_spec_record(spec: ToolSpec) -> dict[str, Any]:
+    """What a demonstration, model and plan record of the spec they were made with: its
+    ``name``, content ``digest`` (:func:`tool_spec_digest`), ``source`` (a file path or
+    ``builtin:<name>``) and the spec ``document`` itself (None when too large)."""
+    return {"name": spec.name, "digest": tool_spec_digest(spec), "source": spec.source,
+            "document": spec.document}
+
+
 def schema_path() -> Path:
     """The JSON schema of tool spec files (``tool-spec.schema.json``)."""
     return Path(__file__).with_name("tool_specs") / "tool-spec.schema.json"
@@ -899,4 +1018,6 @@ __all__ = [
     "read_tool_spec_document",
     "same_tool",
     "schema_path",
+    "tool_spec_digest",
+    "tool_spec_record",
 ]
