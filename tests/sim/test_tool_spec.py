@@ -153,16 +153,16 @@ def _with(change: dict[str, Any]) -> dict[str, Any]:
         ({"button.release_threshold": 0.005}, r"release_threshold < press_threshold"),
         ({"button.travel": -0.006}, r"button\.travel must be positive"),
         ({"button.colour": [1, 0, 0, 1]}, r"unknown field\(s\) \['colour'\] in button"),
-        ({"parts.0.shape": "cone"}, r"parts\[0\]\.shape must be one of"),
-        ({"parts.1.size": [0.01, 0.02]}, r"parts\[1\]\.size must be a list of 3"),
-        ({"parts.0.mass": KeyError}, r"parts\[0\]\.mass is missing"),
+        ({"parts.0.shape": "cone"}, r"parts\['body'\]\.shape must be one of"),
+        ({"parts.1.size": [0.01, 0.02]}, r"parts\['nose'\]\.size must be a list of 3"),
+        ({"parts.0.mass": KeyError}, r"parts\['body'\]\.mass is missing"),
         ({"use.z_axis": [0.0, 0.0, -1.0], "use.x_axis": [0.0, -1.0, 0.0]},
          r"in use the tip points 180\.0 deg away from P's -z"),
         ({"monitor": {"tip_lateral": 0.02, "tip_wobble": 1.0}},
          r"monitor\.tip_wobble is not a monitor tolerance"),
         ({"monitor": {"tip_lateral": -0.02}}, r"Tolerances\.tip_lateral must be positive"),
         ({"tip.quat": [0.0, 0.0, 0.0, 1.0]}, r"tip\.quat must be given without"),
-        ({"parts.0.mesh": "body.stl"}, r"unknown field\(s\) \['mesh'\] in parts\[0\]"),
+        ({"parts.0.mesh": "body.stl"}, r"unknown field\(s\) \['mesh'\] in parts\['body'\]"),
     ],
 )
 def test_each_bad_spec_has_an_error_naming_the_field(change: dict[str, Any], pattern: str) -> None:
@@ -222,7 +222,7 @@ def test_a_licensed_visual_mesh_is_drawn_but_never_collides(tmp_path: Path) -> N
     assert "tool/shell" not in names.geoms
     assert model.body_subtreemass[model.body("tool/body").id] == pytest.approx(spec.mass)
     doc["parts"][-1]["collision"] = True
-    with pytest.raises(ValidationError, match=r"parts\[3\]\.collision must be false"):
+    with pytest.raises(ValidationError, match=r"parts\['shell'\]\.collision must be false"):
         parse_tool_spec(doc, "s.toml", tmp_path)
 
 

@@ -70,7 +70,7 @@ def _cli_error(argv: list[str]) -> str:
     ("length", r"length"),
     ("use__hover_height", r"use\.hover_height"),
     ("press__approach_distance", r"press\.approach_distance"),
-    ("parts__0__mass", r"parts\[0\]\.mass"),
+    ("parts__0__mass", r"parts\['body'\]\.mass"),
 ])
 def test_a_huge_integer_in_any_number_is_refused(key: str, path: str) -> None:
     with pytest.raises(ValidationError, match=path + r" must be a finite number, got an "
@@ -79,7 +79,8 @@ def test_a_huge_integer_in_any_number_is_refused(key: str, path: str) -> None:
 
 
 def test_a_huge_integer_in_a_vector_names_its_element() -> None:
-    with pytest.raises(ValidationError, match=r"parts\[3\]\.size\[1\] must be a finite number"):
+    with pytest.raises(ValidationError,
+                       match=r"parts\['extra'\]\.size\[1\] must be a finite number"):
         doc = _doc()
         doc["parts"].append(dict(doc["parts"][0], name="extra", size=[0.01, 10**400, 0.01]))
         parse_tool_spec(doc, "stapler.toml")
@@ -89,28 +90,28 @@ def test_a_huge_integer_in_a_vector_names_its_element() -> None:
 
 # -------------------------------------------------------------------------- physical ranges
 @pytest.mark.parametrize("key, value, pattern", [
-    ("parts__0__size", [1e308, 0.015, 0.015], r"parts\[0\]\.size\[0\] must be between 0.0001 m "
-     r"and 1 m, got 1e\+308"),
-    ("parts__2__size", [0.0], r"parts\[2\]\.size\[0\] must be between"),
-    ("parts__0__position", [1e308, 0.0, 0.0], r"parts\[0\]\.position\[0\] must be between -1 m "
-     r"and 1 m"),
-    ("parts__0__position", [0.8, 0.8, 0.0], r"parts\[0\]\.position must be within 1 m of the "
+    ("parts__0__size", [1e308, 0.015, 0.015],
+     r"parts\['body'\]\.size\[0\] must be between 0.0001 m and 1 m, got 1e\+308"),
+    ("parts__2__size", [0.0], r"parts\['rear_knob'\]\.size\[0\] must be between"),
+    ("parts__0__position", [1e308, 0.0, 0.0],
+     r"parts\['body'\]\.position\[0\] must be between -1 m and 1 m"),
+    ("parts__0__position", [0.8, 0.8, 0.0], r"parts\['body'\]\.position must be within 1 m of the "
      r"tool origin"),
     ("button__position", [0.0, 0.0, 1e308], r"button\.position\[2\] must be between"),
     ("tip__position", [0.0, 0.0, -5.0], r"tip\.position\[2\] must be between"),
     ("grasp__position", [1e300, 0.0, 0.0], r"grasp\.position\[0\]"),
     ("button__half_size", [1e308, 0.008, 0.005], r"button\.half_size\[0\] must be between"),
     ("button__mass", 1e6, r"button\.mass must be between 1e-06 kg and 50 kg"),
-    ("parts__0__mass", -1.0, r"parts\[0\]\.mass must be between 0 and 50 kg"),
+    ("parts__0__mass", -1.0, r"parts\['body'\]\.mass must be between 0 and 50 kg"),
     ("button__stiffness", 1e300, r"button\.stiffness must be positive and at most 1e\+06 N/m"),
     ("button__damping", 1e300, r"button\.damping must be between"),
     ("button__travel", 1e300, r"button\.travel must be positive and at most 0\.1 m"),
     ("length", 1e308, r"length must be positive and at most 4 m"),
     ("use__hover_height", 1e308, r"use\.hover_height must be between 0 and 1 m"),
     ("press__approach_distance", 1e308, r"press\.approach_distance must be positive"),
-    ("parts__0__rgba", [0.5, 0.5, 2.0, 1.0], r"parts\[0\]\.rgba\[2\] must be between 0 and 1"),
-    ("parts__0__size", [0.07, float("nan"), 0.015], r"parts\[0\]\.size\[1\] must be a finite"),
-    ("parts__0__size", [0.07, float("inf"), 0.015], r"parts\[0\]\.size\[1\] must be a finite"),
+    ("parts__0__rgba", [0.5, 0.5, 2.0, 1.0], r"parts\['body'\]\.rgba\[2\] must be between 0 and 1"),
+    ("parts__0__size", [0.07, float("nan"), 0.015], r"parts\['body'\]\.size\[1\] must be a finite"),
+    ("parts__0__size", [0.07, float("inf"), 0.015], r"parts\['body'\]\.size\[1\] must be a finite"),
     ("monitor", {"tip_lateral": 1e300}, r"monitor\.tip_lateral must be between"),
 ])
 def test_every_number_is_bound_to_a_physical_range(key: str, value: Any, pattern: str) -> None:
@@ -136,7 +137,7 @@ def test_inertial_numbers_are_bound() -> None:
 def test_sizes_of_1e308_no_longer_pass_the_tool_check(tmp_path: Path) -> None:
     spec = _file(tmp_path, _with(parts__0__size=[1e308, 0.015, 0.015]))
     line = _cli_error(["sim", "tool", "check", str(spec), "-o", str(tmp_path / "x.png")])
-    assert "parts[0].size[0] must be between" in line and "inf" not in line
+    assert "parts['body'].size[0] must be between" in line and "inf" not in line
     assert not (tmp_path / "x.png").exists()
 
 
@@ -205,17 +206,19 @@ def test_unparsable_spec_files_are_one_file_format_error(
 # -------------------------------------------------------------------------- keys and types
 @pytest.mark.parametrize("doc, pattern", [
     (_with(button__colour=[1, 0, 0, 1]), r"unknown field\(s\) \['colour'\] in button"),
-    (_with(parts__1__sise=[0.1]), r"unknown field\(s\) \['sise'\] in parts\[1\]"),
+    (_with(parts__1__sise=[0.1]), r"unknown field\(s\) \['sise'\] in parts\['nose'\]"),
     (dict(_doc(), extra=1), r"unknown field\(s\) \['extra'\] in the top level"),
-    (_with(parts__2__size="0.01"), r"parts\[2\]\.size must be a list of 1 finite numbers"),
-    (_with(parts__2__size=[True]), r"parts\[2\]\.size\[0\] must be a finite number, got True"),
+    (_with(parts__2__size="0.01"),
+     r"parts\['rear_knob'\]\.size must be a list of 1 finite numbers"),
+    (_with(parts__2__size=[True]),
+     r"parts\['rear_knob'\]\.size\[0\] must be a finite number, got True"),
     (_with(parts__1="nose"), r"parts\[1\] must be a table, got 'nose'"),
     (_with(parts={"a": 1}), r"parts must be a non-empty list"),
     (_with(button=[1, 2]), r"button must be a table"),
     (_with(name=10**5000), r"name must be a tool name.*got an integer of many digits"),
     (_with(press_mode=["close"]), r"press_mode must be one of \['close', 'open'\]"),
     (_with(parts__0__name="x" * 10_000), r"parts\[0\]\.name must be 1 to 64 letters"),
-    (_with(parts__0__collision="yes"), r"parts\[0\]\.collision must be true or false"),
+    (_with(parts__0__collision="yes"), r"parts\['body'\]\.collision must be true or false"),
     (_with(schema_version=True), r"schema_version True"),
     (_with(license={"spdx": 10**5000}), r"license\.spdx must be a string"),
     ({**_doc(), 7: 1}, r"key that is not a string: 7"),
