@@ -433,3 +433,33 @@ def test_the_screwdriver_teaches_and_succeeds_at_a_new_point_recording_its_spec(
     episode = execute(scene, plan, seed=0, options=ExecutorOptions.for_execution("aware"))
     outcome = evaluate(episode, scene.tool_spec)
     assert outcome.success, (outcome.failure_reason, outcome.message)
+
+
+def test_the_examples_follow_the_published_schema() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    from tooluse.sim.toolspec import schema_path
+
+    schema = json.loads(schema_path().read_text())
+    for path in (SCREWDRIVER, CAULKING_GUN):
+        jsonschema.validate(_doc(path), schema)
+    jsonschema.validate(dict(_doc(), shadows_builtin=True), schema)
+
+
+def test_a_table_of_many_unknown_keys_is_reported() -> None:
+    doc = _doc()
+    doc["use"] = {f"k{i}": 1 for i in range(200_000)}
+    with pytest.raises(ValidationError, match=r"use\.(hover_height|x_axis|quat)|use needs"):
+        parse_tool_spec(doc, "many.toml")
+
+
+def test_a_typo_in_an_orientation_is_named() -> None:
+    doc = _doc()
+    doc["grasp"]["z_axsi"] = doc["grasp"].pop("z_axis")
+    with pytest.raises(ValidationError, match=r"grasp needs an orientation.*unknown key "
+                       r"'z_axsi' in grasp \(did you mean 'z_axis'\?\)"):
+        parse_tool_spec(doc, "typo.toml")
+    doc = _doc()
+    doc["buton"] = doc.pop("button")
+    with pytest.raises(ValidationError, match=r"unknown key 'buton' in the top level \(did you "
+                       r"mean 'button'\?\); button is missing"):
+        parse_tool_spec(doc, "typo.toml")

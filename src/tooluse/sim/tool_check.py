@@ -256,7 +256,9 @@ def _check_tool(spec: ToolSpec, caught: list[str]) -> ToolCheck:
     if final >= spec.release_threshold:
         problems.append(
             f"the button stayed {final * 1000:.1f} mm in after the gripper let go "
-            f"(release_threshold {spec.release_threshold * 1000:.1f} mm)"
+            f"(release_threshold {spec.release_threshold * 1000:.1f} mm): the fingers rest on "
+            "the cap (move press.position back from the button) or its spring is too weak "
+            "(raise button.stiffness, lower button.damping)"
         )
     if contacts:
         problems.append(

@@ -114,6 +114,10 @@ KNOWN_KEYS: dict[str, frozenset[str]] = {
 }
 
 
+#: Unknown keys of a table looked at as typos of a missing one.
+_MAX_TYPO_CANDIDATES = 20
+
+
 def _table_kind(where: str) -> str:
     return "parts" if where.startswith("parts[") else where
 
@@ -122,7 +126,13 @@ def _unknown_keys(data: Mapping[str, Any], where: str, extra: set[str] = frozens
     known = KNOWN_KEYS.get(_table_kind(where))
     if known is None:
         return []
-    return sorted(k for k in data if isinstance(k, str) and k not in known and k not in extra)
+    out = []
+    for k in data:  # the first few only: a table of a million keys is not searched
+        if isinstance(k, str) and k not in known and k not in extra:
+            out.append(k)
+            if len(out) >= _MAX_TYPO_CANDIDATES:
+                break
+    return sorted(out)
 
 
 def _did_you_mean(key: str, where: str) -> str | None:
@@ -130,7 +140,7 @@ def _did_you_mean(key: str, where: str) -> str | None:
     import difflib
 
     known = KNOWN_KEYS.get(_table_kind(where))
-    if not known:
+    if not known or len(key) > 2 * max(len(k) for k in known):
         return None
     near = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.7)
     return near[0] if near else None
@@ -491,9 +501,13 @@ def _rotation_columns(r: _Reader) -> Rotation:
         w, x, y, z = _quat_wxyz(r)
         return Rotation.from_quat([x, y, z, w])
     if len(given) < 2:
+        typos = [(k, _did_you_mean(k, r.where)) for k in _unknown_keys(r.data, r.where)]
+        typos = [(k, m) for k, m in typos if m in ("quat", *names)]
+        hint = "".join(f"; unknown key {_show_key(k)} in {r.where} (did you mean {m!r}?)"
+                       for k, m in typos[:2])
         raise ValidationError(
             f"tool spec {r.source}: {r.where} needs an orientation: quat = [x, y, z, w] or "
-            f"two or three of {list(names)}"
+            f"two or three of {list(names)}{hint}"
         )
     axes: dict[str, FloatArray] = {
         n: np.asarray(r.vector(n, 3, unit=True), dtype=np.float64) for n in given
@@ -976,14 +990,18 @@ def _plain_document(doc: Mapping[str, Any]) -> dict[str, Any] | None:
 
 def tool_spec_digest(spec: ToolSpec) -> str:
     """A content digest (sha256, hex) of what ``spec`` describes, for its right tool arm:
-    two specs have one digest exactly when :func:`same_tool` holds (comments, key order and
-    where the file lies do not count)."""
+    two specs have one digest when :func:`same_tool` holds (comments, key order and where
+    the file lies do not count; a mesh counts by its file's name)."""
     import hashlib
     import json
 
     if not isinstance(spec, ToolSpec):
         raise ValidationError(f"spec must be a ToolSpec, got {type(spec).__name__}")
-    text = json.dumps(_fingerprint(spec.for_arm("right")), default=repr)
+    right = spec.for_arm("right")
+    # a mesh by its file's name: the spec's folder may move (meshes are visual only)
+    right = replace(right, parts=tuple(
+        replace(p, mesh=Path(p.mesh).name) if p.mesh else p for p in right.parts))
+    text = json.dumps(_fingerprint(right), default=repr)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
