@@ -20,6 +20,7 @@ from scipy.stats import mannwhitneyu
 
 from tooluse._atomic import atomic_write_text
 from tooluse.demo import load_demonstration
+from tooluse.errors import ToolUseError
 from tooluse.experiment.runner import load_results
 from tooluse.experiment.stats import paired_between
 from tooluse.frames import Pose
@@ -78,8 +79,13 @@ def main() -> None:
         for n, folder in folders.items():
             for t in tools:
                 demos = _demos(folder, t, n)
-                model = ToolUseModel.learn(demos if n > 1 else demos[0],
-                                           robust=learn == "robust")
+                try:
+                    model = ToolUseModel.learn(demos if n > 1 else demos[0],
+                                               robust=learn == "robust")
+                except ToolUseError as exc:
+                    out.append(f"| {n} | {t} | not learned: {type(exc).__name__} "
+                               f"({str(exc)[:90]}...) |")
+                    continue
                 frames = ", ".join(f"{s.label}: {s.frame}" for s in model.segments
                                    if s.kind == "motion")
                 out.append(f"| {n} | {t} | {frames} |")

@@ -123,3 +123,14 @@ def test_replanned_counts_runs_with_transits_per_tool_and_method() -> None:
         "tacker/dmp": {"runs": 3, "successes": 2, "wider": 2, "wider_successes": 1},
     }
     assert replanned(rows[2:5]) == {}
+
+
+def test_table_i_says_who_demonstrated() -> None:
+    from tooluse.experiment.report import table_i_markdown
+
+    base = {"protocol": "paper", "config_id": "c00", "tool": "drill", "success": True,
+            "trial": "sim", "failure_reason": "", "key": "k", "pair_key": "p"}
+    rows = [dict(base, method=m, key=f"k{m}") for m in ("dmp", "sequential-joint")]
+    assert "one scripted demonstration" in table_i_markdown(rows)
+    human = [dict(r, teacher="human", teacher_label="high") for r in rows]
+    assert "one human-like (high) demonstration" in table_i_markdown(human)

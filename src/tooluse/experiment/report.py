@@ -97,9 +97,16 @@ def table_i_markdown(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> str
     lines += [
         "",
         f"Baseline: `{baseline}` (end-to-end start/end poses per primitive, IK + joint-space "
-        "motion). Ours: simulated Baxter, one scripted demonstration per tool.",
+        f"motion). Ours: simulated Baxter, one {_teacher_words(rows)} demonstration per tool.",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _teacher_words(rows: Sequence[Row]) -> str:
+    """Who demonstrated, as the rows record it: "scripted" or "human-like (typical)"."""
+    labels = sorted({str(r.get("teacher_label") or "") for r in rows
+                     if r.get("teacher") == "human"})
+    return f"human-like ({', '.join(labels)})" if labels else "scripted"
 
 
 def table_i_rich(rows: Sequence[Row], baseline: str = PAPER_BASELINE) -> Any:
