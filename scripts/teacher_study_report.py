@@ -54,12 +54,14 @@ def main() -> None:
             "| A vs B | method | " + " | ".join(tools) + " |",
             "|---|---|" + "---|" * len(tools)]
     names = list(studies)
-    pairs = []
-    for a in names:
-        for b in names:
+    pairs = []  # the same learning with the scripted teacher first; default vs robust
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
             ta, la = a.split("/")
             tb, lb = b.split("/")
-            if a < b and (la == lb or ta == tb) and (ta == "scripted" or ta == tb):
+            if la == lb and "scripted" in (ta, tb):
+                pairs.append((a, b) if ta == "scripted" else (b, a))
+            elif ta == tb:
                 pairs.append((a, b))
     for a, b in pairs:
         for method in METHODS:
