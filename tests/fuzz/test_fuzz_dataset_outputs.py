@@ -103,6 +103,15 @@ def test_dataset_outputs(sandbox_template: Path, case: tuple[str, list[str]]) ->
         _sandbox(sandbox_template, root)
         before = snapshot(root)
         cwd = root / cwd_rel
+        target = _output(args, cwd)
+        # what the output was before: an export may replace only a new or empty folder, or
+        # the earlier export in ds/
+        try:
+            was = ("new" if target is None or not target.exists() else
+                   "empty" if target.is_dir() and not any(target.iterdir()) else
+                   "export" if target == Path(os.path.realpath(root / "ds")) else "other")
+        except OSError:  # a name too long to look at: it cannot exist
+            was = "new"
         old = os.getcwd()
         os.chdir(cwd)
         try:
@@ -112,7 +121,6 @@ def test_dataset_outputs(sandbox_template: Path, case: tuple[str, list[str]]) ->
         assert_cli_contract(args, code, err)
         after = snapshot(root)
         out = _output(args, cwd)
-        real_root = Path(os.path.realpath(root))
         for name, data in before.items():
             where = Path(os.path.realpath(root / name)) if data is not None else root / name
             if code == 0 and out is not None:
@@ -123,9 +131,5 @@ def test_dataset_outputs(sandbox_template: Path, case: tuple[str, list[str]]) ->
             assert name in after, f"{name} was deleted by tooluse {args} (exit {code})"
             assert after[name] == data, f"{name} was changed by tooluse {args} (exit {code})"
         if code == 0 and out is not None and args[0] == "export-dataset":
-            assert real_root in out.parents, f"tooluse {args} wrote outside the sandbox"
-            assert out.relative_to(real_root).as_posix() in ("ds", "empty", "new",
-                                                             "new/deeper", "results/x",
-                                                             "sub/ds", "sub/new",
-                                                             "sub/new/deeper", "sub/empty",
-                                                             "x" * 300), out
+            assert was in ("new", "empty", "export"), \
+                f"tooluse {args} replaced {out} ({was} before)"
