@@ -249,3 +249,10 @@ def test_joint_names_that_are_not_a_sequence_of_strings_are_named(
 
     with pytest.raises(DemonstrationError, match="joint_names must be a sequence of strings"):
         dataclasses.replace(demo, joint_names=joint_names)
+
+
+def test_a_folder_given_as_a_demonstration_is_named_a_folder(tmp_path: Path) -> None:
+    """`tooluse learn ds` (a LeRobot dataset folder) said the file 'does not exist'."""
+    for read in (Demonstration.from_parquet, load_demonstration, Demonstration.from_csv):
+        with pytest.raises(FileFormatError, match="is a folder"):
+            read(tmp_path)  # type: ignore[operator]

@@ -54,6 +54,8 @@ def read_columns(
     import pyarrow.parquet as pq
 
     p = Path(path)
+    if p.is_dir():
+        raise FileFormatError(f"{kind} file {str(p)!r} is a folder; pass a {kind} .parquet file")
     if not p.is_file():
         raise FileFormatError(f"{kind} file {str(p)!r} does not exist")
     try:

@@ -460,6 +460,8 @@ class Demonstration:
     ) -> Demonstration:
         """Read hand-made data: a header row with the Parquet column names, one row a sample."""
         p = input_path(path, "CSV file")
+        if p.is_dir():
+            raise FileFormatError(f"CSV file {str(p)!r} is a folder; pass a .csv file")
         if not p.is_file():
             raise FileFormatError(f"CSV file {str(p)!r} does not exist")
         cols = _read_csv(p)
