@@ -253,6 +253,7 @@ def test_joint_names_that_are_not_a_sequence_of_strings_are_named(
 
 def test_a_folder_given_as_a_demonstration_is_named_a_folder(tmp_path: Path) -> None:
     """`tooluse learn ds` (a LeRobot dataset folder) said the file 'does not exist'."""
-    for read in (Demonstration.from_parquet, load_demonstration, Demonstration.from_csv):
+    for read in (Demonstration.from_parquet, load_demonstration,
+                 lambda p: Demonstration.from_csv(p, tool="drill", tool_arm="right")):
         with pytest.raises(FileFormatError, match="is a folder"):
-            read(tmp_path)  # type: ignore[operator]
+            read(tmp_path)
