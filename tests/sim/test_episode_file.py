@@ -52,7 +52,10 @@ def test_round_trip(episode_file: Path) -> None:
     ("time", lambda n: np.zeros(n), "increase"),
     ("button_travel", lambda n: [str(k) for k in range(n)], "str"),
     ("step_index", lambda n: np.full(n, 0.5), "whole numbers"),
+    ("step_index", lambda n: np.full(n, 1e300), "whole numbers"),  # warned in the cast
+    ("left_qx", lambda n: np.full(n, 1e300), "unit quaternion"),  # overflowed the norm
 ])
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_bad_columns(episode_file: Path, tmp_path: Path, column: str, make: object,
                      needle: str) -> None:
     n = pq.read_metadata(episode_file).num_rows

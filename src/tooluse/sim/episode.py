@@ -203,8 +203,11 @@ class Episode:
 
         def stack(names_: list[str], unit: bool = False) -> FloatArray:
             values = np.column_stack([col(n) for n in names_])
-            if unit and np.any(np.abs(np.linalg.norm(values, axis=1) - 1.0) > 1e-3):
-                k = int(np.argmax(np.abs(np.linalg.norm(values, axis=1) - 1.0) > 1e-3))
+            # a component beyond 1.5 is no unit quaternion (and would overflow the norm)
+            off = (np.any(np.abs(values) > 1.5, axis=1)
+                   | (np.abs(np.linalg.norm(np.clip(values, -1.5, 1.5), axis=1) - 1.0) > 1e-3))
+            if unit and np.any(off):
+                k = int(np.argmax(off))
                 raise FileFormatError(f"{str(p)!r}: {names_[0][:-2]}q* at row {k} is not a "
                                       "unit quaternion; write the episode again")
             return values
@@ -221,9 +224,10 @@ class Episode:
                 targets_p[arm] = stack([f"{arm}_target_{c}" for c in "xyz"])
                 targets_q[arm] = stack([f"{arm}_target_{c}" for c in q_names], unit=True)
         step_index = col("step_index")
-        if np.any(step_index != np.round(step_index)) or np.any(step_index < -1):
-            raise FileFormatError(f"{str(p)!r}: step_index must hold whole numbers >= -1; "
-                                  "write the episode again")
+        if (np.any(step_index != np.round(step_index)) or np.any(step_index < -1)
+                or np.any(step_index > MAX_STEP_INDEX)):
+            raise FileFormatError(f"{str(p)!r}: step_index must hold whole numbers in [-1, "
+                                  f"{MAX_STEP_INDEX}]; write the episode again")
         return cls(
             times=times,
             ee_positions={a: stack([f"{a}_{c}" for c in "xyz"]) for a in ARMS},
@@ -244,6 +248,8 @@ class Episode:
 
 #: Collision events an episode file may list.
 MAX_COLLISIONS = 100_000
+#: The largest plan step index an episode file may hold (plans have at most 10,000 steps).
+MAX_STEP_INDEX = 1_000_000
 
 
 def _collision(f: Any, path: str, value: object) -> Collision:
