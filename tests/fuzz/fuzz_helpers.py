@@ -139,6 +139,17 @@ def run_cli(argv: list[str]) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def run_cli_in(folder: Path, argv: list[str]) -> tuple[int, str, str]:
+    """:func:`run_cli` with ``folder`` as the working folder (restored afterwards), so that
+    relative paths in ``argv`` name files of a sandbox."""
+    cwd = os.getcwd()
+    os.chdir(folder)
+    try:
+        return run_cli(argv)
+    finally:
+        os.chdir(cwd)
+
+
 _USAGE_OK = os.environ.get("TOOLUSE_FUZZ_USAGE_OK") == "1"  # exploration only
 
 

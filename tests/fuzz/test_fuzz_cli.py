@@ -6,7 +6,6 @@ of a successful command."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -21,6 +20,7 @@ from fuzz_helpers import (
     fuzz_settings,
     mostly,
     run_cli,
+    run_cli_in,
     snapshot,
 )
 from hypothesis import given
@@ -154,12 +154,7 @@ def test_cli(files: dict[str, Path], bag: Path, args: list[str]) -> None:
         root = Path(tmp)
         _sandbox(root, files, bag, with_bag=args[0] == "import")
         before = snapshot(root)
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            code, _, err = run_cli(args)
-        finally:
-            os.chdir(cwd)
+        code, _, err = run_cli_in(root, args)
         assert_cli_contract(args, code, err)
         after = snapshot(root)
         if code == 0:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from fuzz_helpers import assert_cli_contract, count, fuzz_settings, run_cli, snapshot
+from fuzz_helpers import assert_cli_contract, count, fuzz_settings, run_cli_in, snapshot
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -112,12 +112,7 @@ def test_dataset_outputs(sandbox_template: Path, case: tuple[str, list[str]]) ->
                    "export" if target == Path(os.path.realpath(root / "ds")) else "other")
         except OSError:  # a name too long to look at: it cannot exist
             was = "new"
-        old = os.getcwd()
-        os.chdir(cwd)
-        try:
-            code, _, err = run_cli(args)
-        finally:
-            os.chdir(old)
+        code, _, err = run_cli_in(cwd, args)
         assert_cli_contract(args, code, err)
         after = snapshot(root)
         out = _output(args, cwd)

@@ -7,7 +7,6 @@ a successful command. Most cases are refused before any simulation, which keeps 
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -19,7 +18,7 @@ from fuzz_helpers import (
     count,
     fuzz_settings,
     mostly,
-    run_cli,
+    run_cli_in,
     snapshot,
 )
 from hypothesis import given
@@ -118,12 +117,7 @@ def test_sim_cli(files: dict[str, Path], args: list[str]) -> None:
         root = Path(tmp)
         _sandbox(root, files)
         before = snapshot(root)
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            code, out, err = run_cli(args)
-        finally:
-            os.chdir(cwd)
+        code, out, err = run_cli_in(root, args)
         if code == 1 and args[1] == "run" and "Traceback" not in err:
             assert "failed" in out, f"tooluse {args}: exit 1 without a stage outcome:\n{err}"
             code = 0  # a simulated stage failed: a result, not a bug

@@ -10,7 +10,6 @@ unless they are the output of a successful command (``sim tool new`` never repla
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -23,7 +22,7 @@ from fuzz_helpers import (
     count,
     fuzz_settings,
     mostly,
-    run_cli,
+    run_cli_in,
     snapshot,
 )
 from hypothesis import given
@@ -118,12 +117,7 @@ def test_tool_cli(inputs: dict[str, Path], args: list[str]) -> None:
         root = Path(tmp)
         _sandbox(root, inputs)
         before = snapshot(root)
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            code, out, err = run_cli(args)
-        finally:
-            os.chdir(cwd)
+        code, out, err = run_cli_in(root, args)
         if code == 1 and args[:2] == ["sim", "teach"] and "Traceback" not in err:
             assert "teacher run: failed" in out, f"tooluse {args}: exit 1 without a verdict"
             code = 0

@@ -7,7 +7,6 @@ and every file that existed before unchanged."""
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -24,7 +23,7 @@ from fuzz_helpers import (
     junk,
     library_call,
     mostly,
-    run_cli,
+    run_cli_in,
     snapshot,
     weird_floats,
 )
@@ -121,12 +120,7 @@ def test_cli_export_trajectory(files: dict[str, Path], old_bag: Path, args: list
         root = Path(tmp)
         _sandbox(root, files, old_bag)
         before = snapshot(root)
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            code, _, err = run_cli(args)
-        finally:
-            os.chdir(cwd)
+        code, _, err = run_cli_in(root, args)
         assert_cli_contract(args, code, err)
         event(f"exit {code}" + (f": {err[7:47]}" if code else ""))
         after = snapshot(root)

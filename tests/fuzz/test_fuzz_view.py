@@ -23,7 +23,7 @@ from fuzz_helpers import (
     junk,
     library_call,
     mostly,
-    run_cli,
+    run_cli_in,
     snapshot,
     weird_floats,
 )
@@ -102,12 +102,7 @@ def test_cli_view(files: dict[str, Path], old_rrd: Path, args: list[str]) -> Non
         root = Path(tmp)
         _sandbox(root, files, old_rrd)
         before = snapshot(root)
-        cwd = os.getcwd()
-        os.chdir(root)
-        try:
-            code, _, err = run_cli(args)
-        finally:
-            os.chdir(cwd)
+        code, _, err = run_cli_in(root, args)
         assert_cli_contract(args, code, err)
         event(f"exit {code}" + (f": {err[7:47]}" if code else ""))
         after = snapshot(root)
