@@ -63,12 +63,13 @@ from tooluse._schema import ARMS, check_arm, other_arm
 from tooluse.demo import ArmRecording, Demonstration
 from tooluse.errors import DemonstrationError, FileFormatError, ToolUseError, ValidationError
 from tooluse.frames import FloatArray, Pose
-from tooluse.plan import ArmPlan, Plan, PlanStep
+from tooluse.plan import ArmPlan, Plan
 from tooluse.sim.teacher import (
     MIN_PIECE,
     RATE,
     TeachingScript,
     ToolLike,
+    _ScriptSteps,
     _Track,
     _tremor,
     use_poses,
@@ -677,21 +678,10 @@ def human_script(
     spans: list[tuple[str, int, int]] = []  # activations (arm, on, off)
     motion_spans: list[tuple[str, int, int]] = []  # the active arm's own motion (tremor)
     activations: list[dict[str, Any]] = []
-    steps: list[PlanStep] = []
+    script_steps = _ScriptSteps(tracks, tool_arm)
+    steps, now, idle, step = script_steps.steps, script_steps.now, script_steps.idle, \
+        script_steps.step
     up = action_point.rotation.apply([0.0, 0.0, 1.0])
-
-    def now() -> int:
-        return len(tracks[tool_arm]) - 1
-
-    def idle(n: int) -> None:
-        for tr in tracks.values():
-            tr.hold(n)
-
-    def step(arm: str, kind: str, label: str, i0: int, i1: int, segment: int) -> None:
-        steps.append(PlanStep(arm=arm, kind=kind,  # type: ignore[arg-type]
-                              label=label, t_start=i0 / RATE, t_end=i1 / RATE,
-                              gripper_command=tracks[arm].grip[i1], segment_index=segment,
-                              frame="base"))
 
     def piece(arm: str, goal: Pose, slow: bool, label: str, segment: int,
               allow_detour: bool = True) -> None:

@@ -133,6 +133,32 @@ class _Track:
         return len(self.pos)
 
 
+class _ScriptSteps:
+    """Both arms' tracks on one time base and the plan steps made from them (what a
+    teacher's script builder shares)."""
+
+    def __init__(self, tracks: Mapping[str, _Track], tool_arm: str) -> None:
+        self.tracks = tracks
+        self.tool_arm = tool_arm
+        self.steps: list[PlanStep] = []
+
+    def now(self) -> int:
+        """The index of the last sample (both tracks are equally long)."""
+        return len(self.tracks[self.tool_arm]) - 1
+
+    def idle(self, n: int) -> None:
+        """Both arms hold still for ``n`` samples."""
+        for tr in self.tracks.values():
+            tr.hold(n)
+
+    def step(self, arm: str, kind: str, label: str, i0: int, i1: int, segment: int) -> None:
+        """A plan step of ``arm`` over samples ``i0..i1`` (base frame)."""
+        self.steps.append(PlanStep(arm=arm, kind=kind,  # type: ignore[arg-type]
+                                   label=label, t_start=i0 / RATE, t_end=i1 / RATE,
+                                   gripper_command=self.tracks[arm].grip[i1],
+                                   segment_index=segment, frame="base"))
+
+
 class _Teacher:
     """Seeded human timing."""
 
@@ -219,21 +245,10 @@ def teaching_script(
     tracks = {tool_arm: _Track(neutral[tool_arm], 0.0), button_arm: _Track(neutral[button_arm],
                                                                            rest_open)}
     activation: dict[str, list[tuple[int, int]]] = {arm: [] for arm in ARMS}
-    steps: list[PlanStep] = []
+    script_steps = _ScriptSteps(tracks, tool_arm)
+    steps, now, idle, step = script_steps.steps, script_steps.now, script_steps.idle, \
+        script_steps.step
     tremor_spans: list[tuple[str, int, int]] = []
-
-    def now() -> int:
-        return len(tracks[tool_arm]) - 1
-
-    def idle(n: int) -> None:
-        for tr in tracks.values():
-            tr.hold(n)
-
-    def step(arm: str, kind: str, label: str, i0: int, i1: int, segment: int) -> None:
-        steps.append(PlanStep(arm=arm, kind=kind,  # type: ignore[arg-type]
-                              label=label, t_start=i0 / RATE, t_end=i1 / RATE,
-                              gripper_command=tracks[arm].grip[i1], segment_index=segment,
-                              frame="base"))
 
     def moving(arm: str, label: str, segment: int, pieces: list[tuple[Pose, bool]]) -> None:
         """Move ``arm`` through ``pieces`` (goal, slow?) with dwells; the other arm holds.
